@@ -1,0 +1,116 @@
+// Cell list: a counting sort by cell index, rebuilt every step.
+#include "cells.h"
+
+#include <assert.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+rbStatus rb_cells_create( rbCells* cells, double extent, double cell_size, int capacity, rbError* error )
+{
+	assert( extent > 0.0 && cell_size > 0.0 && capacity >= 0 );
+	memset( cells, 0, sizeof( *cells ) );
+	cells->cell_size = cell_size;
+	cells->side = (int)ceil( 2.0 * extent / cell_size );
+	if ( cells->side < 1 )
+	{
+		cells->side = 1;
+	}
+	cells->origin = -0.5 * cell_size * cells->side;
+	cells->capacity = capacity;
+	size_t cell_count = (size_t)cells->side * (size_t)cells->side;
+	cells->cell_start = calloc( cell_count + 1, sizeof( int ) );
+	cells->cell_particle = malloc( ( capacity > 0 ? capacity : 1 ) * sizeof( int ) );
+	cells->particle_cell = malloc( ( capacity > 0 ? capacity : 1 ) * sizeof( int ) );
+	if ( cells->cell_start == NULL || cells->cell_particle == NULL || cells->particle_cell == NULL )
+	{
+		rb_cells_destroy( cells );
+		return rb_error_set( error, RB_ERR_RUNTIME, "cells: error: out of memory for a %d x %d grid", cells->side,
+							 cells->side );
+	}
+	return RB_OK;
+}
+
+void rb_cells_destroy( rbCells* cells )
+{
+	free( cells->cell_start );
+	free( cells->cell_particle );
+	free( cells->particle_cell );
+	memset( cells, 0, sizeof( *cells ) );
+}
+
+static inline int rb_cells_coordinate( const rbCells* cells, double position )
+{
+	int c = (int)floor( ( position - cells->origin ) / cells->cell_size );
+	return c < 0 ? 0 : ( c >= cells->side ? cells->side - 1 : c );
+}
+
+void rb_cells_build( rbCells* cells, const double* x, const double* y, int count )
+{
+	assert( count <= cells->capacity );
+	int cell_count = cells->side * cells->side;
+	int* start = cells->cell_start;
+	memset( start, 0, ( (size_t)cell_count + 1 ) * sizeof( int ) );
+	for ( int i = 0; i < count; ++i )
+	{
+		int cell = rb_cells_coordinate( cells, y[i] ) * cells->side + rb_cells_coordinate( cells, x[i] );
+		cells->particle_cell[i] = cell;
+		start[cell + 1] += 1;
+	}
+	for ( int c = 0; c < cell_count; ++c )
+	{
+		start[c + 1] += start[c];
+	}
+	// Filling each cell from its end keeps the sort stable with one cursor array: start itself.
+	for ( int i = count - 1; i >= 0; --i )
+	{
+		int cell = cells->particle_cell[i];
+		int slot = --start[cell + 1];
+		cells->cell_particle[slot] = i;
+	}
+	// After the loop start[c + 1] holds the first slot of cell c; shift back to offsets.
+	for ( int c = 0; c < cell_count; ++c )
+	{
+		start[c] = start[c + 1];
+	}
+	start[cell_count] = count;
+}
+
+int rb_cells_gather( const rbCells* cells, const double* x, const double* y, int i, double cutoff, int* neighbours,
+					 int capacity )
+{
+	assert( cutoff <= cells->cell_size * ( 1.0 + 1e-12 ) );
+	int side = cells->side;
+	int cell = cells->particle_cell[i];
+	int cx = cell % side, cy = cell / side;
+	double xi = x[i], yi = y[i];
+	double cutoff2 = cutoff * cutoff;
+	int found = 0;
+	for ( int ny = cy - 1; ny <= cy + 1; ++ny )
+	{
+		if ( ny < 0 || ny >= side )
+		{
+			continue;
+		}
+		for ( int nx = cx - 1; nx <= cx + 1; ++nx )
+		{
+			if ( nx < 0 || nx >= side )
+			{
+				continue;
+			}
+			int c = ny * side + nx;
+			for ( int slot = cells->cell_start[c]; slot < cells->cell_start[c + 1]; ++slot )
+			{
+				int j = cells->cell_particle[slot];
+				double dx = x[j] - xi, dy = y[j] - yi;
+				if ( j != i && dx * dx + dy * dy < cutoff2 )
+				{
+					// Disks of diameter >= 0.5 d cannot crowd more than a few dozen centres into the cutoff.
+					assert( found < capacity );
+					neighbours[found++] = j;
+				}
+			}
+		}
+	}
+	return found;
+}

@@ -1,0 +1,39 @@
+// The registry of contact engines.
+#include "engine.h"
+
+#include <stddef.h>
+#include <string.h>
+
+extern const rbEngineClass rb_engine_box2d;
+
+static const rbEngineClass* const rb_engines[] = {
+	&rb_engine_box2d,
+};
+
+#define RB_ENGINE_COUNT ( (int)( sizeof( rb_engines ) / sizeof( rb_engines[0] ) ) )
+
+const rbEngineClass* rb_engine_find( const char* name )
+{
+	for ( int i = 0; i < RB_ENGINE_COUNT; ++i )
+	{
+		if ( strcmp( rb_engines[i]->name, name ) == 0 )
+		{
+			return rb_engines[i];
+		}
+	}
+	return NULL;
+}
+
+const char* rb_engine_names( void )
+{
+	static char names[256];
+	if ( names[0] == '\0' )
+	{
+		for ( int i = 0; i < RB_ENGINE_COUNT; ++i )
+		{
+			strncat( names, i > 0 ? "|" : "", sizeof( names ) - strlen( names ) - 1 );
+			strncat( names, rb_engines[i]->name, sizeof( names ) - strlen( names ) - 1 );
+		}
+	}
+	return names;
+}

@@ -1,0 +1,45 @@
+// The contact engine interface: everything but contact resolution is shared, so an engine is
+// create, step, read state and destroy. A new engine is one file and one line in engine.c.
+#pragma once
+
+#include "params.h"
+#include "particles.h"
+
+typedef struct rbEngine rbEngine; // each engine defines its own
+
+typedef struct rbEngineDef
+{
+	const rbParams* params;
+	const rbParticles* initial; // copied by create
+	double dt;					// the time step chosen by choose_dt [tau]
+	int thread_count;
+} rbEngineDef;
+
+typedef struct rbEngineClass
+{
+	const char* name;
+
+	// Fills a one-line version of the library the engine uses, e.g. "Box2D 3.1.1".
+	void ( *describe )( char* buffer, int capacity );
+
+	// The time step: params->dt when positive (refused when unstable), else the engine's own.
+	// A note on how it was chosen goes to note (may stay empty).
+	rbStatus ( *choose_dt )( const rbParams* params, const rbParticles* initial, double* dt, char* note,
+							 int note_capacity, rbError* error );
+
+	rbStatus ( *create )( const rbEngineDef* def, rbEngine** engine, rbError* error );
+
+	// Advances the state from t to t + dt.
+	rbStatus ( *step )( rbEngine* engine, double t, rbError* error );
+
+	// Copies positions and velocities into state (same count and order as the initial state).
+	void ( *read_state )( rbEngine* engine, rbParticles* state );
+
+	void ( *destroy )( rbEngine* engine );
+} rbEngineClass;
+
+// NULL when no engine has this name.
+const rbEngineClass* rb_engine_find( const char* name );
+
+// "box2d|reference": the registered names, for messages.
+const char* rb_engine_names( void );

@@ -1,0 +1,326 @@
+// The box2d engine: Box2D v3 resolves the hard-disk contacts and the wall; raftbox adds the
+// attraction, the drag and the surfactant flow to every awake body before each world step.
+//
+// Drag. Box2D integrates each sub-step h as v' = v / (1 + h gamma) + h f / m, with gamma the
+// body's linear damping. With gamma = c / m and the applied force f = (F + c u) / (1 + h gamma)
+// this is exactly the backward-Euler drag update of forces.h,
+//   v' = (v + h (F + c u) / m) / (1 + h c / m),
+// so a free disk relaxes onto u + F / c whatever c h / m (F: attraction, u: fluid velocity).
+//
+// Sleep. Resting islands sleep and Box2D ignores forces on sleepers, so a sleeper is woken
+// when the fluid moves under it (inside R_s) or an awake disk is within attraction range.
+#include "engine.h"
+
+#include "cells.h"
+#include "flow.h"
+#include "forces.h"
+
+#include <box2d/box2d.h>
+#include <omp.h>
+
+#include <assert.h>
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define RB_BOX2D_DEFAULT_DT 0.05	 // [tau], with 4 sub-steps: overlaps below 0.003 d (MODEL.md)
+#define RB_BOX2D_MAX_SPEED 100.0	 // [d / tau], far above the front speed, so Box2D never caps it
+#define RB_BOX2D_WALL_SEGMENT 0.25	 // wall segment length [d]: chords sag by R (pi/n)^2 / 2 < 1e-4 d
+
+struct rbEngine
+{
+	rbParams params;
+	rbFlow flow;
+	rbForceDef forces;
+	double dt;		   // [tau]
+	int thread_count;
+
+	b2WorldId world;
+	b2BodyId* bodies;
+
+	rbParticles state; // positions from Box2D's move events; velocities filled by read_state
+	uint8_t* awake;	   // Box2D's view after the last step
+	uint8_t* in_range; // attracted by an awake disk this step
+	int* active;	   // awake or woken this step
+	double* fx;		   // attraction [k]
+	double* fy;
+	rbCells cells;
+};
+
+static void rb_box2d_describe( char* buffer, int capacity )
+{
+	b2Version version = b2GetVersion();
+	snprintf( buffer, capacity, "Box2D %d.%d.%d", version.major, version.minor, version.revision );
+}
+
+static rbStatus rb_box2d_choose_dt( const rbParams* params, const rbParticles* initial, double* dt, char* note,
+									int note_capacity, rbError* error )
+{
+	(void)initial;
+	(void)error;
+	*dt = params->dt > 0.0 ? params->dt : RB_BOX2D_DEFAULT_DT;
+	snprintf( note, note_capacity, "dt = %g tau with %d sub-steps (%s)", *dt, params->substeps,
+			  params->dt > 0.0 ? "run.dt" : "box2d default" );
+	return RB_OK;
+}
+
+// Box2D's task interface on OpenMP: each task runs as a parallel for and returns NULL, which
+// tells Box2D it completed inside the call. The solver task asks for exactly workerCount items
+// that spin-wait on each other, so the team must have that many threads.
+static void* rb_box2d_enqueue( b2TaskCallback* task, int item_count, int min_range, void* task_context,
+							   void* user_context )
+{
+	const struct rbEngine* engine = user_context;
+	int workers = engine->thread_count;
+	int blocks = min_range > 0 ? item_count / min_range : item_count;
+	blocks = blocks < 1 ? 1 : ( blocks > workers ? workers : blocks );
+	if ( blocks == 1 )
+	{
+		task( 0, item_count, 0, task_context );
+		return NULL;
+	}
+#pragma omp parallel num_threads( blocks )
+	{
+		int worker = omp_get_thread_num();
+		int start = (int)( (long long)item_count * worker / blocks );
+		int end = (int)( (long long)item_count * ( worker + 1 ) / blocks );
+		task( start, end, worker, task_context );
+	}
+	return NULL;
+}
+
+static void rb_box2d_finish( void* user_task, void* user_context )
+{
+	(void)user_task;
+	(void)user_context;
+}
+
+static void rb_box2d_destroy( rbEngine* engine )
+{
+	if ( engine == NULL )
+	{
+		return;
+	}
+	if ( b2World_IsValid( engine->world ) )
+	{
+		b2DestroyWorld( engine->world );
+	}
+	free( engine->bodies );
+	free( engine->awake );
+	free( engine->in_range );
+	free( engine->active );
+	free( engine->fx );
+	free( engine->fy );
+	rb_cells_destroy( &engine->cells );
+	rb_particles_destroy( &engine->state );
+	free( engine );
+}
+
+static void rb_box2d_create_wall( rbEngine* engine )
+{
+	double radius = engine->params.radius;
+	int segment_count = (int)ceil( 2.0 * M_PI * radius / RB_BOX2D_WALL_SEGMENT );
+	segment_count = segment_count < 64 ? 64 : segment_count;
+	b2BodyDef body_def = b2DefaultBodyDef();
+	body_def.type = b2_staticBody;
+	b2BodyId wall = b2CreateBody( engine->world, &body_def );
+	b2ShapeDef shape_def = b2DefaultShapeDef();
+	shape_def.material.friction = (float)engine->params.friction;
+	shape_def.material.restitution = 0.0f;
+	for ( int k = 0; k < segment_count; ++k )
+	{
+		double a0 = 2.0 * M_PI * k / segment_count, a1 = 2.0 * M_PI * ( k + 1 ) / segment_count;
+		b2Segment segment = {
+			.point1 = { (float)( radius * cos( a0 ) ), (float)( radius * sin( a0 ) ) },
+			.point2 = { (float)( radius * cos( a1 ) ), (float)( radius * sin( a1 ) ) },
+		};
+		b2CreateSegmentShape( wall, &shape_def, &segment );
+	}
+}
+
+static rbStatus rb_box2d_create( const rbEngineDef* def, rbEngine** out, rbError* error )
+{
+	const rbParticles* initial = def->initial;
+	int count = initial->count;
+	rbEngine* engine = calloc( 1, sizeof( rbEngine ) );
+	if ( engine == NULL )
+	{
+		return rb_error_set( error, RB_ERR_RUNTIME, "engine box2d: error: out of memory" );
+	}
+	engine->params = *def->params;
+	engine->flow = rb_flow_make( def->params );
+	engine->forces = rb_forces_make( def->params );
+	engine->dt = def->dt;
+	engine->thread_count = def->thread_count > 0 ? def->thread_count : 1;
+
+	rbStatus status = rb_particles_create( &engine->state, count, error );
+	if ( status != RB_OK )
+	{
+		rb_box2d_destroy( engine );
+		return status;
+	}
+	double max_diameter = 0.0;
+	for ( int i = 0; i < count; ++i )
+	{
+		engine->state.x[i] = initial->x[i];
+		engine->state.y[i] = initial->y[i];
+		engine->state.diameter[i] = initial->diameter[i];
+		engine->state.mass[i] = initial->mass[i];
+		max_diameter = fmax( max_diameter, initial->diameter[i] );
+	}
+	engine->bodies = calloc( (size_t)count, sizeof( b2BodyId ) );
+	engine->awake = malloc( (size_t)count );
+	engine->in_range = malloc( (size_t)count );
+	engine->active = malloc( (size_t)count * sizeof( int ) );
+	engine->fx = calloc( (size_t)count, sizeof( double ) );
+	engine->fy = calloc( (size_t)count, sizeof( double ) );
+	if ( engine->bodies == NULL || engine->awake == NULL || engine->in_range == NULL || engine->active == NULL ||
+		 engine->fx == NULL || engine->fy == NULL )
+	{
+		rb_box2d_destroy( engine );
+		return rb_error_set( error, RB_ERR_RUNTIME, "engine box2d: error: out of memory for %d bodies", count );
+	}
+	status = rb_cells_create( &engine->cells, engine->params.radius, rb_forces_cutoff( &engine->forces, max_diameter ),
+							  count, error );
+	if ( status != RB_OK )
+	{
+		rb_box2d_destroy( engine );
+		return status;
+	}
+
+	b2WorldDef world_def = b2DefaultWorldDef();
+	world_def.gravity = ( b2Vec2 ){ 0.0f, 0.0f };
+	world_def.enableSleep = engine->params.sleep;
+	world_def.maximumLinearSpeed = (float)RB_BOX2D_MAX_SPEED;
+	world_def.workerCount = engine->thread_count;
+	world_def.enqueueTask = rb_box2d_enqueue;
+	world_def.finishTask = rb_box2d_finish;
+	world_def.userTaskContext = engine;
+	engine->world = b2CreateWorld( &world_def );
+
+	rb_box2d_create_wall( engine );
+
+	// One density for all: masses are proportional to areas, as init.c made them.
+	b2BodyDef body_def = b2DefaultBodyDef();
+	body_def.type = b2_dynamicBody;
+	body_def.fixedRotation = engine->params.friction == 0.0; // frictionless disks never spin
+	body_def.sleepThreshold = (float)engine->params.sleep_velocity;
+	b2ShapeDef shape_def = b2DefaultShapeDef();
+	shape_def.material.friction = (float)engine->params.friction;
+	shape_def.material.restitution = 0.0f;
+	shape_def.enableContactEvents = false;
+	for ( int i = 0; i < count; ++i )
+	{
+		double radius = 0.5 * initial->diameter[i];
+		body_def.position = ( b2Vec2 ){ (float)initial->x[i], (float)initial->y[i] };
+		body_def.linearVelocity = ( b2Vec2 ){ (float)initial->vx[i], (float)initial->vy[i] };
+		body_def.userData = (void*)(intptr_t)i;
+		engine->bodies[i] = b2CreateBody( engine->world, &body_def );
+		shape_def.density = (float)( initial->mass[i] / ( M_PI * radius * radius ) );
+		b2Circle circle = { .center = { 0.0f, 0.0f }, .radius = (float)radius };
+		b2CreateCircleShape( engine->bodies[i], &shape_def, &circle );
+		engine->state.x[i] = body_def.position.x;
+		engine->state.y[i] = body_def.position.y;
+		engine->awake[i] = 1;
+	}
+	*out = engine;
+	return RB_OK;
+}
+
+static rbStatus rb_box2d_step( rbEngine* engine, double t, rbError* error )
+{
+	int count = engine->state.count;
+	double dt = engine->dt;
+	int substeps = engine->params.substeps;
+	double h = dt / substeps;
+	// The explicit time dependence of the flow is taken at the middle of the step.
+	double t_mid = t + 0.5 * dt;
+	double drag = rb_flow_drag_coefficient( &engine->flow, t_mid );
+	double front = rb_flow_front_radius( &engine->flow, t_mid );
+	const double* x = engine->state.x;
+	const double* y = engine->state.y;
+
+	rb_cells_build( &engine->cells, x, y, count );
+
+	int active_count = 0;
+	for ( int i = 0; i < count; ++i )
+	{
+		if ( engine->awake[i] )
+		{
+			engine->active[active_count++] = i;
+		}
+	}
+	memset( engine->in_range, 0, (size_t)(unsigned)count );
+	rb_forces_attraction( &engine->forces, &engine->cells, &engine->state, engine->active, active_count, engine->fx,
+						  engine->fy, engine->in_range );
+
+	int woken_start = active_count;
+	for ( int i = 0; i < count; ++i )
+	{
+		if ( engine->awake[i] == 0 && ( engine->in_range[i] || x[i] * x[i] + y[i] * y[i] < front * front ) )
+		{
+			b2Body_SetAwake( engine->bodies[i], true );
+			engine->active[active_count++] = i;
+		}
+	}
+	rb_forces_attraction( &engine->forces, &engine->cells, &engine->state, engine->active + woken_start,
+						  active_count - woken_start, engine->fx, engine->fy, NULL );
+
+	for ( int k = 0; k < active_count; ++k )
+	{
+		int i = engine->active[k];
+		double gamma = drag / engine->state.mass[i];
+		double scale = 1.0 / ( 1.0 + h * gamma );
+		double ux, uy;
+		rb_flow_velocity( &engine->flow, t_mid, x[i], y[i], &ux, &uy );
+		b2Vec2 force = { (float)( scale * ( engine->fx[i] + drag * ux ) ),
+						 (float)( scale * ( engine->fy[i] + drag * uy ) ) };
+		b2Body_SetLinearDamping( engine->bodies[i], (float)gamma );
+		b2Body_ApplyForceToCenter( engine->bodies[i], force, false );
+	}
+
+	b2World_Step( engine->world, (float)dt, substeps );
+
+	b2BodyEvents events = b2World_GetBodyEvents( engine->world );
+	memset( engine->awake, 0, (size_t)(unsigned)count );
+	for ( int e = 0; e < events.moveCount; ++e )
+	{
+		const b2BodyMoveEvent* event = events.moveEvents + e;
+		int i = (int)(intptr_t)event->userData;
+		assert( 0 <= i && i < count );
+		engine->state.x[i] = event->transform.p.x;
+		engine->state.y[i] = event->transform.p.y;
+		engine->awake[i] = event->fellAsleep == false;
+		if ( isfinite( event->transform.p.x ) == false || isfinite( event->transform.p.y ) == false )
+		{
+			return rb_error_set( error, RB_ERR_RUNTIME, "engine box2d: error: particle %d: position not finite at t = %g",
+								 i, t + dt );
+		}
+	}
+	return RB_OK;
+}
+
+static void rb_box2d_read_state( rbEngine* engine, rbParticles* state )
+{
+	assert( state->count == engine->state.count );
+	for ( int i = 0; i < state->count; ++i )
+	{
+		b2Vec2 v = b2Body_GetLinearVelocity( engine->bodies[i] );
+		state->x[i] = engine->state.x[i];
+		state->y[i] = engine->state.y[i];
+		state->vx[i] = v.x;
+		state->vy[i] = v.y;
+	}
+}
+
+const rbEngineClass rb_engine_box2d = {
+	.name = "box2d",
+	.describe = rb_box2d_describe,
+	.choose_dt = rb_box2d_choose_dt,
+	.create = rb_box2d_create,
+	.step = rb_box2d_step,
+	.read_state = rb_box2d_read_state,
+	.destroy = rb_box2d_destroy,
+};

@@ -1,0 +1,53 @@
+// The surfactant front (Berg-Troian spreading law) and the effective-viscosity drag of MODEL.md.
+#include "flow.h"
+
+#include <assert.h>
+#include <math.h>
+
+#define RB_MU_RHO 1.0 // mu rho in natural units, by the choice of tau
+
+rbFlow rb_flow_make( const rbParams* params )
+{
+	rbFlow flow;
+	flow.front_prefactor = params->K * pow( params->dgamma * params->dgamma / RB_MU_RHO, 0.25 );
+	flow.drag_prefactor = sqrt( params->phi_rcp * RB_MU_RHO / params->phi_init );
+	return flow;
+}
+
+double rb_flow_front_radius( const rbFlow* flow, double t )
+{
+	assert( t > 0.0 );
+	return flow->front_prefactor * pow( t, 0.75 );
+}
+
+double rb_flow_front_speed( const rbFlow* flow, double t )
+{
+	return 0.75 * rb_flow_front_radius( flow, t ) / t;
+}
+
+double rb_flow_time_at_radius( const rbFlow* flow, double radius )
+{
+	assert( radius > 0.0 );
+	return pow( radius / flow->front_prefactor, 4.0 / 3.0 );
+}
+
+double rb_flow_drag_coefficient( const rbFlow* flow, double t )
+{
+	assert( t > 0.0 );
+	return flow->drag_prefactor / sqrt( t );
+}
+
+void rb_flow_velocity( const rbFlow* flow, double t, double x, double y, double* ux, double* uy )
+{
+	double front = rb_flow_front_radius( flow, t );
+	double r2 = x * x + y * y;
+	if ( r2 >= front * front || r2 == 0.0 )
+	{
+		*ux = 0.0;
+		*uy = 0.0;
+		return;
+	}
+	double speed_over_r = rb_flow_front_speed( flow, t ) / sqrt( r2 );
+	*ux = speed_over_r * x;
+	*uy = speed_over_r * y;
+}

@@ -1,0 +1,28 @@
+// The surfactant: front radius R_s(t), fluid velocity and the drag coefficient c(t).
+#pragma once
+
+#include "params.h"
+
+// In natural units mu rho = 1; the formulas keep it explicit so that the algebra reads as in MODEL.md.
+typedef struct rbFlow
+{
+	double front_prefactor; // K (dgamma^2 / (mu rho))^(1/4) [d / tau^(3/4)]
+	double drag_prefactor;	// d^2 sqrt(phi_rcp mu rho / phi_init) [k tau^(1/2) / d]
+} rbFlow;
+
+rbFlow rb_flow_make( const rbParams* params );
+
+// R_s(t) = K (dgamma^2 / (mu rho))^(1/4) t^(3/4) [d]
+double rb_flow_front_radius( const rbFlow* flow, double t );
+
+// U(t) = dR_s/dt = (3/4) R_s / t [d / tau]
+double rb_flow_front_speed( const rbFlow* flow, double t );
+
+// The time at which R_s = radius; t_hat = rb_flow_time_at_radius( flow, 1 ) starts every run [tau]
+double rb_flow_time_at_radius( const rbFlow* flow, double radius );
+
+// c(t) = d^2 sqrt(phi_rcp mu rho / (phi_init t)) [k tau / d]
+double rb_flow_drag_coefficient( const rbFlow* flow, double t );
+
+// The fluid velocity at (x, y): radially outward at U(t) inside R_s(t), at rest outside [d / tau]
+void rb_flow_velocity( const rbFlow* flow, double t, double x, double y, double* ux, double* uy );

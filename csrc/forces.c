@@ -1,0 +1,83 @@
+// Pair attraction over the cell list, the drag update and the overlap diagnostic.
+#include "forces.h"
+
+#include <assert.h>
+#include <math.h>
+
+rbForceDef rb_forces_default( void )
+{
+	rbForceDef def = { .attraction = 1.0, .range = 0.1 };
+	return def;
+}
+
+rbForceDef rb_forces_make( const rbParams* params )
+{
+	rbForceDef def = rb_forces_default();
+	def.attraction = params->attraction;
+	def.range = params->attraction_range;
+	return def;
+}
+
+double rb_forces_cutoff( const rbForceDef* def, double max_diameter )
+{
+	return max_diameter + def->range;
+}
+
+void rb_forces_attraction( const rbForceDef* def, const rbCells* cells, const rbParticles* particles, const int* list,
+						   int list_count, double* fx, double* fy, uint8_t* in_range )
+{
+	const double* x = particles->x;
+	const double* y = particles->y;
+	const double* diameter = particles->diameter;
+	double cutoff = cells->cell_size;
+
+#pragma omp parallel for schedule( static )
+	for ( int k = 0; k < list_count; ++k )
+	{
+		int i = list[k];
+		int neighbours[RB_NEIGHBOUR_CAPACITY];
+		int count = rb_cells_gather( cells, x, y, i, cutoff, neighbours, RB_NEIGHBOUR_CAPACITY );
+		double sum_x = 0.0, sum_y = 0.0;
+		for ( int n = 0; n < count; ++n )
+		{
+			int j = neighbours[n];
+			double dx = x[j] - x[i], dy = y[j] - y[i];
+			double distance = sqrt( dx * dx + dy * dy );
+			double gap = distance - 0.5 * ( diameter[i] + diameter[j] );
+			double magnitude = rb_forces_attraction_at( def, gap );
+			if ( magnitude == 0.0 || distance == 0.0 )
+			{
+				continue;
+			}
+			sum_x += magnitude * dx / distance;
+			sum_y += magnitude * dy / distance;
+			if ( in_range != NULL )
+			{
+#pragma omp atomic write
+				in_range[j] = 1;
+			}
+		}
+		fx[i] = sum_x;
+		fy[i] = sum_y;
+	}
+}
+
+double rb_forces_max_overlap( const rbCells* cells, const rbParticles* particles )
+{
+	double deepest = 0.0;
+	double cutoff = cells->cell_size;
+#pragma omp parallel for schedule( static ) reduction( max : deepest )
+	for ( int i = 0; i < particles->count; ++i )
+	{
+		int neighbours[RB_NEIGHBOUR_CAPACITY];
+		int count = rb_cells_gather( cells, particles->x, particles->y, i, cutoff, neighbours, RB_NEIGHBOUR_CAPACITY );
+		for ( int n = 0; n < count; ++n )
+		{
+			int j = neighbours[n];
+			double dx = particles->x[j] - particles->x[i], dy = particles->y[j] - particles->y[i];
+			double overlap = 0.5 * ( particles->diameter[i] + particles->diameter[j] ) - sqrt( dx * dx + dy * dy );
+			deepest = overlap > deepest ? overlap : deepest;
+		}
+	}
+	return deepest;
+}

@@ -1,0 +1,417 @@
+// H5MD 1.1 writer. Layout (what raftan and MDAnalysis read):
+//   /h5md                       version = [1, 1]; author/name; creator/name, creator/version
+//   /particles/trajectory/box   dimension = 3, boundary = none x 3 (MDAnalysis reads 3D boxes only)
+//   /particles/trajectory/{position,velocity}/{step,time,value}, value F x N x 3 float32, z = 0
+//   /particles/trajectory/{diameter,mass}  N float64, time independent
+//   /observables/{front_radius,drag_coefficient,max_overlap}/{step,time,value}
+//   /parameters                 every resolved key (one group per INI section), the run info,
+//                               dimension = 2 and, with physical units, SI conversions in units/
+// Natural units throughout and no `unit` attribute, so readers take values as they are.
+// Time series grow by one frame at a time and the file is flushed after each frame; the writer
+// does not lock the file, so the run can be inspected while it goes.
+#include "output.h"
+
+#include <hdf5.h>
+
+#include <assert.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define RB_SERIES_COUNT 5 // position, velocity and the three observables
+#define RB_CHUNK_PARTICLES 32768
+#define RB_CHUNK_FRAMES 64
+
+typedef struct rbSeries
+{
+	hid_t step;
+	hid_t time;
+	hid_t value;
+	int rank; // of one frame of value: 0 (scalar) or 2 (N x 3)
+} rbSeries;
+
+struct rbOutput
+{
+	hid_t file;
+	int particle_count;
+	long long frame_count;
+	rbSeries series[RB_SERIES_COUNT];
+	float* buffer; // N x 3 frame in float32
+	char path[RB_PATH_CAPACITY];
+};
+
+enum
+{
+	RB_SERIES_POSITION,
+	RB_SERIES_VELOCITY,
+	RB_SERIES_FRONT,
+	RB_SERIES_DRAG,
+	RB_SERIES_OVERLAP,
+};
+
+static hid_t rb_h5_group( hid_t parent, const char* name )
+{
+	return H5Gcreate2( parent, name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT );
+}
+
+static herr_t rb_h5_attribute( hid_t object, const char* name, hid_t type, const void* value )
+{
+	hid_t space = H5Screate( H5S_SCALAR );
+	hid_t attribute = H5Acreate2( object, name, type, space, H5P_DEFAULT, H5P_DEFAULT );
+	herr_t status = attribute < 0 ? -1 : H5Awrite( attribute, type, value );
+	H5Aclose( attribute );
+	H5Sclose( space );
+	return status;
+}
+
+static hid_t rb_h5_string_type( void )
+{
+	hid_t type = H5Tcopy( H5T_C_S1 );
+	H5Tset_size( type, H5T_VARIABLE );
+	H5Tset_cset( type, H5T_CSET_UTF8 );
+	return type;
+}
+
+static herr_t rb_h5_string( hid_t object, const char* name, const char* value )
+{
+	hid_t type = rb_h5_string_type();
+	herr_t status = rb_h5_attribute( object, name, type, &value );
+	H5Tclose( type );
+	return status;
+}
+
+static herr_t rb_h5_double( hid_t object, const char* name, double value )
+{
+	return rb_h5_attribute( object, name, H5T_NATIVE_DOUBLE, &value );
+}
+
+static herr_t rb_h5_long( hid_t object, const char* name, long long value )
+{
+	return rb_h5_attribute( object, name, H5T_NATIVE_LLONG, &value );
+}
+
+// An extendable dataset of frames x shape, chunked and (for particle data) compressed.
+static hid_t rb_h5_series_dataset( hid_t group, const char* name, hid_t type, int rank, const hsize_t* shape )
+{
+	hsize_t dims[3] = { 0 }, max_dims[3] = { H5S_UNLIMITED }, chunk[3] = { RB_CHUNK_FRAMES };
+	for ( int k = 0; k < rank; ++k )
+	{
+		dims[k + 1] = max_dims[k + 1] = chunk[k + 1] = shape[k];
+	}
+	if ( rank > 0 )
+	{
+		chunk[0] = 1;
+		chunk[1] = shape[0] < RB_CHUNK_PARTICLES ? shape[0] : RB_CHUNK_PARTICLES;
+	}
+	hid_t space = H5Screate_simple( rank + 1, dims, max_dims );
+	hid_t properties = H5Pcreate( H5P_DATASET_CREATE );
+	H5Pset_chunk( properties, rank + 1, chunk );
+	if ( rank > 0 )
+	{
+		H5Pset_shuffle( properties );
+		H5Pset_deflate( properties, 1 );
+	}
+	hid_t dataset = H5Dcreate2( group, name, type, space, H5P_DEFAULT, properties, H5P_DEFAULT );
+	H5Pclose( properties );
+	H5Sclose( space );
+	return dataset;
+}
+
+static int rb_output_series( hid_t parent, const char* name, int particle_count, int rank, rbSeries* series )
+{
+	hid_t group = rb_h5_group( parent, name );
+	if ( group < 0 )
+	{
+		return -1;
+	}
+	hsize_t shape[2] = { (hsize_t)particle_count, 3 };
+	series->rank = rank;
+	series->step = rb_h5_series_dataset( group, "step", H5T_NATIVE_LLONG, 0, NULL );
+	series->time = rb_h5_series_dataset( group, "time", H5T_NATIVE_DOUBLE, 0, NULL );
+	series->value = rb_h5_series_dataset( group, "value", rank > 0 ? H5T_IEEE_F32LE : H5T_IEEE_F64LE, rank, shape );
+	H5Gclose( group );
+	return series->step < 0 || series->time < 0 || series->value < 0 ? -1 : 0;
+}
+
+static herr_t rb_output_static( hid_t group, const char* name, int count, const double* values )
+{
+	hsize_t dims[1] = { (hsize_t)count };
+	hid_t space = H5Screate_simple( 1, dims, NULL );
+	hid_t dataset = H5Dcreate2( group, name, H5T_IEEE_F64LE, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT );
+	herr_t status = dataset < 0 ? -1 : H5Dwrite( dataset, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, values );
+	H5Dclose( dataset );
+	H5Sclose( space );
+	return status;
+}
+
+static int rb_output_h5md( hid_t file, const char* version )
+{
+	hid_t h5md = rb_h5_group( file, "h5md" );
+	hsize_t two = 2;
+	int h5md_version[2] = { 1, 1 };
+	hid_t space = H5Screate_simple( 1, &two, NULL );
+	hid_t attribute = H5Acreate2( h5md, "version", H5T_STD_I32LE, space, H5P_DEFAULT, H5P_DEFAULT );
+	herr_t status = H5Awrite( attribute, H5T_NATIVE_INT, h5md_version );
+	H5Aclose( attribute );
+	H5Sclose( space );
+	hid_t author = rb_h5_group( h5md, "author" );
+	const char* user = getenv( "USER" );
+	status |= rb_h5_string( author, "name", user != NULL && user[0] != '\0' ? user : "unknown" );
+	H5Gclose( author );
+	hid_t creator = rb_h5_group( h5md, "creator" );
+	status |= rb_h5_string( creator, "name", "raftbox" );
+	status |= rb_h5_string( creator, "version", version );
+	H5Gclose( creator );
+	H5Gclose( h5md );
+	return status < 0 ? -1 : 0;
+}
+
+static int rb_output_box( hid_t trajectory )
+{
+	hid_t box = rb_h5_group( trajectory, "box" );
+	long long dimension = 3;
+	herr_t status = rb_h5_long( box, "dimension", dimension );
+	const char* boundary[3] = { "none", "none", "none" };
+	hsize_t three = 3;
+	hid_t space = H5Screate_simple( 1, &three, NULL );
+	hid_t type = rb_h5_string_type();
+	hid_t attribute = H5Acreate2( box, "boundary", type, space, H5P_DEFAULT, H5P_DEFAULT );
+	status |= H5Awrite( attribute, type, boundary );
+	H5Aclose( attribute );
+	H5Tclose( type );
+	H5Sclose( space );
+	H5Gclose( box );
+	return status < 0 ? -1 : 0;
+}
+
+static int rb_output_parameters( hid_t file, const rbParams* params, const rbRunInfo* info, int particle_count )
+{
+	hid_t group = rb_h5_group( file, "parameters" );
+	herr_t status = rb_h5_long( group, "dimension", 2 );
+	status |= rb_h5_long( group, "seed", params->seed );
+	status |= rb_h5_string( group, "engine", params->engine );
+	status |= rb_h5_string( group, "raftbox_version", info->raftbox_version );
+	status |= rb_h5_string( group, "box2d_version", info->engine_version );
+	status |= rb_h5_long( group, "particle_count", particle_count );
+	status |= rb_h5_double( group, "t_start", info->t_start );
+	status |= rb_h5_double( group, "t_end", info->t_end );
+	status |= rb_h5_double( group, "dt", info->dt );
+	status |= rb_h5_long( group, "step_count", info->step_count );
+	status |= rb_h5_long( group, "thread_count", info->thread_count );
+	status |= rb_h5_string( group, "command_line", info->command_line );
+
+	char* config = NULL;
+	size_t config_size = 0;
+	FILE* stream = open_memstream( &config, &config_size );
+	if ( stream != NULL )
+	{
+		rb_params_write_ini( params, stream, false );
+		fclose( stream );
+		status |= rb_h5_string( group, "config", config );
+		free( config );
+	}
+
+	int count = 0;
+	const rbParamInfo* table = rb_params_table( &count );
+	hid_t section = -1;
+	const char* section_name = "";
+	for ( int i = 0; i < count; ++i )
+	{
+		const rbParamInfo* key = table + i;
+		if ( strcmp( key->section, section_name ) != 0 )
+		{
+			if ( section >= 0 )
+			{
+				H5Gclose( section );
+			}
+			section_name = key->section;
+			section = rb_h5_group( group, section_name );
+		}
+		const char* field = (const char*)params + key->offset;
+		switch ( key->type )
+		{
+			case RB_TYPE_DOUBLE:
+				status |= rb_h5_double( section, key->key, *(const double*)field );
+				break;
+			case RB_TYPE_INT:
+				status |= rb_h5_long( section, key->key, *(const int*)field );
+				break;
+			case RB_TYPE_SEED:
+				status |= rb_h5_long( section, key->key, *(const long long*)field );
+				break;
+			case RB_TYPE_BOOL:
+				status |= rb_h5_long( section, key->key, *(const bool*)field ? 1 : 0 );
+				break;
+			case RB_TYPE_CHOICE:
+			case RB_TYPE_ENGINE:
+			case RB_TYPE_PATH:
+				status |= rb_h5_string( section, key->key, field );
+				break;
+		}
+	}
+	if ( section >= 0 )
+	{
+		H5Gclose( section );
+	}
+
+	rbUnits units = rb_params_units( params );
+	if ( units.defined )
+	{
+		hid_t unit_group = H5Gopen2( group, "units", H5P_DEFAULT );
+		status |= rb_h5_double( unit_group, "length_m", units.length_m );
+		status |= rb_h5_double( unit_group, "time_s", units.time_s );
+		status |= rb_h5_double( unit_group, "force_N", units.force_N );
+		status |= rb_h5_double( unit_group, "mass_kg", units.mass_kg );
+		status |= rb_h5_double( unit_group, "velocity_m_per_s", units.velocity_m_per_s );
+		H5Gclose( unit_group );
+	}
+	H5Gclose( group );
+	return status < 0 ? -1 : 0;
+}
+
+static void rb_output_free( rbOutput* output )
+{
+	for ( int s = 0; s < RB_SERIES_COUNT; ++s )
+	{
+		H5Dclose( output->series[s].step );
+		H5Dclose( output->series[s].time );
+		H5Dclose( output->series[s].value );
+	}
+	if ( output->file >= 0 )
+	{
+		H5Fclose( output->file );
+	}
+	free( output->buffer );
+	free( output );
+}
+
+rbStatus rb_output_create( rbOutput** out, const char* path, const rbParams* params, const rbRunInfo* info,
+						   const rbParticles* particles, rbError* error )
+{
+	// HDF5 prints its own error stack; raftbox reports one line instead.
+	H5Eset_auto2( H5E_DEFAULT, NULL, NULL );
+	rbOutput* output = calloc( 1, sizeof( rbOutput ) );
+	float* buffer = malloc( (size_t)particles->count * 3 * sizeof( float ) );
+	if ( output == NULL || buffer == NULL )
+	{
+		free( output );
+		free( buffer );
+		return rb_error_set( error, RB_ERR_RUNTIME, "%s: error: out of memory for the output buffer", path );
+	}
+	output->buffer = buffer;
+	output->particle_count = particles->count;
+	snprintf( output->path, sizeof( output->path ), "%s", path );
+	for ( int s = 0; s < RB_SERIES_COUNT; ++s )
+	{
+		output->series[s].step = output->series[s].time = output->series[s].value = H5I_INVALID_HID;
+	}
+
+	hid_t access = H5Pcreate( H5P_FILE_ACCESS );
+	H5Pset_file_locking( access, false, true );
+	output->file = H5Fcreate( path, H5F_ACC_TRUNC, H5P_DEFAULT, access );
+	H5Pclose( access );
+	if ( output->file < 0 )
+	{
+		rb_output_free( output );
+		return rb_error_set( error, RB_ERR_INPUT, "%s: error: run.output: cannot create the HDF5 file", path );
+	}
+
+	int failed = rb_output_h5md( output->file, info->raftbox_version );
+	hid_t particles_group = rb_h5_group( output->file, "particles" );
+	hid_t trajectory = rb_h5_group( particles_group, "trajectory" );
+	failed |= rb_output_box( trajectory );
+	failed |= rb_output_series( trajectory, "position", particles->count, 2, output->series + RB_SERIES_POSITION );
+	failed |= rb_output_series( trajectory, "velocity", particles->count, 2, output->series + RB_SERIES_VELOCITY );
+	failed |= rb_output_static( trajectory, "diameter", particles->count, particles->diameter ) < 0;
+	failed |= rb_output_static( trajectory, "mass", particles->count, particles->mass ) < 0;
+	H5Gclose( trajectory );
+	H5Gclose( particles_group );
+	hid_t observables = rb_h5_group( output->file, "observables" );
+	failed |= rb_output_series( observables, "front_radius", 0, 0, output->series + RB_SERIES_FRONT );
+	failed |= rb_output_series( observables, "drag_coefficient", 0, 0, output->series + RB_SERIES_DRAG );
+	failed |= rb_output_series( observables, "max_overlap", 0, 0, output->series + RB_SERIES_OVERLAP );
+	H5Gclose( observables );
+	failed |= rb_output_parameters( output->file, params, info, particles->count );
+	if ( failed )
+	{
+		rb_output_free( output );
+		return rb_error_set( error, RB_ERR_RUNTIME, "%s: error: cannot write the H5MD layout", path );
+	}
+	*out = output;
+	return RB_OK;
+}
+
+// Grows dataset by one frame and writes data (a frame of rank 0 or N x 3) into it.
+static herr_t rb_output_append( hid_t dataset, hid_t memory_type, long long frame, int rank, int particle_count,
+								const void* data )
+{
+	hsize_t dims[3] = { (hsize_t)frame + 1, (hsize_t)particle_count, 3 };
+	if ( H5Dset_extent( dataset, dims ) < 0 )
+	{
+		return -1;
+	}
+	hid_t file_space = H5Dget_space( dataset );
+	hsize_t start[3] = { (hsize_t)frame, 0, 0 };
+	hsize_t count[3] = { 1, (hsize_t)particle_count, 3 };
+	H5Sselect_hyperslab( file_space, H5S_SELECT_SET, start, NULL, count, NULL );
+	hid_t memory_space = H5Screate_simple( rank + 1, count, NULL );
+	herr_t status = H5Dwrite( dataset, memory_type, memory_space, file_space, H5P_DEFAULT, data );
+	H5Sclose( memory_space );
+	H5Sclose( file_space );
+	return status;
+}
+
+rbStatus rb_output_write_frame( rbOutput* output, long long step, double time, const rbParticles* particles,
+								const rbObservables* observables, rbError* error )
+{
+	assert( particles->count == output->particle_count );
+	long long frame = output->frame_count;
+	int count = output->particle_count;
+	herr_t status = 0;
+	for ( int s = 0; s < RB_SERIES_COUNT; ++s )
+	{
+		rbSeries* series = output->series + s;
+		if ( series->rank > 0 )
+		{
+			const double* a = s == RB_SERIES_POSITION ? particles->x : particles->vx;
+			const double* b = s == RB_SERIES_POSITION ? particles->y : particles->vy;
+			for ( int i = 0; i < count; ++i )
+			{
+				output->buffer[3 * i + 0] = (float)a[i];
+				output->buffer[3 * i + 1] = (float)b[i];
+				output->buffer[3 * i + 2] = 0.0f;
+			}
+			status |= rb_output_append( series->value, H5T_NATIVE_FLOAT, frame, 2, count, output->buffer );
+		}
+		else
+		{
+			double value = s == RB_SERIES_FRONT ? observables->front_radius
+						   : s == RB_SERIES_DRAG ? observables->drag_coefficient
+												 : observables->max_overlap;
+			status |= rb_output_append( series->value, H5T_NATIVE_DOUBLE, frame, 0, count, &value );
+		}
+		status |= rb_output_append( series->step, H5T_NATIVE_LLONG, frame, 0, count, &step );
+		status |= rb_output_append( series->time, H5T_NATIVE_DOUBLE, frame, 0, count, &time );
+	}
+	status |= H5Fflush( output->file, H5F_SCOPE_GLOBAL );
+	if ( status < 0 )
+	{
+		return rb_error_set( error, RB_ERR_RUNTIME, "%s: error: cannot write frame %lld (disk full?)", output->path,
+							 frame );
+	}
+	output->frame_count += 1;
+	return RB_OK;
+}
+
+rbStatus rb_output_close( rbOutput* output, rbError* error )
+{
+	herr_t status = H5Fflush( output->file, H5F_SCOPE_GLOBAL );
+	char path[RB_PATH_CAPACITY];
+	snprintf( path, sizeof( path ), "%s", output->path );
+	rb_output_free( output );
+	if ( status < 0 )
+	{
+		return rb_error_set( error, RB_ERR_RUNTIME, "%s: error: cannot close the HDF5 file", path );
+	}
+	return RB_OK;
+}

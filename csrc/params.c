@@ -1,0 +1,478 @@
+// Run configuration: defaults, the key table, INI parsing (inih) and validation.
+#include "params.h"
+
+#include "engine.h"
+
+#include <ini.h>
+
+#include <assert.h>
+#include <errno.h>
+#include <math.h>
+#include <stddef.h>
+#include <stdlib.h>
+#include <string.h>
+
+rbParams rb_params_default( void )
+{
+	// The paper's simulation: R_sys = 400 d, phi_init = 0.3, dgamma = 3 k/d.
+	rbParams p = {
+		.radius = 400.0,
+		.phi_init = 0.3,
+		.polydispersity = 0.2,
+		.seed = 1,
+		.mass = 1.0,
+		.attraction = 1.0,
+		.attraction_range = 0.1,
+		.friction = 0.0,
+		.dgamma = 3.0,
+		.K = 0.94,
+		.phi_rcp = 0.84,
+		.engine = "box2d",
+		.dt = 0.0,
+		.substeps = 4,
+		.stop_time = 0.0,
+		.stop_front_fraction = 0.78,
+		.frames = 200,
+		.frame_spacing = "log",
+		.output = "out.h5",
+		.sleep = true,
+		.sleep_velocity = 0.05,
+		.stiffness = 5000.0,
+		.damping = 40.0,
+		.unit_d = 0.0,
+		.unit_dgamma = 0.0,
+		.unit_mu = 1.0e-3,
+		.unit_rho = 1.0e3,
+	};
+	return p;
+}
+
+#define RB_FIELD( name ) offsetof( rbParams, name )
+
+static const rbParamInfo rb_param_table[] = {
+	{ "system", "radius", RB_TYPE_DOUBLE, RB_FIELD( radius ), 5.0, 1.0e5, false, NULL, "d",
+	  "radius R_sys of the confining circular wall" },
+	{ "system", "phi_init", RB_TYPE_DOUBLE, RB_FIELD( phi_init ), 0.0, 0.7, true, NULL, "-",
+	  "initial areal packing fraction (sum of disk areas / pi R_sys^2)" },
+	{ "system", "polydispersity", RB_TYPE_DOUBLE, RB_FIELD( polydispersity ), 0.0, 0.5, false, NULL, "d",
+	  "diameters are uniform in [1 - p, 1 + p]" },
+	{ "system", "seed", RB_TYPE_SEED, RB_FIELD( seed ), 0.0, 4294967295.0, false, NULL, "-",
+	  "seed of the GSL generator (mt19937) for diameters and placement" },
+	{ "system", "mass", RB_TYPE_DOUBLE, RB_FIELD( mass ), 0.0, 1.0e6, true, NULL, "k tau^2/d",
+	  "mean particle mass; each mass is proportional to its disk area" },
+	{ "forces", "attraction", RB_TYPE_DOUBLE, RB_FIELD( attraction ), 0.0, 1.0e3, false, NULL, "k",
+	  "constant attractive force between disks with surface gap below the range" },
+	{ "forces", "attraction_range", RB_TYPE_DOUBLE, RB_FIELD( attraction_range ), 0.0, 1.0, false, NULL, "d",
+	  "surface gap below which the attraction acts (contact included)" },
+	{ "forces", "friction", RB_TYPE_DOUBLE, RB_FIELD( friction ), 0.0, 2.0, false, NULL, "-",
+	  "Coulomb friction between disks (box2d engine; the reference engine is frictionless)" },
+	{ "surfactant", "dgamma", RB_TYPE_DOUBLE, RB_FIELD( dgamma ), 0.0, 1.0e3, true, NULL, "k/d",
+	  "surface-tension contrast driving the spreading" },
+	{ "surfactant", "K", RB_TYPE_DOUBLE, RB_FIELD( K ), 0.0, 10.0, true, NULL, "-",
+	  "front law prefactor: R_s = K (dgamma^2/(mu rho))^(1/4) t^(3/4)" },
+	{ "surfactant", "phi_rcp", RB_TYPE_DOUBLE, RB_FIELD( phi_rcp ), 0.0, 1.0, true, NULL, "-",
+	  "random close packing fraction in the drag coefficient c(t)" },
+	{ "run", "engine", RB_TYPE_ENGINE, RB_FIELD( engine ), 0, 0, false, NULL, "-",
+	  "contact engine: box2d (Box2D v3 solver) or reference (spring-dashpot disks)" },
+	{ "run", "dt", RB_TYPE_DOUBLE, RB_FIELD( dt ), 0.0, 1.0, false, NULL, "tau",
+	  "time step; 0 = engine default (box2d 0.05, reference from stiffness and mass)" },
+	{ "run", "substeps", RB_TYPE_INT, RB_FIELD( substeps ), 1, 64, false, NULL, "-",
+	  "Box2D sub-steps per time step" },
+	{ "run", "stop_time", RB_TYPE_DOUBLE, RB_FIELD( stop_time ), 0.0, 1.0e9, false, NULL, "tau",
+	  "end time of the run; 0 = no time limit" },
+	{ "run", "stop_front_fraction", RB_TYPE_DOUBLE, RB_FIELD( stop_front_fraction ), 0.0, 1.0, false, NULL, "-",
+	  "end when the front R_s reaches this fraction of R_sys; 0 = off" },
+	{ "run", "frames", RB_TYPE_INT, RB_FIELD( frames ), 2, 100000, false, NULL, "-",
+	  "number of frames written, the initial and final states included" },
+	{ "run", "frame_spacing", RB_TYPE_CHOICE, RB_FIELD( frame_spacing ), 0, 0, false, "log|linear", "-",
+	  "frame times equally spaced in log(t) or in t" },
+	{ "run", "output", RB_TYPE_PATH, RB_FIELD( output ), 0, 0, false, NULL, "-",
+	  "trajectory file (H5MD); relative to the working directory" },
+	{ "box2d", "sleep", RB_TYPE_BOOL, RB_FIELD( sleep ), 0, 0, false, NULL, "-",
+	  "let resting islands sleep; a sleeper is woken inside the front or next to a moving disk" },
+	{ "box2d", "sleep_velocity", RB_TYPE_DOUBLE, RB_FIELD( sleep_velocity ), 0.0, 10.0, false, NULL, "d/tau",
+	  "speed below which a body may fall asleep" },
+	{ "reference", "stiffness", RB_TYPE_DOUBLE, RB_FIELD( stiffness ), 0.0, 1.0e9, true, NULL, "k/d",
+	  "normal spring constant of a contact" },
+	{ "reference", "damping", RB_TYPE_DOUBLE, RB_FIELD( damping ), 0.0, 1.0e6, false, NULL, "1/tau",
+	  "normal damping rate of a contact (force = damping * reduced mass * normal speed)" },
+	{ "units", "d", RB_TYPE_DOUBLE, RB_FIELD( unit_d ), 0.0, 1.0, false, NULL, "m",
+	  "mean particle diameter; with dgamma, enables SI conversions; 0 = none" },
+	{ "units", "dgamma", RB_TYPE_DOUBLE, RB_FIELD( unit_dgamma ), 0.0, 10.0, false, NULL, "N/m",
+	  "surface-tension contrast in SI; 0 = none" },
+	{ "units", "mu", RB_TYPE_DOUBLE, RB_FIELD( unit_mu ), 0.0, 10.0, true, NULL, "Pa s",
+	  "dynamic viscosity of the water" },
+	{ "units", "rho", RB_TYPE_DOUBLE, RB_FIELD( unit_rho ), 0.0, 1.0e5, true, NULL, "kg/m^3",
+	  "density of the water" },
+};
+
+#define RB_PARAM_COUNT ( (int)( sizeof( rb_param_table ) / sizeof( rb_param_table[0] ) ) )
+
+const rbParamInfo* rb_params_table( int* count )
+{
+	*count = RB_PARAM_COUNT;
+	return rb_param_table;
+}
+
+static const rbParamInfo* rb_params_find( const char* section, const char* key )
+{
+	for ( int i = 0; i < RB_PARAM_COUNT; ++i )
+	{
+		if ( strcmp( rb_param_table[i].section, section ) == 0 && strcmp( rb_param_table[i].key, key ) == 0 )
+		{
+			return rb_param_table + i;
+		}
+	}
+	return NULL;
+}
+
+static bool rb_section_exists( const char* section )
+{
+	for ( int i = 0; i < RB_PARAM_COUNT; ++i )
+	{
+		if ( strcmp( rb_param_table[i].section, section ) == 0 )
+		{
+			return true;
+		}
+	}
+	return false;
+}
+
+static bool rb_choice_allowed( const char* choices, const char* value )
+{
+	size_t length = strlen( value );
+	const char* start = choices;
+	while ( *start != '\0' )
+	{
+		const char* end = strchr( start, '|' );
+		size_t item = end != NULL ? (size_t)( end - start ) : strlen( start );
+		if ( item == length && strncmp( start, value, length ) == 0 )
+		{
+			return true;
+		}
+		if ( end == NULL )
+		{
+			break;
+		}
+		start = end + 1;
+	}
+	return false;
+}
+
+static void rb_format_range( const rbParamInfo* info, char* buffer, int capacity )
+{
+	switch ( info->type )
+	{
+		case RB_TYPE_DOUBLE:
+			snprintf( buffer, capacity, "a number in %c%g, %g]", info->min_exclusive ? '(' : '[', info->min, info->max );
+			break;
+		case RB_TYPE_INT:
+		case RB_TYPE_SEED:
+			snprintf( buffer, capacity, "an integer in [%.0f, %.0f]", info->min, info->max );
+			break;
+		case RB_TYPE_BOOL:
+			snprintf( buffer, capacity, "true or false" );
+			break;
+		case RB_TYPE_CHOICE:
+			snprintf( buffer, capacity, "one of %s", info->choices );
+			break;
+		case RB_TYPE_ENGINE:
+			snprintf( buffer, capacity, "one of %s", rb_engine_names() );
+			break;
+		case RB_TYPE_PATH:
+			snprintf( buffer, capacity, "a non-empty path shorter than %d characters", RB_PATH_CAPACITY );
+			break;
+	}
+}
+
+// Parses value into the field described by info; on failure writes "KEY: WHY (got X, expected Y)".
+static rbStatus rb_params_assign( rbParams* params, const rbParamInfo* info, const char* value, rbError* error )
+{
+	char expected[128];
+	rb_format_range( info, expected, sizeof( expected ) );
+	char* field = (char*)params + info->offset;
+	const char* bad = "invalid value";
+
+	switch ( info->type )
+	{
+		case RB_TYPE_DOUBLE:
+		{
+			char* end = NULL;
+			errno = 0;
+			double number = strtod( value, &end );
+			if ( end == value || *end != '\0' || errno == ERANGE || isfinite( number ) == false )
+			{
+				bad = "not a number";
+				break;
+			}
+			bool below = info->min_exclusive ? number <= info->min : number < info->min;
+			if ( below || number > info->max )
+			{
+				bad = "out of range";
+				break;
+			}
+			*(double*)field = number;
+			return RB_OK;
+		}
+		case RB_TYPE_INT:
+		case RB_TYPE_SEED:
+		{
+			char* end = NULL;
+			errno = 0;
+			long long number = strtoll( value, &end, 10 );
+			if ( end == value || *end != '\0' || errno == ERANGE )
+			{
+				bad = "not an integer";
+				break;
+			}
+			if ( (double)number < info->min || (double)number > info->max )
+			{
+				bad = "out of range";
+				break;
+			}
+			if ( info->type == RB_TYPE_INT )
+			{
+				*(int*)field = (int)number;
+			}
+			else
+			{
+				*(long long*)field = number;
+			}
+			return RB_OK;
+		}
+		case RB_TYPE_BOOL:
+			if ( strcmp( value, "true" ) == 0 || strcmp( value, "1" ) == 0 || strcmp( value, "yes" ) == 0 )
+			{
+				*(bool*)field = true;
+				return RB_OK;
+			}
+			if ( strcmp( value, "false" ) == 0 || strcmp( value, "0" ) == 0 || strcmp( value, "no" ) == 0 )
+			{
+				*(bool*)field = false;
+				return RB_OK;
+			}
+			bad = "not a boolean";
+			break;
+		case RB_TYPE_CHOICE:
+			if ( rb_choice_allowed( info->choices, value ) )
+			{
+				snprintf( field, RB_NAME_CAPACITY, "%s", value );
+				return RB_OK;
+			}
+			bad = "unknown choice";
+			break;
+		case RB_TYPE_ENGINE:
+			if ( rb_engine_find( value ) != NULL )
+			{
+				snprintf( field, RB_NAME_CAPACITY, "%s", value );
+				return RB_OK;
+			}
+			bad = "unknown engine";
+			break;
+		case RB_TYPE_PATH:
+			if ( value[0] != '\0' && strlen( value ) < RB_PATH_CAPACITY )
+			{
+				snprintf( field, RB_PATH_CAPACITY, "%s", value );
+				return RB_OK;
+			}
+			bad = "invalid path";
+			break;
+	}
+	return rb_error_set( error, RB_ERR_INPUT, "%s.%s: %s (got \"%s\", expected %s)", info->section, info->key, bad,
+						 value, expected );
+}
+
+typedef struct rbIniContext
+{
+	rbParams* params;
+	rbError* error;
+	bool seen[RB_PARAM_COUNT];
+} rbIniContext;
+
+static int rb_ini_handler( void* user, const char* section, const char* key, const char* value )
+{
+	rbIniContext* context = user;
+	const rbParamInfo* info = rb_params_find( section, key );
+	if ( info == NULL )
+	{
+		if ( rb_section_exists( section ) == false )
+		{
+			rb_error_set( context->error, RB_ERR_INPUT,
+						  "[%s] %s: unknown section (got \"[%s]\", expected one of [system] [forces] [surfactant] "
+						  "[run] [box2d] [reference] [units]; see raftbox --print-defaults)",
+						  section, key, section );
+		}
+		else
+		{
+			rb_error_set( context->error, RB_ERR_INPUT,
+						  "%s.%s: unknown key in section [%s] (see raftbox --print-defaults)", section, key, section );
+		}
+		return 0;
+	}
+	int index = (int)( info - rb_param_table );
+	if ( context->seen[index] )
+	{
+		rb_error_set( context->error, RB_ERR_INPUT, "%s.%s: key given twice", section, key );
+		return 0;
+	}
+	context->seen[index] = true;
+	return rb_params_assign( context->params, info, value, context->error ) == RB_OK;
+}
+
+rbStatus rb_params_load( rbParams* params, const char* path, rbError* error )
+{
+	FILE* file = fopen( path, "r" );
+	if ( file == NULL )
+	{
+		return rb_error_set( error, RB_ERR_INPUT, "%s: error: cannot open the parameter file (%s)", path,
+							 strerror( errno ) );
+	}
+	rbIniContext context = { .params = params, .error = error };
+	error->message[0] = '\0';
+	int line = ini_parse_file( file, rb_ini_handler, &context );
+	fclose( file );
+	if ( line == 0 )
+	{
+		return RB_OK;
+	}
+	char detail[sizeof( error->message )];
+	if ( error->message[0] == '\0' )
+	{
+		snprintf( detail, sizeof( detail ), "syntax error (expected \"[section]\" or \"key = value\", lines of at "
+											"most %d characters)",
+				  INI_MAX_LINE );
+	}
+	else
+	{
+		snprintf( detail, sizeof( detail ), "%s", error->message );
+	}
+	return rb_error_set( error, RB_ERR_INPUT, "%s:%d: error: %s", path, line, detail );
+}
+
+rbStatus rb_params_set( rbParams* params, const char* assignment, rbError* error )
+{
+	const char* dot = strchr( assignment, '.' );
+	const char* equals = strchr( assignment, '=' );
+	if ( dot == NULL || equals == NULL || dot > equals )
+	{
+		return rb_error_set( error, RB_ERR_INPUT,
+							 "--set: error: %s: malformed override (expected section.key=value, e.g. system.seed=2)",
+							 assignment );
+	}
+	char section[64], key[64];
+	int section_length = (int)( dot - assignment );
+	int key_length = (int)( equals - dot - 1 );
+	if ( section_length >= (int)sizeof( section ) || key_length >= (int)sizeof( key ) )
+	{
+		return rb_error_set( error, RB_ERR_INPUT, "--set: error: %s: name too long", assignment );
+	}
+	snprintf( section, sizeof( section ), "%.*s", section_length, assignment );
+	snprintf( key, sizeof( key ), "%.*s", key_length, dot + 1 );
+	const rbParamInfo* info = rb_params_find( section, key );
+	if ( info == NULL )
+	{
+		return rb_error_set( error, RB_ERR_INPUT, "--set: error: %s.%s: unknown key (see raftbox --print-defaults)",
+							 section, key );
+	}
+	rbError detail;
+	if ( rb_params_assign( params, info, equals + 1, &detail ) != RB_OK )
+	{
+		return rb_error_set( error, RB_ERR_INPUT, "--set: error: %s", detail.message );
+	}
+	return RB_OK;
+}
+
+rbStatus rb_params_validate( const rbParams* p, rbError* error )
+{
+	if ( p->stop_time == 0.0 && p->stop_front_fraction == 0.0 )
+	{
+		return rb_error_set( error, RB_ERR_INPUT,
+							 "parameters: error: run.stop_time, run.stop_front_fraction: no stop condition (got both 0, "
+							 "expected at least one positive)" );
+	}
+	if ( p->phi_init >= p->phi_rcp )
+	{
+		return rb_error_set( error, RB_ERR_INPUT,
+							 "parameters: error: system.phi_init: at or above close packing (got %g, expected below "
+							 "surfactant.phi_rcp = %g)",
+							 p->phi_init, p->phi_rcp );
+	}
+	if ( ( p->unit_d > 0.0 ) != ( p->unit_dgamma > 0.0 ) )
+	{
+		return rb_error_set( error, RB_ERR_INPUT,
+							 "parameters: error: units.d, units.dgamma: physical units need both (got d = %g m, dgamma "
+							 "= %g N/m, expected both positive or both 0)",
+							 p->unit_d, p->unit_dgamma );
+	}
+	return RB_OK;
+}
+
+void rb_params_format_value( const rbParams* params, const rbParamInfo* info, char* buffer, int capacity )
+{
+	const char* field = (const char*)params + info->offset;
+	switch ( info->type )
+	{
+		case RB_TYPE_DOUBLE:
+			snprintf( buffer, capacity, "%.17g", *(const double*)field );
+			break;
+		case RB_TYPE_INT:
+			snprintf( buffer, capacity, "%d", *(const int*)field );
+			break;
+		case RB_TYPE_SEED:
+			snprintf( buffer, capacity, "%lld", *(const long long*)field );
+			break;
+		case RB_TYPE_BOOL:
+			snprintf( buffer, capacity, "%s", *(const bool*)field ? "true" : "false" );
+			break;
+		case RB_TYPE_CHOICE:
+		case RB_TYPE_ENGINE:
+		case RB_TYPE_PATH:
+			snprintf( buffer, capacity, "%s", field );
+			break;
+	}
+}
+
+void rb_params_write_ini( const rbParams* params, FILE* file, bool with_comments )
+{
+	const char* section = "";
+	if ( with_comments )
+	{
+		fprintf( file, "; raftbox parameters. Natural units: length d (mean diameter), force k (attraction),\n"
+					   "; time tau = (mu rho d^6 / k^2)^(1/3), mass k tau^2 / d. Comments give unit and range.\n" );
+	}
+	for ( int i = 0; i < RB_PARAM_COUNT; ++i )
+	{
+		const rbParamInfo* info = rb_param_table + i;
+		if ( strcmp( section, info->section ) != 0 )
+		{
+			section = info->section;
+			fprintf( file, "%s[%s]\n", i > 0 ? "\n" : ( with_comments ? "\n" : "" ), section );
+		}
+		char value[RB_PATH_CAPACITY + 32];
+		char range[128];
+		rb_params_format_value( params, info, value, sizeof( value ) );
+		rb_format_range( info, range, sizeof( range ) );
+		if ( with_comments )
+		{
+			fprintf( file, "; %s [%s]; %s\n", info->help, info->unit, range );
+		}
+		fprintf( file, "%s = %s\n", info->key, value );
+	}
+}
+
+rbUnits rb_params_units( const rbParams* p )
+{
+	rbUnits units = { 0 };
+	if ( p->unit_d <= 0.0 || p->unit_dgamma <= 0.0 )
+	{
+		return units;
+	}
+	// dgamma in natural units is dgamma_SI / (k / d), so k = dgamma_SI d / dgamma.
+	units.defined = true;
+	units.length_m = p->unit_d;
+	units.force_N = p->unit_dgamma * p->unit_d / p->dgamma;
+	units.time_s = cbrt( p->unit_mu * p->unit_rho * pow( p->unit_d, 6.0 ) / ( units.force_N * units.force_N ) );
+	units.mass_kg = units.force_N * units.time_s * units.time_s / units.length_m;
+	units.velocity_m_per_s = units.length_m / units.time_s;
+	return units;
+}

@@ -1,0 +1,115 @@
+// Run configuration: every INI key with its default, unit, allowed range and help text.
+#pragma once
+
+#include "status.h"
+
+#include <stdbool.h>
+#include <stdio.h>
+
+#define RB_NAME_CAPACITY 32
+#define RB_PATH_CAPACITY 4096
+
+// Every physical field is in the natural units of MODEL.md: length d (mean diameter),
+// force k (attraction strength), time tau = (mu rho d^6 / k^2)^(1/3), mass k tau^2 / d.
+typedef struct rbParams
+{
+	// [system]
+	double radius;		   // R_sys, radius of the confining wall [d]
+	double phi_init;	   // initial areal packing fraction [-]
+	double polydispersity; // diameters uniform in [1 - p, 1 + p] [d]
+	long long seed;		   // GSL random seed of the initial placement [-]
+	double mass;		   // mean particle mass; each mass scales with its disk area [k tau^2 / d]
+
+	// [forces]
+	double attraction;		 // magnitude of the short-range attraction [k]
+	double attraction_range; // attraction acts for surface gaps below this [d]
+	double friction;		 // Coulomb friction coefficient between disks (box2d engine) [-]
+
+	// [surfactant]
+	double dgamma;	// surface-tension contrast [k / d]
+	double K;		// prefactor of the front law R_s = K (dgamma^2 / (mu rho))^(1/4) t^(3/4) [-]
+	double phi_rcp; // random close packing fraction in 2D, enters the drag coefficient [-]
+
+	// [run]
+	char engine[RB_NAME_CAPACITY];		 // contact engine, a name registered in engine.c
+	double dt;							 // time step, 0 = the engine's default [tau]
+	int substeps;						 // Box2D sub-steps per step [-]
+	double stop_time;					 // stop at this time, 0 = no time limit [tau]
+	double stop_front_fraction;			 // stop when R_s reaches this fraction of R_sys, 0 = off [-]
+	int frames;							 // number of frames written, first and last included [-]
+	char frame_spacing[RB_NAME_CAPACITY]; // log | linear spacing of frames in time
+	char output[RB_PATH_CAPACITY];		 // trajectory file (H5MD); -o overrides it
+
+	// [box2d]
+	bool sleep;			   // let Box2D put resting islands to sleep [-]
+	double sleep_velocity; // speed below which a body may sleep [d / tau]
+
+	// [reference]
+	double stiffness; // normal spring constant of a contact [k / d]
+	double damping;	  // normal damping rate of a contact, per unit reduced mass [1 / tau]
+
+	// [units] (optional physical values; 0 = not given)
+	double unit_d;		// mean particle diameter [m]
+	double unit_dgamma; // surface-tension contrast [N / m]
+	double unit_mu;		// dynamic viscosity of the water [Pa s]
+	double unit_rho;	// density of the water [kg / m^3]
+} rbParams;
+
+// Physical scales derived from [units], when given.
+typedef struct rbUnits
+{
+	bool defined;
+	double length_m;		 // d in metres
+	double force_N;			 // k in newtons
+	double time_s;			 // tau in seconds
+	double mass_kg;			 // k tau^2 / d in kilograms
+	double velocity_m_per_s; // d / tau in metres per second
+} rbUnits;
+
+typedef enum rbValueType
+{
+	RB_TYPE_DOUBLE,
+	RB_TYPE_INT,
+	RB_TYPE_SEED,
+	RB_TYPE_BOOL,
+	RB_TYPE_CHOICE,
+	RB_TYPE_ENGINE, // a name registered in engine.c
+	RB_TYPE_PATH,
+} rbValueType;
+
+// One INI key: where it lives in rbParams and what it accepts.
+typedef struct rbParamInfo
+{
+	const char* section;
+	const char* key;
+	rbValueType type;
+	size_t offset;
+	double min, max;	 // allowed closed range for numbers
+	bool min_exclusive;	 // the range is open at min
+	const char* choices; // "a|b" for RB_TYPE_CHOICE
+	const char* unit;
+	const char* help;
+} rbParamInfo;
+
+rbParams rb_params_default( void );
+
+// The table of every key, in file order; count in *count.
+const rbParamInfo* rb_params_table( int* count );
+
+// Reads an INI file over params. Unknown sections or keys, duplicates and values of the
+// wrong type or out of range are errors naming file, line and key.
+rbStatus rb_params_load( rbParams* params, const char* path, rbError* error );
+
+// Applies "section.key=value" (the --set option).
+rbStatus rb_params_set( rbParams* params, const char* assignment, rbError* error );
+
+// Checks the relations between keys that no single range expresses.
+rbStatus rb_params_validate( const rbParams* params, rbError* error );
+
+// Writes a complete INI with every key, its value, unit and help as comments.
+void rb_params_write_ini( const rbParams* params, FILE* file, bool with_comments );
+
+// Formats one value as it would appear in an INI file.
+void rb_params_format_value( const rbParams* params, const rbParamInfo* info, char* buffer, int capacity );
+
+rbUnits rb_params_units( const rbParams* params );
