@@ -114,6 +114,7 @@ typedef struct rbProgress
 	bool terminal;
 	double started;	 // wall clock [s]
 	double reported; // wall clock of the last report [s]
+	long long reported_step;
 } rbProgress;
 
 static void rb_progress_report( rbProgress* progress, double t, double front, long long step, long long step_count,
@@ -129,9 +130,12 @@ static void rb_progress_report( rbProgress* progress, double t, double front, lo
 	{
 		return;
 	}
-	progress->reported = now;
 	double elapsed = now - progress->started;
-	double rate = elapsed > 0.0 ? (double)step / elapsed : 0.0;
+	// The recent rate: steps slow down as the band wakes more of the raft.
+	double rate = final ? (double)step / fmax( elapsed, 1e-9 )
+						: (double)( step - progress->reported_step ) / fmax( now - progress->reported, 1e-9 );
+	progress->reported = now;
+	progress->reported_step = step;
 	char eta[32], spent[32];
 	rb_run_format_duration( rate > 0.0 ? (double)( step_count - step ) / rate : NAN, eta, sizeof( eta ) );
 	rb_run_format_duration( elapsed, spent, sizeof( spent ) );

@@ -1,0 +1,121 @@
+// Unit tests of the cell list against brute-force pair search on random configurations.
+#include "cells.h"
+#include "forces.h"
+
+#include <gsl/gsl_rng.h>
+
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdlib.h>
+
+#include <cmocka.h>
+
+static int compare_int( const void* a, const void* b )
+{
+	return *(const int*)a - *(const int*)b;
+}
+
+static void check_against_brute_force( int count, double extent, double cutoff, unsigned long seed )
+{
+	gsl_rng* rng = gsl_rng_alloc( gsl_rng_mt19937 );
+	gsl_rng_set( rng, seed );
+	double* x = malloc( count * sizeof( double ) );
+	double* y = malloc( count * sizeof( double ) );
+	for ( int i = 0; i < count; ++i )
+	{
+		// Some points beyond the grid too: they must be clamped into the border cells, not lost.
+		x[i] = ( 2.0 * gsl_rng_uniform( rng ) - 1.0 ) * extent * 1.02;
+		y[i] = ( 2.0 * gsl_rng_uniform( rng ) - 1.0 ) * extent * 1.02;
+	}
+	rbCells cells;
+	assert_int_equal( rb_cells_create( &cells, extent, cutoff, count, NULL ), RB_OK );
+	rb_cells_build( &cells, x, y, count );
+	long long pairs = 0;
+	for ( int i = 0; i < count; ++i )
+	{
+		int found[RB_NEIGHBOUR_CAPACITY];
+		int n = rb_cells_gather( &cells, x, y, i, cutoff, found, RB_NEIGHBOUR_CAPACITY );
+		qsort( found, n, sizeof( int ), compare_int );
+		int expected[RB_NEIGHBOUR_CAPACITY];
+		int m = 0;
+		for ( int j = 0; j < count; ++j )
+		{
+			double dx = x[j] - x[i], dy = y[j] - y[i];
+			if ( j != i && dx * dx + dy * dy < cutoff * cutoff )
+			{
+				assert_true( m < RB_NEIGHBOUR_CAPACITY );
+				expected[m++] = j;
+			}
+		}
+		assert_int_equal( n, m );
+		for ( int k = 0; k < n; ++k )
+		{
+			assert_int_equal( found[k], expected[k] );
+		}
+		pairs += n;
+	}
+	// The configurations are dense enough that the comparison is not vacuous.
+	assert_true( pairs > count );
+	rb_cells_destroy( &cells );
+	free( x );
+	free( y );
+	gsl_rng_free( rng );
+}
+
+static void cells_match_brute_force_sparse( void** state )
+{
+	(void)state;
+	check_against_brute_force( 2000, 30.0, 1.3, 1 );
+}
+
+static void cells_match_brute_force_dense( void** state )
+{
+	(void)state;
+	check_against_brute_force( 3000, 15.0, 1.3, 2 );
+}
+
+static void cells_match_brute_force_small_grid( void** state )
+{
+	(void)state;
+	// A grid of one or two cells per axis exercises the border logic.
+	check_against_brute_force( 40, 1.0, 1.3, 3 );
+}
+
+static void cells_sort_every_particle_once( void** state )
+{
+	(void)state;
+	double x[5] = { 0.1, -3.0, 2.9, 0.2, 0.1 }, y[5] = { 0.1, -3.0, 2.9, 0.15, 0.1 };
+	rbCells cells;
+	assert_int_equal( rb_cells_create( &cells, 3.0, 1.0, 5, NULL ), RB_OK );
+	rb_cells_build( &cells, x, y, 5 );
+	int seen[5] = { 0 };
+	int cell_count = cells.side * cells.side;
+	assert_int_equal( cells.cell_start[cell_count], 5 );
+	for ( int c = 0; c < cell_count; ++c )
+	{
+		for ( int s = cells.cell_start[c]; s < cells.cell_start[c + 1]; ++s )
+		{
+			assert_int_equal( cells.particle_cell[cells.cell_particle[s]], c );
+			seen[cells.cell_particle[s]] += 1;
+		}
+	}
+	for ( int i = 0; i < 5; ++i )
+	{
+		assert_int_equal( seen[i], 1 );
+	}
+	rb_cells_destroy( &cells );
+}
+
+int main( void )
+{
+	const struct CMUnitTest tests[] = {
+		cmocka_unit_test( cells_match_brute_force_sparse ),
+		cmocka_unit_test( cells_match_brute_force_dense ),
+		cmocka_unit_test( cells_match_brute_force_small_grid ),
+		cmocka_unit_test( cells_sort_every_particle_once ),
+	};
+	return cmocka_run_group_tests( tests, NULL, NULL );
+}
