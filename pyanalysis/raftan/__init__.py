@@ -1,0 +1,9 @@
+"""raftan: analysis of raftbox trajectories (compaction band, jamming, wedge cracks).
+
+Library modules: :mod:`raftan.io` (the reader), :mod:`raftan.profiles` (phi_theta),
+:mod:`raftan.fronts` (R_T, R_L, W, phi*, t*, power laws), :mod:`raftan.cracks` (N, alpha),
+:mod:`raftan.theory`, :mod:`raftan.analysis` (all of it on one file); the click CLI is in
+:mod:`raftan.cli`.
+"""
+
+__version__ = "0.1.0"

@@ -1,0 +1,363 @@
+"""The full analysis of one trajectory: profiles, band edges, jamming, scaling, cracks, theory.
+
+``Analysis(settings).compute(trajectory)`` returns a :class:`Results`, whose ``to_dict()``
+is the JSON document of ``raftan analyze --json`` (keys listed in pyanalysis/README.md).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import sys
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from . import __version__, theory
+from .cracks import CrackDetector, CrackResult
+from .fronts import BandEdges, Jamming, PowerLaw, band_edges, find_jamming, fit_power_law, interp_at
+from .io import Trajectory
+from .profiles import PackingProfile
+
+__all__ = ["Settings", "Results", "Analysis", "save_profiles"]
+
+
+@dataclass
+class Settings:
+    """Analysis parameters (lengths in d, angles in degrees)."""
+
+    dr: float = 0.5                 # phi_theta bin width
+    smooth: float = 1.5             # smoothing window for the band edges
+    min_radius: float = 3.0         # innermost radius searched for the band peak
+    wall_margin: float = 5.0        # band peak searched up to R_sys - wall_margin
+    min_contrast: float = 0.05      # peak - phi_0 needed for a band
+    sat_tol: float = 0.02           # rise of the peak allowed after t*
+    min_frames_after: int = 3       # frames needed at or after t*
+    fit_from: float = 0.4           # power-law fits over t >= fit_from * t*
+    crack_cell: float = 0.25        # polar grid resolution
+    crack_dilate: float = 0.15      # dilation of the disks on the grid
+    crack_depth: float = 3.0        # a crack reaches R_T + max(crack_depth, ...
+    crack_depth_frac: float = 0.15  # ... crack_depth_frac * W)
+    crack_stride: int = 1           # count cracks every this many frames after t*
+    alpha_frame: int = -1           # frame for the face angles (negative: from the end)
+    hist_bin: float = 5.0           # alpha histogram bin width, degrees
+    progress: bool = False          # show progress bars on stderr
+
+    def detector(self) -> CrackDetector:
+        return CrackDetector(cell=self.crack_cell, dilate=self.crack_dilate,
+                             depth_min=self.crack_depth, depth_frac=self.crack_depth_frac)
+
+
+@dataclass
+class Results:
+    """Everything measured on one trajectory (see :meth:`to_dict` for the layout)."""
+
+    path: str
+    settings: Settings
+    n_particles: int
+    frames_stored: int
+    frames_skipped: int
+    time: np.ndarray                 # (F,) tau
+    step: np.ndarray                 # (F,)
+    front_radius: np.ndarray | None  # (F,) d
+    r: np.ndarray                    # (K,) bin centres, d
+    phi: np.ndarray                  # (F, K) phi_theta
+    phi_0: float
+    edges: BandEdges
+    jamming: Jamming
+    R_star: float | None
+    W_star: float | None
+    fits: dict[str, PowerLaw | None]
+    crack_frames: list[int]
+    crack_results: list[CrackResult]
+    alpha_frame: int | None
+    alpha_result: CrackResult | None
+    parameters: dict[str, Any]
+    units: dict[str, Any]
+    phi_rcp: float
+    phi_init: float | None
+    messages: list[str] = field(default_factory=list)
+    saved_to: str | None = None
+
+    # ----------------------------------------------------------------- derived
+    @property
+    def n_frames(self) -> int:
+        return int(self.time.size)
+
+    @property
+    def crack_counts(self) -> list[int]:
+        return [c.n for c in self.crack_results]
+
+    @property
+    def n_cracks(self) -> int | None:
+        """N: the median crack count over the frames at and after t*."""
+        counts = self.crack_counts
+        return int(np.median(counts)) if counts else None
+
+    @property
+    def alphas(self) -> np.ndarray:
+        return self.alpha_result.alphas if self.alpha_result else np.zeros(0)
+
+    def alpha_stats(self) -> dict[str, Any]:
+        a = self.alphas
+        bw = self.settings.hist_bin
+        edges = np.arange(0.0, 90.0 + bw, bw)
+        counts = np.histogram(a, bins=edges)[0] if a.size else np.zeros(edges.size - 1, int)
+        res = self.alpha_result
+        cracks = []
+        if res:
+            for c in res.cracks:
+                fa = {f.side: f.alpha for f in c.faces}
+                cracks.append({"theta_deg": c.theta, "tip_radius": c.tip_radius,
+                               "depth": c.depth, "alpha_cw_deg": fa.get("cw"),
+                               "alpha_ccw_deg": fa.get("ccw")})
+        return {
+            "frame": self.alpha_frame,
+            "time": float(self.time[self.alpha_frame]) if self.alpha_frame is not None else None,
+            "N": res.n if res else None,
+            "n_faces": int(a.size),
+            "faces_deg": a.tolist(),
+            "mean_deg": float(a.mean()) if a.size else None,
+            "std_deg": float(a.std(ddof=1)) if a.size > 1 else None,
+            "histogram": {"edges_deg": edges.tolist(), "counts": counts.tolist()},
+            "cracks": cracks,
+        }
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON document (NaN -> null)."""
+        j = self.jamming
+        counts = self.crack_counts
+        e = self.edges
+        fits = {k: (v.as_dict() if v else None) for k, v in self.fits.items()}
+        doc: dict[str, Any] = {
+            "file": self.path,
+            "raftan_version": __version__,
+            "status": "ok" if j.jammed else "not_jammed",
+            "messages": self.messages,
+            "frames": {"stored": self.frames_stored, "complete": self.n_frames,
+                       "skipped": self.frames_skipped},
+            "particles": self.n_particles,
+            "parameters": self.parameters,
+            "units": self.units,
+            "settings": dataclasses.asdict(self.settings),
+            "phi_0": self.phi_0,
+            "series": {
+                "step": self.step.tolist(),
+                "time": self.time.tolist(),
+                "front_radius": None if self.front_radius is None else self.front_radius.tolist(),
+                "phi_peak": e.peak.tolist(),
+                "r_peak": e.r_peak.tolist(),
+                "R_T": e.R_T.tolist(),
+                "R_L": e.R_L.tolist(),
+                "W": e.W.tolist(),
+            },
+            "jamming": {
+                "jammed": j.jammed,
+                "reason": j.reason or None,
+                "phi_star": j.phi_star,
+                "t_star": j.t_star,
+                "frame_star": j.frame_star,
+                "t_star_upper_bound": j.t_star_upper_bound,
+                "R_star": self.R_star,
+                "W_star": self.W_star,
+                "rise_after": j.rise_after,
+            },
+            "exponents": fits,
+            "cracks": {
+                "frames": self.crack_frames,
+                "times": [float(self.time[i]) for i in self.crack_frames],
+                "N_series": counts,
+                "N": self.n_cracks,
+                "N_star": counts[0] if counts else None,
+                "N_final": counts[-1] if counts else None,
+                "N_min": min(counts) if counts else None,
+                "N_max": max(counts) if counts else None,
+                "N_constant": (min(counts) == max(counts)) if counts else None,
+            },
+            "alpha": self.alpha_stats(),
+            "theory": theory.compare(self.n_cracks, self.R_star, self.W_star, self.phi_rcp,
+                                     self.phi_init),
+            "si": self.si(),
+            "profile": {"dr": self.settings.dr, "r": self.r.tolist(),
+                        "phi_final": self.phi[-1].tolist() if self.n_frames else [],
+                        "saved_to": self.saved_to},
+        }
+        return _clean(doc)
+
+    def si(self) -> dict[str, Any] | None:
+        """Times in s and lengths in m, when the file carries physical units."""
+        if not self.units.get("physical"):
+            return None
+        L, T = self.units["length_m"], self.units["time_s"]
+        j = self.jamming
+
+        def scale(x, f):
+            return None if x is None else x * f
+
+        prefactors = {k: (v.prefactor * L / T ** v.exponent if v else None)
+                      for k, v in self.fits.items()}
+        return {
+            "length_m": L, "time_s": T,
+            "t_star_s": scale(j.t_star, T),
+            "R_star_m": scale(self.R_star, L),
+            "W_star_m": scale(self.W_star, L),
+            "time_s_series": (self.time * T).tolist(),
+            "R_T_m": (self.edges.R_T * L).tolist(),
+            "R_L_m": (self.edges.R_L * L).tolist(),
+            "W_m": (self.edges.W * L).tolist(),
+            "prefactors_si": prefactors,
+        }
+
+
+def _clean(x: Any) -> Any:
+    """Replace NaN/inf by None and numpy scalars by Python ones, recursively."""
+    if isinstance(x, dict):
+        return {k: _clean(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_clean(v) for v in x]
+    if isinstance(x, np.generic):
+        x = x.item()
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
+class Analysis:
+    """Analyse a trajectory with fixed :class:`Settings`; see :meth:`compute`."""
+
+    def __init__(self, settings: Settings | None = None) -> None:
+        self.settings = settings or Settings()
+
+    def _bar(self, total: int, desc: str) -> tqdm:
+        return tqdm(total=total, desc=desc, unit="frame", file=sys.stderr, leave=False,
+                    disable=not self.settings.progress)
+
+    def compute(self, traj: Trajectory) -> Results:
+        """Run every measurement on the complete frames of ``traj``."""
+        s = self.settings
+        F = traj.n_frames
+        messages: list[str] = []
+        if F == 0:
+            from .io import TrajectoryError
+            raise TrajectoryError(f"{traj.path}: no complete frame to analyse")
+        if traj.frames_skipped:
+            messages.append(f"truncated: analysed {F} complete frames, skipped "
+                            f"{traj.frames_skipped} incomplete")
+        diam = traj.diameter
+        R_sys = traj.system_radius
+        first = traj.positions(0)
+        extent = float(np.max(np.hypot(first[:, 0], first[:, 1]) + diam / 2)) if len(first) else 1.0
+        profile = PackingProfile(max(extent, R_sys or 0.0) + 2.0, s.dr)
+
+        phi = np.empty((F, profile.n_bins))
+        with self._bar(F, "profiles") as bar:
+            phi[0] = profile.compute(first, diam)
+            bar.update()
+            for i in range(1, F):
+                phi[i] = profile.compute(traj.positions(i), diam)
+                bar.update()
+
+        phi_init = traj.phi_init
+        if phi_init is not None:
+            phi_0 = phi_init
+        else:
+            rr = profile.r
+            hi = (R_sys or extent) - s.wall_margin
+            sel = (rr >= 0.5 * hi) & (rr <= hi)
+            phi_0 = float(np.median(phi[0][sel])) if sel.any() else float(np.median(phi[0]))
+        front = traj.observables.get("front_radius")
+        edges = band_edges(profile.r, phi, phi_0, smooth=s.smooth, front_radius=front,
+                           r_wall=R_sys, min_radius=s.min_radius, wall_margin=s.wall_margin,
+                           min_contrast=s.min_contrast)
+        jam = find_jamming(traj.time, edges.peak, phi_0, tol=s.sat_tol,
+                           min_frames_after=s.min_frames_after, min_contrast=s.min_contrast)
+        R_star = W_star = None
+        fits: dict[str, PowerLaw | None] = {"R_L": None, "R_T": None, "W": None, "R_s": None}
+        crack_frames: list[int] = []
+        crack_results: list[CrackResult] = []
+        alpha_frame = None
+        alpha_result = None
+        if jam.jammed:
+            R_star = interp_at(traj.time, edges.R_T, jam.t_star)
+            W_star = interp_at(traj.time, edges.W, jam.t_star)
+            t_min = s.fit_from * jam.t_star
+            fits = {"R_L": fit_power_law(traj.time, edges.R_L, t_min),
+                    "R_T": fit_power_law(traj.time, edges.R_T, t_min),
+                    "W": fit_power_law(traj.time, edges.W, t_min),
+                    "R_s": fit_power_law(traj.time, front, t_min) if front is not None else None}
+            crack_frames = list(range(jam.frame_star, F, max(1, s.crack_stride)))
+            if crack_frames[-1] != F - 1:
+                crack_frames.append(F - 1)
+            alpha_frame = s.alpha_frame + F if s.alpha_frame < 0 else s.alpha_frame
+            if not 0 <= alpha_frame < F:
+                from .io import TrajectoryError
+                raise TrajectoryError(f"{traj.path}: alpha frame {s.alpha_frame} out of range "
+                                      f"(the file has {F} complete frames)")
+            todo = sorted(set(crack_frames) | {alpha_frame})
+            det = s.detector()
+            found: dict[int, CrackResult] = {}
+            with self._bar(len(todo), "cracks") as bar:
+                for i, pos in traj.iter_positions(todo):
+                    found[i] = det.compute(pos, diam, edges.R_T[i], edges.R_L[i])
+                    bar.update()
+            crack_results = [found[i] for i in crack_frames]
+            alpha_result = found[alpha_frame]
+        else:
+            messages.append(f"{jam.reason}; t*, R*, W*, exponents, N and alpha not measured")
+
+        params = {
+            "engine": traj.parameters.get("engine", traj.param("run", "engine")),
+            "seed": traj.parameters.get("seed"),
+            "raftbox_version": traj.parameters.get("raftbox_version"),
+            "R_sys": R_sys,
+            "phi_init": phi_init,
+            "phi_rcp": traj.phi_rcp,
+            "dgamma": traj.param("surfactant", "dgamma"),
+            "K": traj.param("surfactant", "K"),
+            "t_start": traj.parameters.get("t_start"),
+            "dt": traj.parameters.get("dt", traj.param("run", "dt")),
+        }
+        return Results(
+            path=traj.path, settings=s, n_particles=traj.n_particles,
+            frames_stored=traj.frames_stored, frames_skipped=traj.frames_skipped,
+            time=traj.time, step=traj.step, front_radius=front, r=profile.r, phi=phi,
+            phi_0=float(phi_0), edges=edges, jamming=jam, R_star=R_star, W_star=W_star,
+            fits=fits, crack_frames=crack_frames, crack_results=crack_results,
+            alpha_frame=alpha_frame, alpha_result=alpha_result, parameters=params,
+            units=traj.units.as_dict(), phi_rcp=traj.phi_rcp, phi_init=phi_init,
+            messages=messages)
+
+
+def save_profiles(results: Results, path: str) -> None:
+    """Write phi_theta(r, t) and the band-edge series to ``path``: an ``.npz`` file, or HDF5
+    for ``.h5``/``.hdf5``. Arrays: r (K,) d, r_edges (K+1,) d, time (F,) tau, phi (F, K),
+    R_T, R_L, W, phi_peak (F,)."""
+    dr = results.settings.dr
+    arrays = {
+        "r": results.r,
+        "r_edges": np.arange(results.r.size + 1) * dr,
+        "time": results.time,
+        "step": results.step,
+        "phi": results.phi,
+        "R_T": results.edges.R_T,
+        "R_L": results.edges.R_L,
+        "W": results.edges.W,
+        "phi_peak": results.edges.peak,
+    }
+    ext = os.path.splitext(path)[1].lower()
+    if ext in (".h5", ".hdf5"):
+        import h5py
+
+        with h5py.File(path, "w") as f:
+            for k, v in arrays.items():
+                f.create_dataset(k, data=v, compression="gzip" if v.ndim > 1 else None)
+            f.attrs["source"] = results.path
+            f.attrs["dr"] = dr
+    else:
+        if ext != ".npz":
+            path = path + ".npz"
+        np.savez_compressed(path, **arrays)
+    results.saved_to = path

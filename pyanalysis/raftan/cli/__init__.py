@@ -1,0 +1,47 @@
+"""The ``raftan`` command: a click group with one module per subcommand.
+
+Bad input (missing file, not HDF5, not a raftbox trajectory, truncated, too short to reach
+jamming) ends with one line ``raftan: error: ...`` on stderr and exit code 2, never a
+traceback; ``compare`` exits 1 when a difference exceeds its tolerance.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import click
+
+from .. import __version__
+from ..io import TrajectoryError
+
+EXIT_BAD_INPUT = 2
+
+
+def fail(message: str) -> None:
+    """Print the one-line error and exit with code 2."""
+    click.echo(f"raftan: error: {message}", err=True)
+    sys.exit(EXIT_BAD_INPUT)
+
+
+class RaftanGroup(click.Group):
+    """Group that turns :class:`TrajectoryError` into the one-line error and exit 2."""
+
+    def invoke(self, ctx: click.Context):
+        try:
+            return super().invoke(ctx)
+        except TrajectoryError as exc:
+            fail(str(exc))
+
+
+@click.group(cls=RaftanGroup, context_settings={"help_option_names": ["-h", "--help"],
+                                                "show_default": True})
+@click.version_option(__version__, prog_name="raftan")
+def main() -> None:
+    """Analyse raftbox trajectories: compaction band, jamming, wedge cracks."""
+
+
+from . import analyze, compare, info  # noqa: E402  (register the subcommands)
+
+main.add_command(analyze.analyze)
+main.add_command(compare.compare)
+main.add_command(info.info)

@@ -1,0 +1,55 @@
+"""``raftan analyze``: every measurement on one trajectory."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+import click
+
+from ..analysis import Analysis, save_profiles
+from ..io import open_trajectory
+from ..report import summary
+from . import fail
+from .options import analysis_options, settings_from
+
+
+@click.command()
+@click.argument("trajectory", type=click.Path(dir_okay=True))
+@click.option("--json", "json_out", type=click.Path(dir_okay=False, allow_dash=True),
+              default=None, show_default=True,
+              help="Write every result as JSON to this file ('-' for stdout, which then "
+                   "gets no table).")
+@click.option("--save", type=click.Path(dir_okay=False), default=None, show_default=True,
+              help="Save phi_theta(r, t) and the band edges for plotting (.npz, or HDF5 "
+                   "for .h5/.hdf5).")
+@analysis_options
+def analyze(trajectory: str, json_out: str | None, save: str | None, **kwargs) -> None:
+    """Analyse TRAJECTORY (a raftbox .h5 file): phi_theta(r, t), R_T, R_L, W, phi*, t*,
+    scaling exponents, crack count N, crack face angles alpha, and the theory comparison.
+
+    Exits 2 with a one-line message on bad input; for a truncated file or one too short to
+    reach jamming it still reports (and writes to --json/--save) what could be measured.
+    """
+    settings = settings_from(kwargs)
+    with open_trajectory(trajectory) as traj:
+        res = Analysis(settings).compute(traj)
+    if save:
+        try:
+            save_profiles(res, save)
+        except OSError as exc:
+            fail(f"{save}: cannot write ({exc.strerror or exc})")
+    doc = res.to_dict()
+    if json_out == "-":
+        json.dump(doc, sys.stdout, indent=1)
+        sys.stdout.write("\n")
+    else:
+        click.echo(summary(res))
+        if json_out:
+            try:
+                with open(json_out, "w") as fh:
+                    json.dump(doc, fh, indent=1)
+            except OSError as exc:
+                fail(f"{json_out}: cannot write ({exc.strerror or exc})")
+    if res.messages:
+        fail(f"{trajectory}: " + "; ".join(res.messages))

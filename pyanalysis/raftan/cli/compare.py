@@ -1,0 +1,75 @@
+"""``raftan compare``: two trajectories side by side, with tolerances."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+import click
+
+from ..analysis import Analysis
+from ..compare import Tolerances, compare_results
+from ..io import open_trajectory
+from ..report import comparison_text
+from . import fail
+from .options import analysis_options, settings_from
+
+_T = Tolerances()
+
+
+@click.command()
+@click.argument("a", type=click.Path(dir_okay=True))
+@click.argument("b", type=click.Path(dir_okay=True))
+@click.option("--tol-phi", type=click.FloatRange(min=0), default=_T.phi_final,
+              show_default=True,
+              help="Mean absolute difference of the final phi_theta profiles over the band.")
+@click.option("--tol-front", type=click.FloatRange(min=0), default=_T.front, show_default=True,
+              help="Largest relative difference of R_L and of R_T after the transient "
+                   "(t >= FIT_FROM * t*).")
+@click.option("--tol-phi-star", type=click.FloatRange(min=0), default=_T.phi_star,
+              show_default=True, help="Absolute difference of phi*.")
+@click.option("--tol-t-star", type=click.FloatRange(min=0), default=_T.t_star,
+              show_default=True, help="Relative difference of t*.")
+@click.option("--tol-n", type=click.FloatRange(min=0), default=_T.n, show_default=True,
+              help="Absolute difference of the crack count N.")
+@click.option("--tol-alpha", type=click.FloatRange(min=0), default=_T.alpha,
+              show_default=True, help="Absolute difference of the mean alpha, degrees.")
+@click.option("--json", "json_out", type=click.Path(dir_okay=False, allow_dash=True),
+              default=None, show_default=True,
+              help="Write the comparison rows as JSON ('-' for stdout, which then gets no "
+                   "table).")
+@analysis_options
+def compare(a: str, b: str, tol_phi: float, tol_front: float, tol_phi_star: float,
+            tol_t_star: float, tol_n: float, tol_alpha: float, json_out: str | None,
+            **kwargs) -> None:
+    """Analyse trajectories A and B with the same settings and print their results side by
+    side with the differences. Exits 1 when a difference exceeds its tolerance, 2 on bad
+    input (checked after the table, so a truncated or unjammed run still gets compared)."""
+    settings = settings_from(kwargs)
+    results = []
+    for path in (a, b):
+        with open_trajectory(path) as traj:
+            results.append(Analysis(settings).compute(traj))
+    tol = Tolerances(phi_final=tol_phi, front=tol_front, phi_star=tol_phi_star,
+                     t_star=tol_t_star, n=tol_n, alpha=tol_alpha)
+    rows = compare_results(results[0], results[1], tol, fit_from=settings.fit_from)
+    exceeded = [r["quantity"] for r in rows if r["ok"] is False]
+    if json_out:
+        doc = {"a": a, "b": b, "rows": rows, "exceeded": exceeded}
+        if json_out == "-":
+            json.dump(doc, sys.stdout, indent=1)
+            sys.stdout.write("\n")
+        else:
+            try:
+                with open(json_out, "w") as fh:
+                    json.dump(doc, fh, indent=1)
+            except OSError as exc:
+                fail(f"{json_out}: cannot write ({exc.strerror or exc})")
+    if json_out != "-":
+        click.echo(comparison_text(rows, a, b))
+    bad = [f"{r.path}: " + "; ".join(r.messages) for r in results if r.messages]
+    if bad:
+        fail(" | ".join(bad))
+    if exceeded:
+        click.echo(f"raftan: differences exceed tolerance: {', '.join(exceeded)}", err=True)
+        sys.exit(1)

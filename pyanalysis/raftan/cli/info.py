@@ -1,0 +1,28 @@
+"""``raftan info``: what a trajectory file holds."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+import click
+
+from ..io import open_trajectory
+from ..report import info_dict, info_text
+
+
+@click.command()
+@click.argument("trajectory", type=click.Path(dir_okay=True))
+@click.option("--json", "as_json", is_flag=True, default=False, show_default=True,
+              help="Print the information as JSON on stdout.")
+def info(trajectory: str, as_json: bool) -> None:
+    """Show what TRAJECTORY holds: frames (complete and stored), particles, time range,
+    front radius, units and every run parameter. A truncated file is described (its
+    incomplete frames are counted), not refused."""
+    with open_trajectory(trajectory) as traj:
+        d = info_dict(traj)
+    if as_json:
+        json.dump(d, sys.stdout, indent=1)
+        sys.stdout.write("\n")
+    else:
+        click.echo(info_text(d))

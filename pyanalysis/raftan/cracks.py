@@ -1,0 +1,252 @@
+"""Wedge cracks in the compaction band: count N and face angles alpha.
+
+Method (lengths in d, angles in degrees unless said otherwise)
+---------------------------------------------------------------
+1. Rasterise the band onto a polar grid about the centre: rows of height ``cell``
+   (default d/4) from r_in = R_T - ``margin`` to r_out = R_L + 1 d, columns of angle
+   ``cell / R_T`` (so a cell is at most ``cell`` wide at the trailing edge). A cell is
+   occupied when its centre lies within a_i + ``dilate`` of some disk centre (disk radius
+   a_i; the dilation, default 0.15 d, closes the interstices and contact gaps of a dense
+   packing so that only real openings stay empty). Each disk stamps its own small stencil
+   (vectorised over disks); the angular axis is periodic.
+2. The hole H is the set of empty cells connected (4-connectivity, periodic in theta,
+   scipy.ndimage.label) to the innermost row, which lies inside the particle-free hole.
+3. The cracks are the connected components of H beyond r_cut = R_T + max(``depth_min``,
+   ``depth_frac`` * W) (defaults 3 d and 0.15 W) that reach at least ``min_extent``
+   (default 1 d) beyond r_cut: openings from the hole that cut into the band deeper than
+   the roughness of its trailing edge. N is their number.
+4. Faces: for each crack and each grid row it occupies, the smallest and largest angle of
+   its cells give one point on each face (the cell's edge, at the row's centre radius).
+   Rows within ``tip_trim`` (default 1 d) of the tip, where the opening is narrower than
+   a disk and the void is rounded, are left out. A straight line is fitted to each face's
+   points in the plane (total least squares, refitted once without the points farther than
+   3 rms from the first line).
+   alpha is the angle between that line and the radial line through the crack's tip
+   (its deepest point): for a wedge symmetric about a radial line, both faces give its
+   half-opening angle. A face needs ``min_face_points`` rows (default 4) to be fitted.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import ndimage
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+__all__ = ["Face", "Crack", "CrackResult", "CrackDetector", "periodic_label"]
+
+
+@dataclass
+class Face:
+    """One crack face: ``side`` is "ccw" (larger theta) or "cw" (smaller theta)."""
+
+    side: str
+    alpha: float          # angle to the radial line through the tip, degrees
+    n_points: int         # grid rows fitted
+    rms: float            # rms distance of the points from the fitted line, d
+
+
+@dataclass
+class Crack:
+    theta: float          # angular position of the tip, degrees in [0, 360)
+    tip_radius: float     # radius of the deepest point, d
+    depth: float          # tip_radius - R_T, d
+    n_cells: int          # grid cells beyond r_cut
+    faces: list[Face] = field(default_factory=list)
+
+
+@dataclass
+class CrackResult:
+    """Cracks of one frame."""
+
+    n: int                       # number of cracks N
+    cracks: list[Crack]
+    r_cut: float                 # d
+    grid_shape: tuple[int, int]  # (rows, columns)
+
+    @property
+    def alphas(self) -> np.ndarray:
+        """Every fitted face angle, degrees, shape (n_faces,)."""
+        return np.array([f.alpha for c in self.cracks for f in c.faces], dtype=float)
+
+
+def periodic_label(mask: np.ndarray) -> tuple[np.ndarray, int]:
+    """Connected components of a 2-D boolean mask, 4-connected, periodic along axis 1.
+
+    Returns (labels int array like ``mask``, 0 = background, 1..n; n).
+    """
+    lab, n = ndimage.label(mask)
+    if n == 0:
+        return lab, 0
+    a, b = lab[:, 0], lab[:, -1]
+    seam = (a > 0) & (b > 0)
+    if not seam.any():
+        return lab, n
+    g = coo_matrix((np.ones(int(seam.sum())), (a[seam], b[seam])), shape=(n + 1, n + 1))
+    m, comp = connected_components(g, directed=False)
+    # Renumber so that the background stays 0 and labels are 1..m'.
+    _, new = np.unique(comp[1:], return_inverse=True)
+    lut = np.concatenate([[0], new + 1])
+    return lut[lab], int(new.max()) + 1
+
+
+class CrackDetector:
+    """Find the wedge cracks of a frame (method in the module docstring).
+
+    Parameters
+    ----------
+    cell : grid resolution, d
+    dilate : dilation added to every disk radius, d
+    depth_min, depth_frac : a crack reaches beyond R_T + max(depth_min, depth_frac * W)
+    margin : the grid starts at R_T - margin, d
+    min_extent : a crack extends at least this far beyond r_cut, d
+    tip_trim : rows this close to the tip are not used for the faces, d
+    min_face_points : rows needed to fit a face
+    """
+
+    def __init__(self, cell: float = 0.25, dilate: float = 0.15, depth_min: float = 3.0,
+                 depth_frac: float = 0.15, margin: float = 3.0, min_extent: float = 1.0,
+                 tip_trim: float = 1.0, min_face_points: int = 4):
+        self.min_extent = float(min_extent)
+        self.tip_trim = float(tip_trim)
+        self.cell = float(cell)
+        self.dilate = float(dilate)
+        self.depth_min = float(depth_min)
+        self.depth_frac = float(depth_frac)
+        self.margin = float(margin)
+        self.min_face_points = int(min_face_points)
+
+    # -------------------------------------------------------------- raster
+    def rasterise(self, positions: np.ndarray, diameters: np.ndarray, r_in: float,
+                  r_out: float, n_theta: int) -> np.ndarray:
+        """Occupancy of the polar grid: bool (rows, n_theta); row i covers
+        [r_in + i cell, r_in + (i+1) cell), column j covers [j, j+1) * 2 pi / n_theta."""
+        dr = self.cell
+        n_r = max(1, int(np.ceil((r_out - r_in) / dr)))
+        dth = 2.0 * np.pi / n_theta
+        occ = np.zeros(n_r * n_theta, dtype=bool)
+        pos = np.asarray(positions, dtype=float)
+        rho = np.hypot(pos[:, 0], pos[:, 1])
+        a = 0.5 * np.asarray(diameters, dtype=float) + self.dilate
+        sel = (rho + a > r_in) & (rho - a < r_in + n_r * dr) & (rho > a)
+        rho, a = rho[sel], a[sel]
+        th = np.mod(np.arctan2(pos[sel, 1], pos[sel, 0]), 2.0 * np.pi)
+        if rho.size == 0:
+            return occ.reshape(n_r, n_theta)
+        i0 = np.floor((rho - a - r_in) / dr).astype(np.int64)
+        half = np.arcsin(np.minimum(a / rho, 1.0))
+        j0 = np.floor((th - half) / dth).astype(np.int64)
+        s_r = int(np.ceil(2 * a.max() / dr)) + 2
+        # Chunk by stencil width so a few wide stencils (small radii) do not inflate all.
+        s_th_all = np.ceil(2 * half / dth).astype(np.int64) + 2
+        order = np.argsort(s_th_all, kind="stable")
+        chunk = 16384
+        for start in range(0, order.size, chunk):
+            idx = order[start:start + chunk]
+            s_th = int(s_th_all[idx].max())
+            ii = i0[idx, None] + np.arange(s_r)[None, :]                 # (P, s_r)
+            jj = j0[idx, None] + np.arange(s_th)[None, :]                # (P, s_th)
+            rc = r_in + (ii + 0.5) * dr
+            dcos = np.cos((jj + 0.5) * dth - th[idx, None])
+            rr = rho[idx, None, None]
+            d2 = rc[:, :, None] ** 2 + rr ** 2 - 2.0 * rc[:, :, None] * rr * dcos[:, None, :]
+            hit = (d2 < a[idx, None, None] ** 2) & ((ii >= 0) & (ii < n_r))[:, :, None]
+            flat = (np.clip(ii, 0, n_r - 1)[:, :, None] * n_theta
+                    + np.mod(jj, n_theta)[:, None, :])
+            occ[flat[hit]] = True
+        return occ.reshape(n_r, n_theta)
+
+    # -------------------------------------------------------------- detection
+    def compute(self, positions: np.ndarray, diameters: np.ndarray, R_T: float,
+                R_L: float) -> CrackResult:
+        """Cracks of one frame.
+
+        positions : (N, 2) d; diameters : (N,) d; R_T, R_L : band edges of this frame, d.
+        """
+        W = R_L - R_T
+        if not (np.isfinite(R_T) and np.isfinite(R_L) and W > 0):
+            return CrackResult(0, [], float("nan"), (0, 0))
+        r_in = max(R_T - self.margin, 0.5 * R_T)
+        r_out = R_L + 1.0
+        n_theta = max(16, int(np.ceil(2.0 * np.pi * max(R_T, 1.0) / self.cell)))
+        occ = self.rasterise(positions, diameters, r_in, r_out, n_theta)
+        n_r = occ.shape[0]
+        dr, dth = self.cell, 2.0 * np.pi / n_theta
+        r_rows = r_in + (np.arange(n_r) + 0.5) * dr
+
+        lab, n = periodic_label(~occ)
+        inner = np.unique(lab[0][lab[0] > 0])
+        hole = np.isin(lab, inner) if inner.size else np.zeros_like(occ)
+        r_cut = R_T + max(self.depth_min, self.depth_frac * W)
+        deep = hole & (r_rows >= r_cut)[:, None]
+        clab, nc = periodic_label(deep)
+        if nc == 0:
+            return CrackResult(0, [], float(r_cut), occ.shape)
+
+        ci, cj = np.nonzero(clab)
+        cl = clab[ci, cj] - 1                                     # 0..nc-1
+        counts = np.bincount(cl, minlength=nc)
+        # Tip: deepest row of each crack, and a reference column there.
+        tip_row = np.full(nc, -1)
+        np.maximum.at(tip_row, cl, ci)
+        at_tip = ci == tip_row[cl]
+        ref_col = np.zeros(nc, dtype=np.int64)
+        ref_col[cl[at_tip]] = cj[at_tip]                          # any tip cell
+        # Unwrap columns about the reference so cracks on the seam are contiguous.
+        dj = np.mod(cj - ref_col[cl] + n_theta // 2, n_theta) - n_theta // 2
+        tip_dj = np.zeros(nc)
+        np.add.at(tip_dj, cl[at_tip], dj[at_tip] + 0.5)
+        tip_dj /= np.bincount(cl[at_tip], minlength=nc)
+        tip_theta = (ref_col + tip_dj) * dth
+
+        # Face points: per (crack, row) smallest and largest unwrapped column.
+        key = cl * n_r + ci
+        big = np.iinfo(np.int64).max
+        jmin = np.full(nc * n_r, big, dtype=np.int64)
+        jmax = np.full(nc * n_r, -big, dtype=np.int64)
+        np.minimum.at(jmin, key, dj)
+        np.maximum.at(jmax, key, dj)
+        jmin, jmax = jmin.reshape(nc, n_r), jmax.reshape(nc, n_r)
+
+        cut_row = int(np.ceil((r_cut - r_in) / dr - 0.5))     # first row at or beyond r_cut
+        cracks = []
+        for c in range(nc):                     # loop over cracks (tens), not particles
+            if (tip_row[c] - cut_row + 1) * dr < self.min_extent:
+                continue
+            rows = np.nonzero(jmax[c] >= jmin[c])[0]
+            rows = rows[rows <= tip_row[c] - int(round(self.tip_trim / dr))]
+            e_r = np.array([np.cos(tip_theta[c]), np.sin(tip_theta[c])])
+            faces = []
+            for side, cols in (("cw", jmin[c, rows]), ("ccw", jmax[c, rows] + 1)):
+                if rows.size < self.min_face_points:
+                    continue
+                ang = (ref_col[c] + cols) * dth
+                pts = np.column_stack([r_rows[rows] * np.cos(ang), r_rows[rows] * np.sin(ang)])
+                alpha, rms = _face_angle(pts, e_r)
+                faces.append(Face(side, alpha, int(rows.size), rms))
+            tip_r = r_in + (tip_row[c] + 1) * dr
+            cracks.append(Crack(theta=float(np.degrees(tip_theta[c]) % 360.0),
+                                tip_radius=float(tip_r), depth=float(tip_r - R_T),
+                                n_cells=int(counts[c]), faces=faces))
+        cracks.sort(key=lambda k: k.theta)
+        return CrackResult(len(cracks), cracks, float(r_cut), occ.shape)
+
+
+def _face_angle(pts: np.ndarray, e_r: np.ndarray) -> tuple[float, float]:
+    """Angle (degrees, 0..90) between the TLS line through ``pts`` (m, 2) and ``e_r``,
+    and the rms perpendicular distance of the points from that line."""
+    def tls(p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        m = p.mean(axis=0)
+        _, _, vt = np.linalg.svd(p - m, full_matrices=False)
+        return m, vt[0], np.abs((p - m) @ vt[1])
+
+    m, u, dist = tls(pts)
+    rms = float(np.sqrt(np.mean(dist ** 2)))
+    keep = dist <= 3.0 * rms
+    if 3 <= keep.sum() < len(pts):
+        m, u, dist = tls(pts[keep])
+        rms = float(np.sqrt(np.mean(dist ** 2)))
+    cosang = min(1.0, abs(float(u @ e_r)))
+    return float(np.degrees(np.arccos(cosang))), rms

@@ -1,0 +1,253 @@
+"""Band edges R_T, R_L, W, the jamming point (phi*, t*) and power-law fits.
+
+Definitions (all lengths in d, times in tau), applied to each frame's phi_theta(r)
+after a boxcar smoothing of width ``smooth`` (default 1.5 d) along r:
+
+- peak phi_p(t), at radius r_p(t): the maximum of the smoothed profile for
+  ``r_min <= r <= R_sys - wall_margin``, where r_min is the larger of ``min_radius``
+  (default 3 d) and half the surfactant front radius R_s(t) (the band lies outside the
+  front; small inner annuli hold too few disks for a meaningful maximum).
+- trailing edge R_T(t): going inward from r_p, the first radius where the smoothed
+  profile falls to phi_p / 2: the half-height point between the particle-free hole (0)
+  and the band peak. Linear interpolation between bin centres.
+- leading edge R_L(t): going outward from r_p, the first radius where the smoothed profile
+  falls to (phi_p + phi_0) / 2: the half-height point between the peak and the
+  undisturbed level phi_0 (the initial packing fraction phi_init). Undefined (NaN) when
+  the peak stands less than ``min_contrast`` (default 0.05) above phi_0: there is no band.
+- W(t) = R_L(t) - R_T(t).
+- phi* and t*: a hinge fitted by least squares to the peak against ln t,
+  phi_p = phi* + s * min(0, ln t - ln t*): the peak rises (linearly in ln t) until t* and is
+  flat at phi* afterwards. t* is the onset of saturation, phi* the saturated peak.
+  The run has jammed when (i) at least ``min_frames_after`` (default 3) frames lie at or
+  after t*, (ii) the peak rises by less than ``tol`` (default 0.02) over [t*, t_end]
+  (a straight-line fit against ln t over those frames), and (iii) phi* stands at least
+  ``min_contrast`` above phi_0. When the fitted rise before t* is below ``tol`` the peak is
+  taken as flat from the first frame on: t* is then the first frame's time and only an
+  upper bound (``t_star_upper_bound``).
+- R* = R_T(t*) and W* = W(t*), interpolated linearly in t between frames.
+- Scaling exponents: least-squares fit of ln X = ln A + beta ln t over the frames with
+  t >= fit_from * t* (default 0.4 t*), for X = R_L, R_T, W and the surfactant front R_s;
+  beta's uncertainty is the standard error of the slope.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import optimize
+from scipy.ndimage import uniform_filter1d
+
+__all__ = ["BandEdges", "band_edges", "Jamming", "find_jamming", "PowerLaw",
+           "fit_power_law", "interp_at"]
+
+
+@dataclass
+class BandEdges:
+    """Band edges of F frames; all arrays float64 (F,), NaN where undefined."""
+
+    R_T: np.ndarray      # trailing edge, d
+    R_L: np.ndarray      # leading edge, d
+    W: np.ndarray        # band width R_L - R_T, d
+    peak: np.ndarray     # peak of the smoothed profile phi_p
+    r_peak: np.ndarray   # radius of the peak, d
+
+
+def smooth_profiles(phi: np.ndarray, dr: float, smooth: float) -> np.ndarray:
+    """Boxcar-smooth profiles along r. phi: (F, K) or (K,); smooth: window width in d."""
+    n = max(1, int(round(smooth / dr)))
+    if n == 1:
+        return np.asarray(phi, dtype=float)
+    return uniform_filter1d(np.asarray(phi, dtype=float), size=n, axis=-1, mode="nearest")
+
+
+def band_edges(r: np.ndarray, phi: np.ndarray, phi_0: float, *,
+               smooth: float = 1.5, front_radius: np.ndarray | None = None,
+               r_wall: float | None = None, min_radius: float = 3.0,
+               wall_margin: float = 5.0, min_contrast: float = 0.05) -> BandEdges:
+    """R_T, R_L, W and the peak for every frame (definitions in the module docstring).
+
+    Parameters
+    ----------
+    r : (K,) bin centres, d, uniformly spaced
+    phi : (F, K) phi_theta profiles
+    phi_0 : undisturbed packing fraction
+    smooth : smoothing window, d
+    front_radius : (F,) surfactant front R_s, d, or None
+    r_wall : R_sys, d, or None (no wall margin applied)
+    """
+    phi = np.atleast_2d(np.asarray(phi, dtype=float))
+    F, K = phi.shape
+    dr = float(r[1] - r[0]) if K > 1 else 1.0
+    ps = smooth_profiles(phi, dr, smooth)
+    r_lo = np.full(F, float(min_radius))
+    if front_radius is not None:
+        r_lo = np.maximum(r_lo, 0.5 * np.asarray(front_radius, dtype=float))
+    r_hi = (r_wall - wall_margin) if r_wall else np.inf
+    window = (r[None, :] >= r_lo[:, None]) & (r[None, :] <= r_hi)
+    window[~window.any(axis=1)] = True                      # degenerate: search everywhere
+    masked = np.where(window, ps, -np.inf)
+    kp = np.argmax(masked, axis=1)
+    rows = np.arange(F)
+    peak = ps[rows, kp]
+    idx = np.arange(K)[None, :]
+
+    # Trailing edge: last bin inward of the peak that is below phi_p / 2.
+    lev_t = 0.5 * peak
+    below = (ps < lev_t[:, None]) & (idx < kp[:, None])
+    has_t = below.any(axis=1)
+    k0 = K - 1 - np.argmax(below[:, ::-1], axis=1)          # last True
+    R_T = _crossing(r, ps, rows, k0, k0 + 1, lev_t, has_t)
+
+    # Leading edge: first bin outward of the peak below (phi_p + phi_0) / 2.
+    lev_l = 0.5 * (peak + phi_0)
+    below = (ps < lev_l[:, None]) & (idx > kp[:, None])
+    has_l = below.any(axis=1) & (peak - phi_0 >= min_contrast)
+    k1 = np.argmax(below, axis=1)
+    R_L = _crossing(r, ps, rows, k1 - 1, k1, lev_l, has_l)
+    return BandEdges(R_T=R_T, R_L=R_L, W=R_L - R_T, peak=peak, r_peak=r[kp])
+
+
+def _crossing(r, ps, rows, ka, kb, level, ok):
+    """Radius where the profile crosses ``level`` between bins ka and kb (linear)."""
+    K = r.size
+    ka = np.clip(ka, 0, K - 1)
+    kb = np.clip(kb, 0, K - 1)
+    ya, yb = ps[rows, ka], ps[rows, kb]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        f = np.where(yb != ya, (level - ya) / (yb - ya), 0.5)
+    out = r[ka] + np.clip(f, 0.0, 1.0) * (r[kb] - r[ka])
+    return np.where(ok, out, np.nan)
+
+
+@dataclass
+class Jamming:
+    """Result of :func:`find_jamming`; times in tau."""
+
+    jammed: bool
+    reason: str                  # why not jammed ("" when jammed)
+    phi_star: float | None
+    t_star: float | None
+    frame_star: int | None       # first frame with t >= t*
+    rise_after: float | None     # peak rise over [t*, t_end] from a line fit
+    t_star_upper_bound: bool = False
+
+
+def find_jamming(t: np.ndarray, peak: np.ndarray, phi_0: float, *, tol: float = 0.02,
+                 min_frames_after: int = 3, min_contrast: float = 0.05) -> Jamming:
+    """phi* and t* from the peak series (hinge fit; see the module docstring).
+
+    t : (F,) frame times, tau (> 0, increasing); peak : (F,) peak packing fraction.
+    """
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(peak, dtype=float)
+    ok = np.isfinite(y) & (t > 0)
+    t, y = t[ok], y[ok]
+    fidx = np.nonzero(ok)[0]
+    if t.size < 2:
+        return Jamming(False, "too short to reach jamming: fewer than 2 frames",
+                       None, None, None, None)
+    x = np.log(t)
+
+    def sse(c: float) -> tuple[float, float, float]:
+        u = np.minimum(0.0, x - c)
+        uu = u - u.mean()
+        suu = float(uu @ uu)
+        yy = y - y.mean()
+        if suu <= 1e-300:
+            return float(yy @ yy), float(y.mean()), 0.0
+        s = float(uu @ yy) / suu
+        b = float(y.mean() - s * u.mean())
+        res = y - b - s * u
+        return float(res @ res), b, s
+
+    cands = np.concatenate([x, 0.5 * (x[1:] + x[:-1])])
+    cands.sort()
+    errs = np.array([sse(c)[0] for c in cands])
+    j = int(np.argmin(errs))
+    lo = cands[max(j - 1, 0)]
+    hi = cands[min(j + 1, cands.size - 1)]
+    if hi > lo:
+        res = optimize.minimize_scalar(lambda c: sse(c)[0], bounds=(lo, hi), method="bounded",
+                                       options={"xatol": 1e-6})
+        c = float(res.x) if res.fun <= errs[j] else float(cands[j])
+    else:
+        c = float(cands[j])
+    _, phi_star, s = sse(c)
+    upper = False
+    if s <= 0 or c <= x[0] or s * (c - x[0]) < tol:
+        # No significant rise before the knee: flat from the first frame on (or falling).
+        c, phi_star, upper = float(x[0]), float(np.median(y)), True
+    t_star = float(np.exp(c))
+    after = x >= c - 1e-12
+    n_after = int(after.sum())
+    rise = None
+    if n_after >= 2 and np.ptp(x[after]) > 0:
+        slope = np.polyfit(x[after], y[after], 1)[0]
+        rise = float(slope * (x[-1] - c))
+        phi_star = float(np.mean(y[after]))
+    frame_star = int(fidx[np.argmax(after)]) if n_after else None
+    reason = ""
+    if n_after < min_frames_after:
+        reason = (f"too short to reach jamming: the peak packing fraction is still rising at "
+                  f"the last frame (phi_p = {y[-1]:.3f} at t = {t[-1]:.4g})")
+    elif rise is not None and rise >= tol:
+        reason = (f"too short to reach jamming: the peak packing fraction rises by {rise:.3f} "
+                  f"(tolerance {tol}) after the best saturation point, up to "
+                  f"{y[-1]:.3f} at the last frame")
+    elif phi_star - phi_0 < min_contrast:
+        reason = (f"too short to reach jamming: no compaction band (peak {phi_star:.3f} vs "
+                  f"undisturbed {phi_0:.3f})")
+    if reason:
+        return Jamming(False, reason, None, None, None, rise)
+    return Jamming(True, "", float(phi_star), t_star, frame_star, rise, upper)
+
+
+@dataclass
+class PowerLaw:
+    """X = prefactor * t**exponent, fitted in log-log; stderr of the exponent."""
+
+    exponent: float
+    stderr: float
+    prefactor: float
+    n_points: int
+    t_min: float
+    t_max: float
+
+    def as_dict(self) -> dict[str, float]:
+        return {"exponent": self.exponent, "stderr": self.stderr,
+                "prefactor": self.prefactor, "n_points": self.n_points,
+                "t_min": self.t_min, "t_max": self.t_max}
+
+
+def fit_power_law(t: np.ndarray, x: np.ndarray, t_min: float = 0.0) -> PowerLaw | None:
+    """Least-squares fit of ln x = ln A + beta ln t over finite points with t >= t_min.
+
+    Returns None with fewer than 3 usable points.
+    """
+    t = np.asarray(t, dtype=float)
+    x = np.asarray(x, dtype=float)
+    ok = np.isfinite(t) & np.isfinite(x) & (t > 0) & (x > 0) & (t >= t_min)
+    n = int(ok.sum())
+    if n < 3:
+        return None
+    lt, lx = np.log(t[ok]), np.log(x[ok])
+    if np.ptp(lt) == 0:
+        return None
+    m = lt.mean()
+    sxx = float(((lt - m) ** 2).sum())
+    beta = float(((lt - m) * (lx - lx.mean())).sum() / sxx)
+    lnA = float(lx.mean() - beta * m)
+    res = lx - lnA - beta * lt
+    stderr = float(np.sqrt((res @ res) / (n - 2) / sxx)) if n > 2 else float("nan")
+    return PowerLaw(beta, stderr, float(np.exp(lnA)), n, float(t[ok].min()), float(t[ok].max()))
+
+
+def interp_at(t: np.ndarray, x: np.ndarray, t0: float) -> float | None:
+    """x(t0) by linear interpolation over the finite points; None outside their range."""
+    t = np.asarray(t, dtype=float)
+    x = np.asarray(x, dtype=float)
+    ok = np.isfinite(x)
+    if not ok.any() or t0 < t[ok][0] or t0 > t[ok][-1]:
+        return None
+    return float(np.interp(t0, t[ok], x[ok]))

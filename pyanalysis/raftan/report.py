@@ -1,0 +1,146 @@
+"""Plain-text tables for the CLI: the analysis summary, the comparison, the file info."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from .analysis import Results
+from .io import Trajectory
+
+__all__ = ["summary", "info_dict", "info_text", "comparison_text"]
+
+
+def _f(x: Any, fmt: str = ".4g", unit: str = "") -> str:
+    if x is None:
+        return "-"
+    return f"{x:{fmt}}{(' ' + unit) if unit else ''}"
+
+
+def summary(res: Results) -> str:
+    """Human-readable summary table of one analysis."""
+    d = res.to_dict()
+    j, si, th = d["jamming"], d["si"], d["theory"]
+    t = res.time
+    rows: list[tuple[str, str, str]] = []
+
+    def row(name: str, value: str, extra: str = "") -> None:
+        rows.append((name, value, extra))
+
+    def si_s(x):
+        return f"= {x:.4g} s" if si and x is not None else ""
+
+    def si_m(x):
+        return f"= {x:.4g} m" if si and x is not None else ""
+
+    row("file", res.path)
+    row("frames", f"{res.n_frames} complete",
+        f"{res.frames_skipped} incomplete skipped" if res.frames_skipped else "")
+    row("time", f"{t[0]:.4g} .. {t[-1]:.4g} tau",
+        f"= {t[0] * si['time_s']:.4g} .. {t[-1] * si['time_s']:.4g} s" if si else "")
+    row("particles", f"{res.n_particles}")
+    row("phi_0 (undisturbed)", f"{res.phi_0:.4f}", "phi_init of the run" if res.phi_init else
+        "measured")
+    e = res.edges
+    row("final R_T, R_L, W", f"{_f(e.R_T[-1], '.2f')}, {_f(e.R_L[-1], '.2f')}, "
+        f"{_f(e.W[-1], '.2f')} d", f"peak phi {e.peak[-1]:.3f}")
+    rows.append(("", "", ""))
+    if j["jammed"]:
+        row("phi* (saturated peak)", f"{j['phi_star']:.4f}")
+        row("t* (jamming)", f"{j['t_star']:.4g} tau",
+            ("upper bound (jammed before the first frame) " if j["t_star_upper_bound"] else "")
+            + si_s(si and si["t_star_s"]))
+        row("R* = R_T(t*)", f"{_f(j['R_star'], '.3f')} d", si_m(si and si["R_star_m"]))
+        row("W* = W(t*)", f"{_f(j['W_star'], '.3f')} d", si_m(si and si["W_star_m"]))
+        rows.append(("", "", ""))
+        for k, v in d["exponents"].items():
+            if v:
+                row(f"exponent {k}", f"{v['exponent']:.4f} +- {v['stderr']:.4f}",
+                    f"{v['n_points']} frames, t >= {v['t_min']:.4g}")
+            else:
+                row(f"exponent {k}", "-")
+        rows.append(("", "", ""))
+        c = d["cracks"]
+        row("N (median, t >= t*)", _f(c["N"], "d"),
+            f"at t*: {c['N_star']}, final: {c['N_final']}, range {c['N_min']}..{c['N_max']}"
+            f" over {len(c['frames'])} frames" + (" (constant)" if c["N_constant"] else ""))
+        a = d["alpha"]
+        row(f"alpha (frame {a['frame']})",
+            f"{_f(a['mean_deg'], '.2f')} +- {_f(a['std_deg'], '.2f')} deg",
+            f"{a['n_faces']} faces of {a['N']} cracks")
+        h = a["histogram"]
+        hist = ", ".join(f"{lo:g}-{lo + (h['edges_deg'][1] - h['edges_deg'][0]):g}:{n}"
+                         for lo, n in zip(h["edges_deg"], h["counts"]) if n)
+        if hist:
+            row("alpha histogram (deg)", hist)
+        rows.append(("", "", ""))
+        row("2 pi R*/W*", _f(th["N_strain"], ".3f"), f"N / it = {_f(th['N_over_N_strain'], '.3f')}")
+        row("4 pi phi_RCP/phi_init", _f(th["N_mass"], ".3f"), f"C2 = N / it = {_f(th['C2'], '.3f')}")
+    else:
+        row("jamming", "not reached", j["reason"] or "")
+        row("4 pi phi_RCP/phi_init", _f(th["N_mass"], ".3f"))
+    w0 = max(len(r[0]) for r in rows)
+    w1 = max(len(r[1]) for r in rows)
+    return "\n".join(f"{a:<{w0}}  {b:<{w1}}  {c}".rstrip() for a, b, c in rows)
+
+
+def info_dict(traj: Trajectory) -> dict[str, Any]:
+    """What a file holds, as a JSON-able dict."""
+    t = traj.time
+    front = traj.observables.get("front_radius")
+    return {
+        "file": traj.path,
+        "creator": traj.creator,
+        "particles": traj.n_particles,
+        "frames": {"stored": traj.frames_stored, "complete": traj.n_frames,
+                   "skipped": traj.frames_skipped},
+        "time": [float(t[0]), float(t[-1])] if t.size else None,
+        "step": [int(traj.step[0]), int(traj.step[-1])] if t.size else None,
+        "front_radius": [float(front[0]), float(front[-1])] if front is not None and front.size
+        else None,
+        "diameter": [float(traj.diameter.min()), float(traj.diameter.max())]
+        if traj.diameter.size else None,
+        "observables": sorted(traj.observables),
+        "units": traj.units.as_dict(),
+        "parameters": {k: v for k, v in traj.parameters.items() if k != "config"},
+        "sections": traj.sections,
+    }
+
+
+def info_text(info: dict[str, Any]) -> str:
+    fr = info["frames"]
+    lines = [
+        f"file         {info['file']}",
+        f"creator      {info['creator'].get('name', '?')} {info['creator'].get('version', '')}",
+        f"particles    {info['particles']}",
+        f"frames       {fr['complete']} complete of {fr['stored']} stored"
+        + (f" ({fr['skipped']} incomplete, ignored)" if fr["skipped"] else ""),
+    ]
+    if info["time"]:
+        lines.append(f"time         {info['time'][0]:.6g} .. {info['time'][1]:.6g} tau "
+                     f"(steps {info['step'][0]} .. {info['step'][1]})")
+    if info["front_radius"]:
+        lines.append(f"front R_s    {info['front_radius'][0]:.4g} .. {info['front_radius'][1]:.4g} d")
+    if info["diameter"]:
+        lines.append(f"diameters    {info['diameter'][0]:.3g} .. {info['diameter'][1]:.3g} d")
+    u = info["units"]
+    if u["physical"]:
+        lines.append(f"units        1 d = {u['length_m']:.4g} m, 1 tau = {u['time_s']:.4g} s")
+    else:
+        lines.append("units        natural only (no physical units given)")
+    top = ", ".join(f"{k}={v}" for k, v in info["parameters"].items())
+    lines.append(f"parameters   {top}")
+    for sec, kv in info["sections"].items():
+        lines.append(f"  [{sec}] " + ", ".join(f"{k}={v}" for k, v in kv.items()))
+    return "\n".join(lines)
+
+
+def comparison_text(rows: list[dict[str, Any]], name_a: str, name_b: str) -> str:
+    """Side-by-side table of :func:`raftan.compare.compare_results` rows."""
+    head = ("quantity", "A", "B", "difference", "tolerance", "")
+    body = [(r["quantity"], _f(r["a"]), _f(r["b"]), _f(r["difference"]), _f(r["tolerance"]),
+             {True: "ok", False: "EXCEEDS", None: "n/a"}[r["ok"]]) for r in rows]
+    widths = [max(len(x[i]) for x in [head, *body]) for i in range(6)]
+    lines = [f"A = {name_a}", f"B = {name_b}",
+             "  ".join(h.ljust(w) for h, w in zip(head, widths)).rstrip()]
+    lines += ["  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in body]
+    return "\n".join(lines)

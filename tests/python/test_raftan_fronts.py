@@ -1,0 +1,78 @@
+"""Band edges, jamming point and power-law fits against synthetic ground truth."""
+
+import numpy as np
+import pytest
+
+from raftan.analysis import Analysis
+from raftan.fronts import find_jamming, fit_power_law
+from raftan.io import open_trajectory
+
+from raftan_fixtures import data_dir, power_run, ramp_run, short_run  # noqa: F401 (fixtures)
+
+
+def analyse(path):
+    with open_trajectory(path) as tr:
+        return Analysis().compute(tr)
+
+
+def test_fit_power_law_recovers_exponent_and_error():
+    rng = np.random.default_rng(0)
+    t = np.geomspace(1, 1000, 40)
+    x = 2.5 * t ** 0.62 * np.exp(rng.normal(0, 0.01, t.size))
+    fit = fit_power_law(t, x)
+    assert fit.exponent == pytest.approx(0.62, abs=0.01)
+    assert fit.prefactor == pytest.approx(2.5, rel=0.05)
+    assert 0 < fit.stderr < 0.01
+    assert fit_power_law(t, x, t_min=500).n_points == (t >= 500).sum()
+    assert fit_power_law(t[:2], x[:2]) is None
+
+
+def test_find_jamming_on_a_hinge_series():
+    t = np.geomspace(1, 100, 30)
+    peak = np.where(t < 10, 0.8 - 0.1 * np.log(10 / t), 0.8)
+    j = find_jamming(t, peak, 0.3)
+    assert j.jammed and j.t_star == pytest.approx(10, rel=0.02)
+    assert j.phi_star == pytest.approx(0.8, abs=1e-6)
+    still_rising = 0.4 + 0.1 * np.log(t)
+    j = find_jamming(t, still_rising, 0.3)
+    assert not j.jammed and "too short to reach jamming" in j.reason
+
+
+def test_band_edges_follow_the_construction(power_run):
+    res = analyse(power_run.path)
+    assert np.max(np.abs(res.edges.R_T - power_run.R_T)) < 0.3
+    assert np.max(np.abs(res.edges.R_L - power_run.R_L)) < 0.3
+    assert np.allclose(res.edges.peak, 0.8, atol=0.02)
+
+
+def test_power_law_front_exponents(power_run):
+    """R_T = A t^0.6 (R_L, W proportional to it) and R_s ~ t^0.75, by construction."""
+    res = analyse(power_run.path)
+    assert res.jamming.jammed
+    for key in ("R_T", "R_L", "W"):
+        assert res.fits[key].exponent == pytest.approx(power_run.exponent, abs=0.02), key
+    assert res.fits["R_s"].exponent == pytest.approx(0.75, abs=0.02)
+
+
+def test_jamming_time_and_saturated_peak(ramp_run):
+    res = analyse(ramp_run.path)
+    j = res.jamming
+    assert j.jammed and not j.t_star_upper_bound
+    assert j.t_star == pytest.approx(ramp_run.t_jam, rel=0.1)
+    assert j.phi_star == pytest.approx(0.8, abs=0.02)
+    k = np.searchsorted(ramp_run.times, j.t_star)
+    assert res.R_star == pytest.approx(np.interp(j.t_star, ramp_run.times, ramp_run.R_T), abs=0.5)
+    W = ramp_run.R_L - ramp_run.R_T
+    assert res.W_star == pytest.approx(np.interp(j.t_star, ramp_run.times, W), rel=0.1)
+    assert k < len(ramp_run.times)
+    # After jamming, R_T keeps its exponent 0.75.
+    assert res.fits["R_T"].exponent == pytest.approx(0.75, abs=0.02)
+
+
+def test_short_run_does_not_jam(short_run):
+    res = analyse(short_run.path)
+    assert not res.jamming.jammed
+    assert res.jamming.t_star is None and res.n_cracks is None
+    assert any("too short to reach jamming" in m for m in res.messages)
+    # What can be measured still is: the edges of the still-compacting band.
+    assert np.max(np.abs(res.edges.R_T - short_run.R_T)) < 0.5
