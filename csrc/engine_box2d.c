@@ -7,8 +7,11 @@
 //   v' = (v + h (F + c u) / m) / (1 + h c / m),
 // so a free disk relaxes onto u + F / c whatever c h / m (F: attraction, u: fluid velocity).
 //
-// Sleep. Resting islands sleep and Box2D ignores forces on sleepers, so a sleeper is woken
-// when the fluid moves under it (inside R_s) or an awake disk is within attraction range.
+// Sleep. Resting islands sleep and Box2D ignores forces on sleepers. Once the front has passed
+// a disk the fluid keeps moving under it for the rest of the run, so its sleep is disabled for
+// good: its relaxation time m / c (4 tau late in a run) is longer than Box2D's time to sleep,
+// and a body put back to sleep loses its velocity. A sleeper outside the front is woken when an
+// awake disk comes within attraction range.
 #include "engine.h"
 
 #include "cells.h"
@@ -43,6 +46,7 @@ struct rbEngine
 	rbParticles state; // positions from Box2D's move events; velocities filled by read_state
 	uint8_t* awake;	   // Box2D's view after the last step
 	uint8_t* in_range; // attracted by an awake disk this step
+	uint8_t* swept;	   // the front has passed it: never sleeps again
 	int* active;	   // awake or woken this step
 	double* fx;		   // attraction [k]
 	double* fy;
@@ -110,6 +114,7 @@ static void rb_box2d_destroy( rbEngine* engine )
 	free( engine->bodies );
 	free( engine->awake );
 	free( engine->in_range );
+	free( engine->swept );
 	free( engine->active );
 	free( engine->fx );
 	free( engine->fy );
@@ -173,10 +178,12 @@ static rbStatus rb_box2d_create( const rbEngineDef* def, rbEngine** out, rbError
 	engine->bodies = calloc( (size_t)count, sizeof( b2BodyId ) );
 	engine->awake = malloc( (size_t)count );
 	engine->in_range = malloc( (size_t)count );
+	engine->swept = calloc( (size_t)count, 1 );
 	engine->active = malloc( (size_t)count * sizeof( int ) );
 	engine->fx = calloc( (size_t)count, sizeof( double ) );
 	engine->fy = calloc( (size_t)count, sizeof( double ) );
-	if ( engine->bodies == NULL || engine->awake == NULL || engine->in_range == NULL || engine->active == NULL ||
+	if ( engine->bodies == NULL || engine->awake == NULL || engine->in_range == NULL || engine->swept == NULL ||
+		 engine->active == NULL ||
 		 engine->fx == NULL || engine->fy == NULL )
 	{
 		rb_box2d_destroy( engine );
@@ -237,8 +244,9 @@ static rbStatus rb_box2d_step( rbEngine* engine, double t, rbError* error )
 	double h = dt / substeps;
 	// The explicit time dependence of the flow is taken at the middle of the step.
 	double t_mid = t + 0.5 * dt;
-	double drag = rb_flow_drag_coefficient( &engine->flow, t_mid );
-	double front = rb_flow_front_radius( &engine->flow, t_mid );
+	rbFlowState flow = rb_flow_state( &engine->flow, t_mid );
+	double drag = flow.drag_coefficient;
+	double front = flow.front_radius;
 	const double* x = engine->state.x;
 	const double* y = engine->state.y;
 
@@ -259,7 +267,13 @@ static rbStatus rb_box2d_step( rbEngine* engine, double t, rbError* error )
 	int woken_start = active_count;
 	for ( int i = 0; i < count; ++i )
 	{
-		if ( engine->awake[i] == 0 && ( engine->in_range[i] || x[i] * x[i] + y[i] * y[i] < front * front ) )
+		bool newly_swept = engine->swept[i] == 0 && x[i] * x[i] + y[i] * y[i] < front * front;
+		if ( newly_swept )
+		{
+			engine->swept[i] = 1;
+			b2Body_EnableSleep( engine->bodies[i], false );
+		}
+		if ( engine->awake[i] == 0 && ( engine->in_range[i] || newly_swept ) )
 		{
 			b2Body_SetAwake( engine->bodies[i], true );
 			engine->active[active_count++] = i;
@@ -274,7 +288,7 @@ static rbStatus rb_box2d_step( rbEngine* engine, double t, rbError* error )
 		double gamma = drag / engine->state.mass[i];
 		double scale = 1.0 / ( 1.0 + h * gamma );
 		double ux, uy;
-		rb_flow_velocity( &engine->flow, t_mid, x[i], y[i], &ux, &uy );
+		rb_flow_velocity( &flow, x[i], y[i], &ux, &uy );
 		b2Vec2 force = { (float)( scale * ( engine->fx[i] + drag * ux ) ),
 						 (float)( scale * ( engine->fy[i] + drag * uy ) ) };
 		b2Body_SetLinearDamping( engine->bodies[i], (float)gamma );

@@ -37,17 +37,26 @@ double rb_flow_drag_coefficient( const rbFlow* flow, double t )
 	return flow->drag_prefactor / sqrt( t );
 }
 
-void rb_flow_velocity( const rbFlow* flow, double t, double x, double y, double* ux, double* uy )
+rbFlowState rb_flow_state( const rbFlow* flow, double t )
 {
-	double front = rb_flow_front_radius( flow, t );
+	rbFlowState state = {
+		.front_radius = rb_flow_front_radius( flow, t ),
+		.front_speed = rb_flow_front_speed( flow, t ),
+		.drag_coefficient = rb_flow_drag_coefficient( flow, t ),
+	};
+	return state;
+}
+
+void rb_flow_velocity( const rbFlowState* state, double x, double y, double* ux, double* uy )
+{
 	double r2 = x * x + y * y;
-	if ( r2 >= front * front || r2 == 0.0 )
+	if ( r2 >= state->front_radius * state->front_radius || r2 == 0.0 )
 	{
 		*ux = 0.0;
 		*uy = 0.0;
 		return;
 	}
-	double speed_over_r = rb_flow_front_speed( flow, t ) / sqrt( r2 );
+	double speed_over_r = state->front_speed / sqrt( r2 );
 	*ux = speed_over_r * x;
 	*uy = speed_over_r * y;
 }

@@ -24,5 +24,15 @@ double rb_flow_time_at_radius( const rbFlow* flow, double radius );
 // c(t) = d^2 sqrt(phi_rcp mu rho / (phi_init t)) [k tau / d]
 double rb_flow_drag_coefficient( const rbFlow* flow, double t );
 
+// The flow at one instant, evaluated once per step.
+typedef struct rbFlowState
+{
+	double front_radius;	 // R_s [d]
+	double front_speed;		 // U [d / tau]
+	double drag_coefficient; // c [k tau / d]
+} rbFlowState;
+
+rbFlowState rb_flow_state( const rbFlow* flow, double t );
+
 // The fluid velocity at (x, y): radially outward at U(t) inside R_s(t), at rest outside [d / tau]
-void rb_flow_velocity( const rbFlow* flow, double t, double x, double y, double* ux, double* uy );
+void rb_flow_velocity( const rbFlowState* state, double x, double y, double* ux, double* uy );

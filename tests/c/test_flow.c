@@ -43,11 +43,14 @@ static void fluid_moves_only_inside_the_front( void** state )
 	(void)state;
 	rbFlow flow = paper_flow();
 	double t = 10.0, front = rb_flow_front_radius( &flow, t ), speed = rb_flow_front_speed( &flow, t );
+	rbFlowState now = rb_flow_state( &flow, t );
+	assert_float_equal( now.front_radius, front, 0.0 );
+	assert_float_equal( now.drag_coefficient, rb_flow_drag_coefficient( &flow, t ), 0.0 );
 	double ux, uy;
-	rb_flow_velocity( &flow, t, 0.6 * front * 0.6, 0.6 * front * 0.8, &ux, &uy );
+	rb_flow_velocity( &now, 0.6 * front * 0.6, 0.6 * front * 0.8, &ux, &uy );
 	assert_float_equal( ux, speed * 0.6, 1e-12 );
 	assert_float_equal( uy, speed * 0.8, 1e-12 );
-	rb_flow_velocity( &flow, t, 1.01 * front, 0.0, &ux, &uy );
+	rb_flow_velocity( &now, 1.01 * front, 0.0, &ux, &uy );
 	assert_float_equal( ux, 0.0, 0.0 );
 	assert_float_equal( uy, 0.0, 0.0 );
 }
