@@ -17,10 +17,11 @@ from .options import analysis_options, settings_from
 @click.command()
 @click.argument("trajectory", type=click.Path(dir_okay=True))
 @click.option("--json", "json_out", type=click.Path(dir_okay=False, allow_dash=True),
-              default=None, show_default=True,
+              default=None, show_default="no JSON",
               help="Write every result as JSON to this file ('-' for stdout, which then "
                    "gets no table).")
-@click.option("--save", type=click.Path(dir_okay=False), default=None, show_default=True,
+@click.option("--save", type=click.Path(dir_okay=False), default=None,
+              show_default="not saved",
               help="Save phi_theta(r, t) and the band edges for plotting (.npz, or HDF5 "
                    "for .h5/.hdf5).")
 @analysis_options

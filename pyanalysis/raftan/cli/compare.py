@@ -35,7 +35,7 @@ _T = Tolerances()
 @click.option("--tol-alpha", type=click.FloatRange(min=0), default=_T.alpha,
               show_default=True, help="Absolute difference of the mean alpha, degrees.")
 @click.option("--json", "json_out", type=click.Path(dir_okay=False, allow_dash=True),
-              default=None, show_default=True,
+              default=None, show_default="no JSON",
               help="Write the comparison rows as JSON ('-' for stdout, which then gets no "
                    "table).")
 @analysis_options

@@ -13,7 +13,7 @@ from ..report import info_dict, info_text
 
 @click.command()
 @click.argument("trajectory", type=click.Path(dir_okay=True))
-@click.option("--json", "as_json", is_flag=True, default=False, show_default=True,
+@click.option("--json", "as_json", is_flag=True, default=False, show_default="off",
               help="Print the information as JSON on stdout.")
 def info(trajectory: str, as_json: bool) -> None:
     """Show what TRAJECTORY holds: frames (complete and stored), particles, time range,

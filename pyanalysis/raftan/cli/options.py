@@ -67,7 +67,7 @@ _NAMES = ["dr", "smooth", "min_radius", "wall_margin", "min_contrast", "sat_tol"
 
 def analysis_options(f: Callable) -> Callable:
     """Decorate a command with every analysis option and ``--quiet``."""
-    f = click.option("-q", "--quiet", is_flag=True, default=False, show_default=True,
+    f = click.option("-q", "--quiet", is_flag=True, default=False, show_default="off",
                      help="No progress bar (there is none either when stderr is not a "
                           "terminal).")(f)
     for opt in reversed(ANALYSIS_OPTIONS):

@@ -1,0 +1,205 @@
+"""The click CLI with CliRunner: tables, JSON, saved profiles, compare, bad input."""
+
+import json
+import os
+import re
+
+import h5py
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from raftan.cli import main
+
+from raftan_fixtures import (bad_files, crack_run, cut_file, data_dir, power_run,  # noqa: F401
+                             ramp_run, short_run, truncated_run, units_run, uniform_file,
+                             CRACKS)
+
+README = os.path.join(os.path.dirname(__file__), "..", "..", "pyanalysis", "README.md")
+
+
+def run(*args):
+    return CliRunner().invoke(main, [str(a) for a in args], terminal_width=200)
+
+
+def documented_json_keys():
+    """Dotted keys listed in pyanalysis/README.md under 'JSON keys' as `a.b` code spans."""
+    text = open(README).read()
+    section = text.split("## JSON keys", 1)[1].split("\n## ", 1)[0]
+    return re.findall(r"^- `([A-Za-z_][\w.]*)`", section, flags=re.M)
+
+
+def lookup(doc, dotted):
+    for part in dotted.split("."):
+        assert isinstance(doc, dict) and part in doc, dotted
+        doc = doc[part]
+    return doc
+
+
+def test_help_shows_every_option_with_help_and_default():
+    for cmd in ("analyze", "compare", "info"):
+        r = run(cmd, "--help")
+        assert r.exit_code == 0
+        assert "--help" in r.output
+    r = run("analyze", "--help")
+    for opt in ("--json", "--save", "--dr", "--sat-tol", "--fit-from", "--alpha-frame",
+                "--crack-depth", "--quiet"):
+        assert opt in r.output
+    assert re.search(r"--dr FLOAT RANGE\s+Radial bin width.*\[default: 0\.5", r.output, re.S)
+    # Every option but --help shows its default, in every command.
+    for cmd in ("analyze", "compare", "info"):
+        out = run(cmd, "--help").output
+        opts = re.findall(r"^  (?:-\w, )?(--[\w-]+)", out, flags=re.M)
+        assert out.count("[default:") == len(opts) - 1, cmd
+
+
+def test_analyze_table_and_json(crack_run, tmp_path):
+    out = tmp_path / "res.json"
+    r = run("analyze", crack_run.path, "--json", out)
+    assert r.exit_code == 0, r.output
+    assert "phi*" in r.output and "N (median" in r.output
+    doc = json.loads(out.read_text())
+    assert doc["status"] == "ok"
+    assert doc["cracks"]["N"] == CRACKS["n_cracks"]
+    assert doc["cracks"]["N_constant"] is True
+    assert abs(doc["alpha"]["mean_deg"] - CRACKS["crack_alpha_deg"]) < 2.0
+    assert sum(doc["alpha"]["histogram"]["counts"]) == 2 * CRACKS["n_cracks"]
+    assert doc["theory"]["C2"] == pytest.approx(
+        CRACKS["n_cracks"] / (4 * np.pi * 0.84 / 0.5))
+    assert doc["si"] is None
+
+
+def test_every_documented_key_is_in_the_json(ramp_run):
+    keys = documented_json_keys()
+    assert len(keys) > 30
+    r = run("analyze", ramp_run.path, "--json", "-")
+    assert r.exit_code == 0, r.output
+    doc = json.loads(r.stdout)
+    for k in keys:
+        lookup(doc, k)
+
+
+def test_json_to_stdout_is_pure_json(power_run):
+    r = run("analyze", power_run.path, "--json", "-", "--quiet")
+    assert r.exit_code == 0
+    doc = json.loads(r.stdout)
+    assert doc["exponents"]["R_T"]["exponent"] == pytest.approx(power_run.exponent, abs=0.02)
+
+
+def test_physical_units_reported(units_run):
+    r = run("analyze", units_run.path, "--json", "-")
+    doc = json.loads(r.stdout)
+    si = doc["si"]
+    assert si["t_star_s"] == pytest.approx(doc["jamming"]["t_star"] * 5e-5)
+    assert si["R_star_m"] == pytest.approx(doc["jamming"]["R_star"] * 50e-6)
+    r = run("analyze", units_run.path)
+    assert " s" in r.output and " m" in r.output
+
+
+@pytest.mark.parametrize("ext", [".npz", ".h5"])
+def test_save_profiles(ramp_run, tmp_path, ext):
+    out = tmp_path / f"prof{ext}"
+    r = run("analyze", ramp_run.path, "--save", out, "--dr", 1.0)
+    assert r.exit_code == 0, r.output
+    if ext == ".npz":
+        z = np.load(out)
+        phi, rr, t = z["phi"], z["r"], z["time"]
+    else:
+        with h5py.File(out) as f:
+            phi, rr, t = f["phi"][...], f["r"][...], f["time"][...]
+    assert phi.shape == (len(ramp_run.times), rr.size)
+    assert np.allclose(np.diff(rr), 1.0) and np.allclose(t, ramp_run.times)
+
+
+def test_info(power_run):
+    r = run("info", power_run.path)
+    assert r.exit_code == 0
+    assert f"{power_run.n_particles}" in r.output and "12 complete of 12 stored" in r.output
+    r = run("info", power_run.path, "--json")
+    doc = json.loads(r.stdout)
+    assert doc["frames"]["complete"] == 12
+    assert doc["sections"]["system"]["radius"] == 140.0
+
+
+def test_compare_identical_and_different(ramp_run, power_run, crack_run, tmp_path):
+    r = run("compare", ramp_run.path, ramp_run.path)
+    assert r.exit_code == 0, r.output
+    assert "phi_star" in r.output
+    r = run("compare", ramp_run.path, power_run.path, "--json", tmp_path / "c.json")
+    assert r.exit_code == 1
+    doc = json.loads((tmp_path / "c.json").read_text())
+    assert "R_L" in doc["exceeded"]
+    # Loose enough tolerances accept the difference.
+    r = run("compare", crack_run.path, crack_run.path, "--tol-n", 0)
+    assert r.exit_code == 0
+
+
+# ---------------------------------------------------------------- bad input: exit 2
+def assert_one_line_error(r, *words):
+    assert r.exit_code == 2, r.output
+    assert r.exception is None or isinstance(r.exception, SystemExit)
+    err = r.stderr.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("raftan: error:"), r.stderr
+    assert "Traceback" not in r.output
+    for w in words:
+        assert w in err[0]
+
+
+@pytest.mark.parametrize("cmd", ["analyze", "info"])
+def test_missing_file(cmd, tmp_path):
+    assert_one_line_error(run(cmd, tmp_path / "missing.h5"), "no such file")
+
+
+@pytest.mark.parametrize("case", ["not_hdf5", "not_raftbox", "other_creator", "no_positions"])
+def test_not_a_trajectory(bad_files, case):
+    assert_one_line_error(run("analyze", bad_files[case]))
+
+
+def test_cut_file(cut_file):
+    assert_one_line_error(run("analyze", cut_file))
+
+
+def test_directory(tmp_path):
+    assert_one_line_error(run("analyze", tmp_path), "directory")
+
+
+def test_truncated_analyses_complete_frames(truncated_run, tmp_path):
+    out = tmp_path / "t.json"
+    r = run("analyze", truncated_run.path, "--json", out)
+    assert_one_line_error(r, "truncated", "18 complete frames", "skipped 2")
+    doc = json.loads(out.read_text())
+    assert doc["frames"] == {"stored": 20, "complete": 18, "skipped": 2}
+    assert doc["jamming"]["jammed"] is True and len(doc["series"]["time"]) == 18
+
+
+def test_too_short_to_jam(short_run, tmp_path):
+    out = tmp_path / "s.json"
+    r = run("analyze", short_run.path, "--json", out)
+    assert_one_line_error(r, "too short to reach jamming")
+    assert "jamming" in r.stdout and "not reached" in r.stdout
+    doc = json.loads(out.read_text())
+    assert doc["status"] == "not_jammed"
+    for k in ("phi_star", "t_star", "R_star", "W_star"):
+        assert doc["jamming"][k] is None
+    assert doc["cracks"]["N"] is None and doc["alpha"]["mean_deg"] is None
+    assert all(v is None for v in doc["exponents"].values())
+    assert doc["theory"]["C2"] is None and doc["theory"]["N_mass"] is not None
+    assert len(doc["series"]["R_T"]) == len(short_run.times)        # still measured
+
+
+def test_uniform_packing_has_no_band(uniform_file):
+    path, _ = uniform_file
+    assert_one_line_error(run("analyze", path), "too short to reach jamming")
+
+
+def test_alpha_frame_out_of_range(ramp_run):
+    assert_one_line_error(run("analyze", ramp_run.path, "--alpha-frame", 99), "alpha frame")
+
+
+def test_unwritable_output(ramp_run, tmp_path):
+    assert_one_line_error(run("analyze", ramp_run.path, "--json", tmp_path / "no" / "x.json"),
+                          "cannot write")
+
+
+def test_compare_bad_input(ramp_run, tmp_path):
+    assert_one_line_error(run("compare", ramp_run.path, tmp_path / "missing.h5"), "no such file")
