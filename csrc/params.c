@@ -287,11 +287,36 @@ typedef struct rbIniContext
 	rbParams* params;
 	rbError* error;
 	bool seen[RB_PARAM_COUNT];
+	FILE* file;
+	int lines_read;	 // inih reads a line, then calls the handler for it
+	int error_line;	 // line of the first error the handler found, 0 = none
 } rbIniContext;
+
+static char* rb_ini_reader( char* line, int capacity, void* stream )
+{
+	rbIniContext* context = stream;
+	char* result = fgets( line, capacity, context->file );
+	context->lines_read += result != NULL;
+	return result;
+}
+
+// Remembers where the first error is and stops accepting values (inih goes on parsing).
+static int rb_ini_report( rbIniContext* context )
+{
+	if ( context->error_line == 0 )
+	{
+		context->error_line = context->lines_read;
+	}
+	return 0;
+}
 
 static int rb_ini_handler( void* user, const char* section, const char* key, const char* value )
 {
 	rbIniContext* context = user;
+	if ( context->error_line != 0 )
+	{
+		return 0; // keep the message of the first error
+	}
 	const rbParamInfo* info = rb_params_find( section, key );
 	if ( info == NULL )
 	{
@@ -307,16 +332,20 @@ static int rb_ini_handler( void* user, const char* section, const char* key, con
 			rb_error_set( context->error, RB_ERR_INPUT,
 						  "%s.%s: unknown key in section [%s] (see raftbox --print-defaults)", section, key, section );
 		}
-		return 0;
+		return rb_ini_report( context );
 	}
 	int index = (int)( info - rb_param_table );
 	if ( context->seen[index] )
 	{
 		rb_error_set( context->error, RB_ERR_INPUT, "%s.%s: key given twice", section, key );
-		return 0;
+		return rb_ini_report( context );
 	}
 	context->seen[index] = true;
-	return rb_params_assign( context->params, info, value, context->error ) == RB_OK;
+	if ( rb_params_assign( context->params, info, value, context->error ) != RB_OK )
+	{
+		return rb_ini_report( context );
+	}
+	return 1;
 }
 
 rbStatus rb_params_load( rbParams* params, const char* path, rbError* error )
@@ -327,17 +356,17 @@ rbStatus rb_params_load( rbParams* params, const char* path, rbError* error )
 		return rb_error_set( error, RB_ERR_INPUT, "%s: error: cannot open the parameter file (%s)", path,
 							 strerror( errno ) );
 	}
-	rbIniContext context = { .params = params, .error = error };
-	error->message[0] = '\0';
-	int line = ini_parse_file( file, rb_ini_handler, &context );
+	rbIniContext context = { .params = params, .error = error, .file = file };
+	int line = ini_parse_stream( rb_ini_reader, &context, rb_ini_handler, &context );
 	fclose( file );
 	if ( line == 0 )
 	{
 		return RB_OK;
 	}
 	char detail[sizeof( error->message )];
-	if ( error->message[0] == '\0' )
+	if ( line != context.error_line )
 	{
+		// inih found a syntax error before any value error.
 		snprintf( detail, sizeof( detail ), "syntax error (expected \"[section]\" or \"key = value\", lines of at "
 											"most %d characters)",
 				  INI_MAX_LINE );
