@@ -5,9 +5,11 @@
 #include <string.h>
 
 extern const rbEngineClass rb_engine_box2d;
+extern const rbEngineClass rb_engine_reference;
 
 static const rbEngineClass* const rb_engines[] = {
 	&rb_engine_box2d,
+	&rb_engine_reference,
 };
 
 #define RB_ENGINE_COUNT ( (int)( sizeof( rb_engines ) / sizeof( rb_engines[0] ) ) )

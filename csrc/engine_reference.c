@@ -1,0 +1,358 @@
+// The reference engine: the authors' hard-particle model without a physics library. Disks are
+// stiff linear springs with normal damping, integrated by symplectic Euler with implicit drag.
+//
+// Contact. A pair i, j with centre distance r below s = (d_i + d_j)/2 overlaps by delta = s - r.
+// With n = (x_j - x_i)/r and the normal relative speed v_n = (v_j - v_i).n (> 0: separating),
+// the force on i is -f n (and +f n on j), with the linear spring-dashpot
+//   f = k_n delta - gamma m_red v_n,     m_red = m_i m_j / (m_i + m_j),
+// k_n = reference.stiffness, gamma = reference.damping. The dashpot is the plain linear one
+// (not clipped to repulsion): the relative motion during a contact is then the damped oscillator
+// delta'' + gamma delta' + omega0^2 delta = 0, omega0 = sqrt(k_n / m_red), which gives, for a
+// contact that lasts half a damped period, the closed-form contact time and restitution
+//   t_c = pi / omega_d,  omega_d = sqrt(omega0^2 - gamma^2 / 4),  e = exp(-gamma t_c / 2)
+// (k_n = 5000 k/d, gamma = 40 / tau, m = 1: e = 0.53). The price of the linear dashpot is a
+// brief pull, at most gamma m_red v_n, at the end of a separating contact; clipping f at zero
+// would remove it but lose the closed form. Disks are frictionless.
+// The wall at R_sys is the same spring-dashpot against a flat wall (infinite mass, so m_red =
+// m_i) acting on the overlap r_i + d_i/2 - R_sys along the radial direction.
+//
+// Step. With F the contact force at (x, v) plus the shared attraction at x, the fluid velocity u
+// and drag coefficient c at the step's midpoint time,
+//   v' = (v + h (F + c u) / m) / (1 + h c / m)   (rb_forces_drag_update: backward-Euler drag)
+//   x' = x + h v'
+// Every particle sums its own pairs in cell order and writes into a second buffer, so the step is
+// the same for any thread count. run.substeps is Box2D's and is ignored here.
+//
+// Time step. The pair contact period is T_c = 2 pi sqrt(m_red / k_n) for the lightest pair; the
+// default is T_c / 20, or 3/4 of the bound below when that is smaller. A user dt is refused above the stability limit
+// of symplectic Euler for the stiffest mode any contact network of these disks can have: for
+// a linear mode of rate lambda (omega^2) and damping rate Gamma, symplectic Euler is stable
+// while h^2 lambda + 2 h Gamma < 4, i.e. h < 4 / (Gamma + sqrt(Gamma^2 + 4 lambda)). Gershgorin
+// row sums of the mass-weighted stiffness and damping matrices bound lambda and Gamma: disk i
+// touches at most K_i = floor(pi / asin(d_min / (d_i + d_min))) disks (6 for equal sizes) and
+// the wall, so
+//   lambda <= max_i k_n [K_i (1/m_i + 1/sqrt(m_i m_min)) + 1/m_i],
+//   Gamma  <= max_i gamma [K_i f_i + 1],  f_i = max over m_j of (m_j + sqrt(m_i m_j)) / (m_i + m_j).
+// For equal disks of mass m this is lambda <= 13 k_n / m against 2 k_n / m for an isolated pair
+// and 6 k_n / m for a close-packed triangular lattice.
+#include "engine.h"
+
+#include "cells.h"
+#include "flow.h"
+#include "forces.h"
+
+#include <assert.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define RB_REFERENCE_STEPS_PER_PERIOD 20.0 // default dt = T_c / 20: about ten steps per contact
+#define RB_REFERENCE_LIMIT_FRACTION 0.75	// and never above 3/4 of the stability bound
+
+struct rbEngine
+{
+	rbFlow flow;
+	rbForceDef forces;
+	double dt;		  // [tau]
+	double radius;	  // wall radius R_sys [d]
+	double stiffness; // k_n [k / d]
+	double damping;	  // gamma [1 / tau]
+	double contact_cutoff; // largest centre distance of a contact: d_max [d]
+	int thread_count;
+
+	rbParticles state; // x, y, vx, vy at the current time; diameter and mass
+	rbParticles next;  // x, y, vx, vy being written by a step, swapped in after it
+	int* all;		   // 0 .. count-1, the list of particles rb_forces_attraction sums for
+	double* fx;		   // attraction [k]
+	double* fy;
+	rbCells cells;
+};
+
+static void rb_reference_describe( char* buffer, int capacity )
+{
+	snprintf( buffer, capacity, "raftbox spring-dashpot (no library)" );
+}
+
+typedef struct rbReferenceLimits
+{
+	double mass_min;		 // lightest disk [k tau^2 / d]
+	double reduced_mass_min; // lightest pair, or the lightest disk against the wall when alone [k tau^2 / d]
+	double period;			 // T_c = 2 pi sqrt(m_red / k_n) [tau]
+	double dt_max;			 // symplectic Euler stability bound over every contact network [tau]
+} rbReferenceLimits;
+
+static rbReferenceLimits rb_reference_limits( const rbParams* params, const rbParticles* particles )
+{
+	assert( particles->count >= 1 && params->stiffness > 0.0 );
+	double k = params->stiffness;
+	double gamma = params->damping;
+	double m1 = INFINITY, m2 = INFINITY, m_max = 0.0, d_min = INFINITY;
+	for ( int i = 0; i < particles->count; ++i )
+	{
+		double m = particles->mass[i];
+		if ( m < m1 )
+		{
+			m2 = m1;
+			m1 = m;
+		}
+		else if ( m < m2 )
+		{
+			m2 = m;
+		}
+		m_max = fmax( m_max, m );
+		d_min = fmin( d_min, particles->diameter[i] );
+	}
+	rbReferenceLimits limits;
+	limits.mass_min = m1;
+	limits.reduced_mass_min = isfinite( m2 ) ? m1 * m2 / ( m1 + m2 ) : m1;
+	limits.period = 2.0 * M_PI * sqrt( limits.reduced_mass_min / k );
+
+	double lambda = 0.0, Gamma = 0.0;
+	for ( int i = 0; i < particles->count; ++i )
+	{
+		double m = particles->mass[i];
+		// The 1e-9 keeps the exact six of equal disks from rounding down to five.
+		int kissing = (int)floor( M_PI / asin( d_min / ( particles->diameter[i] + d_min ) ) + 1e-9 );
+		lambda = fmax( lambda, k * ( kissing * ( 1.0 / m + 1.0 / sqrt( m * m1 ) ) + 1.0 / m ) );
+		// (s^2 + s) / (1 + s^2), s = sqrt(m_j / m_i), grows up to s = 1 + sqrt(2).
+		double s = fmin( sqrt( m_max / m ), 1.0 + M_SQRT2 );
+		double f = ( s * s + s ) / ( 1.0 + s * s );
+		Gamma = fmax( Gamma, gamma * ( kissing * f + 1.0 ) );
+	}
+	limits.dt_max = 4.0 / ( Gamma + sqrt( Gamma * Gamma + 4.0 * lambda ) );
+	return limits;
+}
+
+static rbStatus rb_reference_choose_dt( const rbParams* params, const rbParticles* initial, double* dt, char* note,
+										int note_capacity, rbError* error )
+{
+	rbReferenceLimits limits = rb_reference_limits( params, initial );
+	if ( params->dt > 0.0 )
+	{
+		if ( params->dt > limits.dt_max )
+		{
+			return rb_error_set( error, RB_ERR_INPUT,
+								 "parameters: error: run.dt: unstable for the reference engine's contacts with "
+								 "reference.stiffness = %g k/d, reference.damping = %g /tau and the lightest disk of "
+								 "mass %.4g (got %g, expected at most %.4g)",
+								 params->stiffness, params->damping, limits.mass_min, params->dt, limits.dt_max );
+		}
+		*dt = params->dt;
+		snprintf( note, note_capacity, "dt = %g tau (run.dt; stable up to %.3g tau)", *dt, limits.dt_max );
+	}
+	else
+	{
+		*dt = limits.period / RB_REFERENCE_STEPS_PER_PERIOD;
+		const char* rule = "T_c / 20";
+		// Only a damping far above critical, or wildly unequal disks, make the bound the tighter rule.
+		if ( *dt > RB_REFERENCE_LIMIT_FRACTION * limits.dt_max )
+		{
+			*dt = RB_REFERENCE_LIMIT_FRACTION * limits.dt_max;
+			rule = "3/4 of the stability limit";
+		}
+		snprintf( note, note_capacity, "dt = %.4g tau = %s, contact period T_c = 2 pi sqrt(m_red/k_n) = %.4g tau "
+				  "(reference default; stable up to %.3g tau)", *dt, rule, limits.period, limits.dt_max );
+	}
+	if ( params->friction != 0.0 )
+	{
+		size_t length = strlen( note );
+		snprintf( note + length, (size_t)note_capacity > length ? (size_t)note_capacity - length : 0,
+				  "; frictionless: forces.friction ignored" );
+	}
+	return RB_OK;
+}
+
+static void rb_reference_destroy( rbEngine* engine )
+{
+	if ( engine == NULL )
+	{
+		return;
+	}
+	free( engine->all );
+	free( engine->fx );
+	free( engine->fy );
+	rb_cells_destroy( &engine->cells );
+	rb_particles_destroy( &engine->state );
+	rb_particles_destroy( &engine->next );
+	free( engine );
+}
+
+static rbStatus rb_reference_create( const rbEngineDef* def, rbEngine** out, rbError* error )
+{
+	const rbParticles* initial = def->initial;
+	int count = initial->count;
+	assert( def->dt > 0.0 );
+	rbEngine* engine = calloc( 1, sizeof( rbEngine ) );
+	if ( engine == NULL )
+	{
+		return rb_error_set( error, RB_ERR_RUNTIME, "engine reference: error: out of memory" );
+	}
+	engine->flow = rb_flow_make( def->params );
+	engine->forces = rb_forces_make( def->params );
+	engine->dt = def->dt;
+	engine->radius = def->params->radius;
+	engine->stiffness = def->params->stiffness;
+	engine->damping = def->params->damping;
+	engine->thread_count = def->thread_count > 0 ? def->thread_count : 1;
+
+	rbStatus status = rb_particles_create( &engine->state, count, error );
+	if ( status == RB_OK )
+	{
+		status = rb_particles_create( &engine->next, count, error );
+	}
+	if ( status != RB_OK )
+	{
+		rb_reference_destroy( engine );
+		return status;
+	}
+	engine->all = malloc( ( count > 0 ? (size_t)count : 1 ) * sizeof( int ) );
+	engine->fx = calloc( count > 0 ? (size_t)count : 1, sizeof( double ) );
+	engine->fy = calloc( count > 0 ? (size_t)count : 1, sizeof( double ) );
+	if ( engine->all == NULL || engine->fx == NULL || engine->fy == NULL )
+	{
+		rb_reference_destroy( engine );
+		return rb_error_set( error, RB_ERR_RUNTIME, "engine reference: error: out of memory for %d particles", count );
+	}
+	double max_diameter = 0.0;
+	for ( int i = 0; i < count; ++i )
+	{
+		engine->state.x[i] = initial->x[i];
+		engine->state.y[i] = initial->y[i];
+		engine->state.vx[i] = initial->vx[i];
+		engine->state.vy[i] = initial->vy[i];
+		engine->state.diameter[i] = engine->next.diameter[i] = initial->diameter[i];
+		engine->state.mass[i] = engine->next.mass[i] = initial->mass[i];
+		engine->all[i] = i;
+		max_diameter = fmax( max_diameter, initial->diameter[i] );
+	}
+	engine->contact_cutoff = max_diameter;
+	// One grid serves both: the cell side d_max + range covers contacts (r < d_max) and attraction.
+	status = rb_cells_create( &engine->cells, engine->radius, rb_forces_cutoff( &engine->forces, max_diameter ), count,
+							  error );
+	if ( status != RB_OK )
+	{
+		rb_reference_destroy( engine );
+		return status;
+	}
+	*out = engine;
+	return RB_OK;
+}
+
+static rbStatus rb_reference_step( rbEngine* engine, double t, rbError* error )
+{
+	int count = engine->state.count;
+	double h = engine->dt;
+	// The explicit time dependence of the flow is taken at the middle of the step, as in box2d.
+	double t_mid = t + 0.5 * h;
+	rbFlowState flow_now = rb_flow_state( &engine->flow, t_mid );
+	double drag = flow_now.drag_coefficient;
+	double k = engine->stiffness;
+	double gamma = engine->damping;
+	double radius = engine->radius;
+	double cutoff = engine->contact_cutoff;
+	const rbFlowState* flow = &flow_now;
+	const rbCells* cells = &engine->cells;
+	const double* x = engine->state.x;
+	const double* y = engine->state.y;
+	const double* vx = engine->state.vx;
+	const double* vy = engine->state.vy;
+	const double* diameter = engine->state.diameter;
+	const double* mass = engine->state.mass;
+	const double* fx = engine->fx;
+	const double* fy = engine->fy;
+	double* x_next = engine->next.x;
+	double* y_next = engine->next.y;
+	double* vx_next = engine->next.vx;
+	double* vy_next = engine->next.vy;
+
+	rb_cells_build( &engine->cells, x, y, count );
+	rb_forces_attraction( &engine->forces, cells, &engine->state, engine->all, count, engine->fx, engine->fy, NULL );
+
+	int first_bad = count;
+#pragma omp parallel for schedule( static ) num_threads( engine->thread_count ) reduction( min : first_bad )
+	for ( int i = 0; i < count; ++i )
+	{
+		int neighbours[RB_NEIGHBOUR_CAPACITY];
+		int neighbour_count = rb_cells_gather( cells, x, y, i, cutoff, neighbours, RB_NEIGHBOUR_CAPACITY );
+		double xi = x[i], yi = y[i], vxi = vx[i], vyi = vy[i], mi = mass[i];
+		double force_x = fx[i], force_y = fy[i];
+		for ( int n = 0; n < neighbour_count; ++n )
+		{
+			int j = neighbours[n];
+			double dx = x[j] - xi, dy = y[j] - yi;
+			double contact = 0.5 * ( diameter[i] + diameter[j] );
+			double r2 = dx * dx + dy * dy;
+			if ( r2 >= contact * contact || r2 == 0.0 )
+			{
+				continue;
+			}
+			double r = sqrt( r2 );
+			double nx = dx / r, ny = dy / r;
+			double normal_speed = ( vx[j] - vxi ) * nx + ( vy[j] - vyi ) * ny;
+			double reduced_mass = mi * mass[j] / ( mi + mass[j] );
+			double f = k * ( contact - r ) - gamma * reduced_mass * normal_speed;
+			force_x -= f * nx;
+			force_y -= f * ny;
+		}
+		double ri = sqrt( xi * xi + yi * yi );
+		double wall_overlap = ri + 0.5 * diameter[i] - radius;
+		if ( wall_overlap > 0.0 && ri > 0.0 )
+		{
+			double nx = xi / ri, ny = yi / ri;
+			double f = k * wall_overlap + gamma * mi * ( vxi * nx + vyi * ny );
+			force_x -= f * nx;
+			force_y -= f * ny;
+		}
+		double ux, uy;
+		rb_flow_velocity( flow, xi, yi, &ux, &uy );
+		double vx_new = rb_forces_drag_update( vxi, force_x, ux, drag, mi, h );
+		double vy_new = rb_forces_drag_update( vyi, force_y, uy, drag, mi, h );
+		vx_next[i] = vx_new;
+		vy_next[i] = vy_new;
+		x_next[i] = xi + h * vx_new;
+		y_next[i] = yi + h * vy_new;
+		if ( isfinite( x_next[i] ) == false || isfinite( y_next[i] ) == false )
+		{
+			first_bad = i < first_bad ? i : first_bad;
+		}
+	}
+	if ( first_bad < count )
+	{
+		return rb_error_set( error, RB_ERR_RUNTIME,
+							 "engine reference: error: particle %d: position not finite at t = %g (the contacts "
+							 "diverged; lower run.dt)",
+							 first_bad, t + h );
+	}
+
+	// Swap the current and next position and velocity arrays.
+	double** current[] = { &engine->state.x, &engine->state.y, &engine->state.vx, &engine->state.vy };
+	double** written[] = { &engine->next.x, &engine->next.y, &engine->next.vx, &engine->next.vy };
+	for ( int a = 0; a < 4; ++a )
+	{
+		double* swap = *current[a];
+		*current[a] = *written[a];
+		*written[a] = swap;
+	}
+	return RB_OK;
+}
+
+static void rb_reference_read_state( rbEngine* engine, rbParticles* state )
+{
+	assert( state->count == engine->state.count );
+	size_t size = (size_t)state->count * sizeof( double );
+	memcpy( state->x, engine->state.x, size );
+	memcpy( state->y, engine->state.y, size );
+	memcpy( state->vx, engine->state.vx, size );
+	memcpy( state->vy, engine->state.vy, size );
+}
+
+const rbEngineClass rb_engine_reference = {
+	.name = "reference",
+	.describe = rb_reference_describe,
+	.choose_dt = rb_reference_choose_dt,
+	.create = rb_reference_create,
+	.step = rb_reference_step,
+	.read_state = rb_reference_read_state,
+	.destroy = rb_reference_destroy,
+};
