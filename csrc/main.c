@@ -10,6 +10,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 static const char* rb_usage =
 	"Usage: raftbox [options] RUN.ini\n"
@@ -53,8 +54,26 @@ static int rb_bad_usage( const char* message )
 	return RB_ERR_INPUT;
 }
 
+// OpenMP threads spin between parallel regions by default, and Box2D enters a dozen regions a
+// step: when the cores are shared (another run, a sweep, a test suite) the spinning threads
+// starve the working ones (measured: quick.ini 6 times slower than one thread). libgomp reads
+// its wait policy once, at load, so raftbox re-executes itself with the passive policy unless
+// the user has chosen one.
+static void rb_use_passive_wait_policy( char** argv )
+{
+	if ( getenv( "OMP_WAIT_POLICY" ) != NULL )
+	{
+		return;
+	}
+	setenv( "OMP_WAIT_POLICY", "passive", 1 );
+	execv( "/proc/self/exe", argv );
+	// Without /proc the run goes on with libgomp's default policy.
+}
+
 int main( int argc, char** argv )
 {
+	rb_use_passive_wait_policy( argv );
+
 	static const struct option options[] = {
 		{ "output", required_argument, NULL, 'o' },
 		{ "set", required_argument, NULL, RB_OPTION_SET },
