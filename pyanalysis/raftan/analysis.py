@@ -39,8 +39,8 @@ class Settings:
     fit_from: float = 0.4           # power-law fits over t >= fit_from * t*
     crack_cell: float = 0.25        # polar grid resolution
     crack_dilate: float = 0.15      # dilation of the disks on the grid
-    crack_depth: float = 3.0        # a crack reaches R_T + max(crack_depth, ...
-    crack_depth_frac: float = 0.15  # ... crack_depth_frac * W)
+    crack_depth: float = 2.0        # a crack reaches R_T + max(crack_depth, ...
+    crack_depth_frac: float = 0.2   # ... crack_depth_frac * W)
     crack_stride: int = 1           # count cracks every this many frames after t*
     alpha_frame: int = -1           # frame for the face angles (negative: from the end)
     hist_bin: float = 5.0           # alpha histogram bin width, degrees
@@ -110,10 +110,13 @@ class Results:
         cracks = []
         if res:
             for c in res.cracks:
-                fa = {f.side: f.alpha for f in c.faces}
-                cracks.append({"theta_deg": c.theta, "tip_radius": c.tip_radius,
-                               "depth": c.depth, "alpha_cw_deg": fa.get("cw"),
-                               "alpha_ccw_deg": fa.get("ccw")})
+                fa = {f.side: f for f in c.faces}
+                entry = {"theta_deg": c.theta, "tip_radius": c.tip_radius, "depth": c.depth}
+                for side in ("cw", "ccw"):
+                    f = fa.get(side)
+                    entry[f"alpha_{side}_deg"] = f.alpha if f else None
+                    entry[f"rms_{side}"] = f.rms if f else None
+                cracks.append(entry)
         return {
             "frame": self.alpha_frame,
             "time": float(self.time[self.alpha_frame]) if self.alpha_frame is not None else None,

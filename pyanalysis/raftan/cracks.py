@@ -12,7 +12,7 @@ Method (lengths in d, angles in degrees unless said otherwise)
 2. The hole H is the set of empty cells connected (4-connectivity, periodic in theta,
    scipy.ndimage.label) to the innermost row, which lies inside the particle-free hole.
 3. The cracks are the connected components of H beyond r_cut = R_T + max(``depth_min``,
-   ``depth_frac`` * W) (defaults 3 d and 0.15 W) that reach at least ``min_extent``
+   ``depth_frac`` * W) (defaults 2 d and 0.2 W) that reach at least ``min_extent``
    (default 1 d) beyond r_cut: openings from the hole that cut into the band deeper than
    the roughness of its trailing edge. N is their number.
 4. Faces: for each crack and each grid row it occupies, the smallest and largest angle of
@@ -106,8 +106,8 @@ class CrackDetector:
     min_face_points : rows needed to fit a face
     """
 
-    def __init__(self, cell: float = 0.25, dilate: float = 0.15, depth_min: float = 3.0,
-                 depth_frac: float = 0.15, margin: float = 3.0, min_extent: float = 1.0,
+    def __init__(self, cell: float = 0.25, dilate: float = 0.15, depth_min: float = 2.0,
+                 depth_frac: float = 0.2, margin: float = 3.0, min_extent: float = 1.0,
                  tip_trim: float = 1.0, min_face_points: int = 4):
         self.min_extent = float(min_extent)
         self.tip_trim = float(tip_trim)

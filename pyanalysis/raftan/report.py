@@ -79,7 +79,7 @@ def summary(res: Results) -> str:
         row("jamming", "not reached", j["reason"] or "")
         row("4 pi phi_RCP/phi_init", _f(th["N_mass"], ".3f"))
     w0 = max(len(r[0]) for r in rows)
-    w1 = max(len(r[1]) for r in rows)
+    w1 = max(len(r[1]) for r in rows if r[2] and len(r[1]) < 40)
     return "\n".join(f"{a:<{w0}}  {b:<{w1}}  {c}".rstrip() for a, b, c in rows)
 
 

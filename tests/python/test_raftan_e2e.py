@@ -1,0 +1,77 @@
+"""End to end: a raftbox quick run (params/quick.ini) analysed by the raftan CLI.
+
+Skipped only when ./raftbox has not been built (``make``).
+"""
+
+import json
+import os
+import subprocess
+
+import pytest
+from click.testing import CliRunner
+
+from raftan.cli import main
+
+from raftan_fixtures import repo_root
+from test_raftan_cli import documented_json_keys, lookup
+
+RAFTBOX = os.path.join(repo_root(), "raftbox")
+QUICK = os.path.join(repo_root(), "params", "quick.ini")
+
+pytestmark = pytest.mark.skipif(not os.access(RAFTBOX, os.X_OK),
+                                reason="./raftbox not built (run make)")
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("e2e") / "quick.h5"
+    subprocess.run([RAFTBOX, QUICK, "-o", str(out), "--quiet"], check=True, timeout=900,
+                   cwd=repo_root())
+    return out
+
+
+@pytest.fixture(scope="module")
+def quick_doc(quick_run, tmp_path_factory):
+    js = tmp_path_factory.mktemp("e2e_json") / "quick.json"
+    r = CliRunner().invoke(main, ["analyze", str(quick_run), "--json", str(js)])
+    assert r.exit_code == 0, r.output + r.stderr
+    return json.loads(js.read_text())
+
+
+def test_jamming_found(quick_doc):
+    j = quick_doc["jamming"]
+    assert quick_doc["status"] == "ok" and j["jammed"]
+    assert quick_doc["series"]["time"][0] < j["t_star"] < quick_doc["series"]["time"][-1]
+    assert 0.6 < j["phi_star"] < 0.9
+    assert 0 < j["W_star"] < j["R_star"]
+
+
+def test_cracks_present_and_steady_after_jamming(quick_doc):
+    """N > 0 from t* on and steady: every count after t* within 40% of the median N
+    (the quick raft is small, R* ~ 20 d, so single cracks come and go across the depth
+    threshold)."""
+    c = quick_doc["cracks"]
+    assert c["N"] > 0 and c["N_min"] > 0
+    assert all(abs(n - c["N"]) <= 0.4 * c["N"] for n in c["N_series"])
+    assert quick_doc["alpha"]["n_faces"] > 0
+    assert 0 < quick_doc["alpha"]["mean_deg"] < 90
+
+
+def test_exponents_near_three_quarters(quick_doc):
+    e = quick_doc["exponents"]
+    assert e["R_s"]["exponent"] == pytest.approx(0.75, abs=0.01)
+    for k in ("R_L", "R_T"):
+        assert e[k]["exponent"] == pytest.approx(0.75, abs=0.05), k
+    assert e["W"]["exponent"] == pytest.approx(0.75, abs=0.1)
+
+
+def test_json_has_every_documented_key(quick_doc):
+    for k in documented_json_keys():
+        lookup(quick_doc, k)
+
+
+def test_info_and_self_compare(quick_run):
+    r = CliRunner().invoke(main, ["info", str(quick_run)])
+    assert r.exit_code == 0 and "raftbox" in r.output
+    r = CliRunner().invoke(main, ["compare", str(quick_run), str(quick_run)])
+    assert r.exit_code == 0, r.output
