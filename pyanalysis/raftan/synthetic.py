@@ -174,13 +174,11 @@ def write_trajectory(path: str | os.PathLike, times: np.ndarray, frames: Sequenc
             g.create_dataset("time", data=times[:count], maxshape=(None,))
             ds = g.create_dataset("value", shape=(count, N, 3), dtype=np.float32,
                                   maxshape=(None, N, 3), chunks=(1, N, 3), **kw)
-            if name == "position":
-                buf = np.zeros((N, 3), dtype=np.float32)
-                for k, xy in enumerate(frames):
-                    buf[:, :2] = xy
-                    ds[k] = buf
-            else:
-                ds[...] = 0.0
+            buf = np.zeros((N, 3), dtype=np.float32)
+            for k in range(count):
+                if name == "position":
+                    buf[:, :2] = frames[k]
+                ds[k] = buf                             # velocities stay zero
         tr.create_dataset("diameter", data=np.asarray(diameter, dtype=np.float64))
         tr.create_dataset("mass", data=np.full(N, float(system.get("mass", 1.0))))
         obs = f.create_group("observables")

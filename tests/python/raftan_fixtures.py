@@ -21,98 +21,130 @@ from raftan import synthetic as S
 CRACKS = dict(n_cracks=7, crack_alpha_deg=15.0)
 
 
+_BUILT: dict = {}
+
+
+def _once(request, build):
+    """Build a fixture's file once per session, even though several test modules import
+    the fixture (each import is a separate fixture definition for pytest)."""
+    key = request.fixturename
+    if key not in _BUILT:
+        _BUILT[key] = build()
+    return _BUILT[key]
+
+
 @pytest.fixture(scope="session")
 def data_dir(tmp_path_factory):
-    return tmp_path_factory.mktemp("raftan_data")
+    if "data_dir" not in _BUILT:
+        _BUILT["data_dir"] = tmp_path_factory.mktemp("raftan_data")
+    return _BUILT["data_dir"]
 
 
 @pytest.fixture(scope="session")
-def power_run(data_dir):
+def power_run(request, data_dir):
     """Saturated band from the first frame on; R_T ~ t^0.6; front R_s ~ t^0.75."""
-    return S.band_run(data_dir / "power.h5", R_sys=140.0, R_T0=25.0, exponent=0.6,
-                      front_exponent=0.75, times=np.geomspace(10.0, 100.0, 12), seed=1)
+    def build():
+        return S.band_run(data_dir / "power.h5", R_sys=140.0, R_T0=25.0, exponent=0.6,
+                          front_exponent=0.75, times=np.geomspace(10.0, 100.0, 12), seed=1)
+    return _once(request, build)
 
 
 @pytest.fixture(scope="session")
-def ramp_run(data_dir):
+def ramp_run(request, data_dir):
     """Peak rises from 0.45 to 0.8 (linearly in ln t) until t_jam = 30, then flat."""
-    return S.band_run(data_dir / "ramp.h5", R_sys=120.0, R_T0=12.0, exponent=0.75,
-                      phi_start=0.45, t_jam=30.0, times=np.geomspace(10.0, 100.0, 20), seed=2)
+    def build():
+        return S.band_run(data_dir / "ramp.h5", R_sys=120.0, R_T0=12.0, exponent=0.75,
+                          phi_start=0.45, t_jam=30.0, times=np.geomspace(10.0, 100.0, 20), seed=2)
+    return _once(request, build)
 
 
 @pytest.fixture(scope="session")
-def short_run(data_dir):
+def short_run(request, data_dir):
     """The same ramp, stopped long before jamming (t_jam = 300 > last frame at 40)."""
-    return S.band_run(data_dir / "short.h5", R_sys=80.0, R_T0=12.0, exponent=0.75,
-                      phi_start=0.45, t_jam=300.0, times=np.geomspace(10.0, 40.0, 8), seed=3)
+    def build():
+        return S.band_run(data_dir / "short.h5", R_sys=80.0, R_T0=12.0, exponent=0.75,
+                          phi_start=0.45, t_jam=300.0, times=np.geomspace(10.0, 40.0, 8), seed=3)
+    return _once(request, build)
 
 
 @pytest.fixture(scope="session")
-def crack_run(data_dir):
+def crack_run(request, data_dir):
     """Disordered (relaxed random) band with 7 wedge cracks of face angle 15 deg in all
     frames; the first crack straddles theta = 0."""
-    return S.band_run(data_dir / "cracks.h5", R_sys=125.0, phi_0=0.5, R_T0=60.0,
-                      exponent=0.75, times=np.array([100.0, 110.0, 121.0]), disorder="random",
-                      crack_depth_frac=0.6, crack_theta0=0.0, seed=4, **CRACKS)
+    def build():
+        return S.band_run(data_dir / "cracks.h5", R_sys=125.0, phi_0=0.5, R_T0=60.0,
+                          exponent=0.75, times=np.array([100.0, 110.0, 121.0]), disorder="random",
+                          crack_depth_frac=0.6, crack_theta0=0.0, seed=4, **CRACKS)
+    return _once(request, build)
 
 
 @pytest.fixture(scope="session")
-def truncated_run(data_dir):
+def truncated_run(request, data_dir):
     """A run cut short while being written: 2 frames have positions only."""
-    return S.band_run(data_dir / "truncated.h5", R_sys=120.0, R_T0=12.0, exponent=0.75,
-                      phi_start=0.45, t_jam=30.0, times=np.geomspace(10.0, 100.0, 20),
-                      drop_last=2, seed=2)
+    def build():
+        return S.band_run(data_dir / "truncated.h5", R_sys=120.0, R_T0=12.0, exponent=0.75,
+                          phi_start=0.45, t_jam=30.0, times=np.geomspace(10.0, 100.0, 20),
+                          drop_last=2, seed=2)
+    return _once(request, build)
 
 
 @pytest.fixture(scope="session")
-def units_run(data_dir):
+def units_run(request, data_dir):
     """Physical units given: 1 d = 50 um, 1 tau = 5e-5 s."""
-    units = {"d": 50e-6, "dgamma": 23.58e-3, "mu": 1e-3, "rho": 1e3, "length_m": 50e-6,
-             "time_s": 5e-5, "force_N": 3.9e-7, "mass_kg": 1.6e-11, "velocity_m_per_s": 1.0}
-    return S.band_run(data_dir / "units.h5", R_sys=120.0, R_T0=12.0, exponent=0.75,
-                      phi_start=0.45, t_jam=30.0, times=np.geomspace(10.0, 100.0, 20),
-                      units=units, seed=2)
+    def build():
+        units = {"d": 50e-6, "dgamma": 23.58e-3, "mu": 1e-3, "rho": 1e3, "length_m": 50e-6,
+                 "time_s": 5e-5, "force_N": 3.9e-7, "mass_kg": 1.6e-11, "velocity_m_per_s": 1.0}
+        return S.band_run(data_dir / "units.h5", R_sys=120.0, R_T0=12.0, exponent=0.75,
+                          phi_start=0.45, t_jam=30.0, times=np.geomspace(10.0, 100.0, 20),
+                          units=units, seed=2)
+    return _once(request, build)
 
 
 @pytest.fixture(scope="session")
-def uniform_file(data_dir):
-    path = data_dir / "uniform.h5"
-    phi = S.uniform_run(path, R_sys=60.0, phi=0.4, n_frames=2, seed=5)
-    return path, phi
+def uniform_file(request, data_dir):
+    def build():
+        path = data_dir / "uniform.h5"
+        phi = S.uniform_run(path, R_sys=60.0, phi=0.4, n_frames=2, seed=5)
+        return path, phi
+    return _once(request, build)
 
 
 @pytest.fixture(scope="session")
-def bad_files(data_dir):
+def bad_files(request, data_dir):
     """Files that are not raftbox trajectories, keyed by case."""
-    out = {}
-    p = data_dir / "text.h5"
-    p.write_text("this is not HDF5\n")
-    out["not_hdf5"] = p
-    p = data_dir / "other.h5"
-    with h5py.File(p, "w") as f:
-        f["data"] = np.arange(10)
-    out["not_raftbox"] = p
-    p = data_dir / "lammps.h5"
-    with h5py.File(p, "w") as f:
-        f.create_group("h5md/creator").attrs["name"] = "lammps"
-        f["particles/all/position/value"] = np.zeros((1, 3, 3))
-    out["other_creator"] = p
-    p = data_dir / "nopos.h5"
-    with h5py.File(p, "w") as f:
-        f.create_group("h5md/creator").attrs["name"] = "raftbox"
-        f.create_group("particles/trajectory/box")
-    out["no_positions"] = p
-    return out
+    def build():
+        out = {}
+        p = data_dir / "text.h5"
+        p.write_text("this is not HDF5\n")
+        out["not_hdf5"] = p
+        p = data_dir / "other.h5"
+        with h5py.File(p, "w") as f:
+            f["data"] = np.arange(10)
+        out["not_raftbox"] = p
+        p = data_dir / "lammps.h5"
+        with h5py.File(p, "w") as f:
+            f.create_group("h5md/creator").attrs["name"] = "lammps"
+            f["particles/all/position/value"] = np.zeros((1, 3, 3))
+        out["other_creator"] = p
+        p = data_dir / "nopos.h5"
+        with h5py.File(p, "w") as f:
+            f.create_group("h5md/creator").attrs["name"] = "raftbox"
+            f.create_group("particles/trajectory/box")
+        out["no_positions"] = p
+        return out
+    return _once(request, build)
 
 
 @pytest.fixture(scope="session")
-def cut_file(data_dir, ramp_run):
+def cut_file(request, data_dir, ramp_run):
     """The ramp file with its last 40% of bytes cut off (a copy stopped mid-transfer)."""
-    src = ramp_run.path
-    data = open(src, "rb").read()
-    p = data_dir / "cut.h5"
-    p.write_bytes(data[: int(len(data) * 0.6)])
-    return p
+    def build():
+        src = ramp_run.path
+        data = open(src, "rb").read()
+        p = data_dir / "cut.h5"
+        p.write_bytes(data[: int(len(data) * 0.6)])
+        return p
+    return _once(request, build)
 
 
 def repo_root() -> str:
