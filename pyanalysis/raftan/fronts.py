@@ -17,7 +17,10 @@ after a boxcar smoothing of width ``smooth`` (default 1.5 d) along r:
 - W(t) = R_L(t) - R_T(t).
 - phi* and t*: a hinge fitted by least squares to the peak against ln t,
   phi_p = phi* + s * min(0, ln t - ln t*): the peak rises (linearly in ln t) until t* and is
-  flat at phi* afterwards. t* is the onset of saturation, phi* the saturated peak.
+  flat at phi* afterwards. t* is the onset of saturation, phi* the saturated peak (the mean
+  peak from t* on). The hinge is fitted twice: to all frames, then only to the frames after
+  the peak last stood below (phi_0 + phi*) / 2, so that the early rise's shape does not
+  bias t*.
   The run has jammed when (i) at least ``min_frames_after`` (default 3) frames lie at or
   after t*, (ii) the peak rises by less than ``tol`` (default 0.02) over [t*, t_end]
   (a straight-line fit against ln t over those frames), and (iii) phi* stands at least
@@ -149,31 +152,16 @@ def find_jamming(t: np.ndarray, peak: np.ndarray, phi_0: float, *, tol: float = 
                        None, None, None, None)
     x = np.log(t)
 
-    def sse(c: float) -> tuple[float, float, float]:
-        u = np.minimum(0.0, x - c)
-        uu = u - u.mean()
-        suu = float(uu @ uu)
-        yy = y - y.mean()
-        if suu <= 1e-300:
-            return float(yy @ yy), float(y.mean()), 0.0
-        s = float(uu @ yy) / suu
-        b = float(y.mean() - s * u.mean())
-        res = y - b - s * u
-        return float(res @ res), b, s
-
-    cands = np.concatenate([x, 0.5 * (x[1:] + x[:-1])])
-    cands.sort()
-    errs = np.array([sse(c)[0] for c in cands])
-    j = int(np.argmin(errs))
-    lo = cands[max(j - 1, 0)]
-    hi = cands[min(j + 1, cands.size - 1)]
-    if hi > lo:
-        res = optimize.minimize_scalar(lambda c: sse(c)[0], bounds=(lo, hi), method="bounded",
-                                       options={"xatol": 1e-6})
-        c = float(res.x) if res.fun <= errs[j] else float(cands[j])
-    else:
-        c = float(cands[j])
-    _, phi_star, s = sse(c)
+    c, phi_star, s = _hinge(x, y)
+    # Refit near the knee: the frames after the peak last stood below halfway between
+    # phi_0 and the plateau, so that the shape of the early rise does not bias t*.
+    half = phi_star - 0.5 * (phi_star - phi_0)
+    below = np.nonzero(y < half)[0]
+    start = int(below[-1]) + 1 if below.size else 0
+    if s > 0 and 0 < start < y.size - 2:
+        c2, phi2, s2 = _hinge(x[start:], y[start:])
+        if s2 > 0:
+            c, phi_star, s = c2, phi2, s2
     upper = False
     if s <= 0 or c <= x[0] or s * (c - x[0]) < tol:
         # No significant rise before the knee: flat from the first frame on (or falling).
@@ -201,6 +189,37 @@ def find_jamming(t: np.ndarray, peak: np.ndarray, phi_0: float, *, tol: float = 
     if reason:
         return Jamming(False, reason, None, None, None, rise)
     return Jamming(True, "", float(phi_star), t_star, frame_star, rise, upper)
+
+
+def _hinge(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
+    """Least-squares hinge y = b + s min(0, x - c); returns (c, b, s)."""
+
+    def sse(c: float) -> tuple[float, float, float]:
+        u = np.minimum(0.0, x - c)
+        uu = u - u.mean()
+        suu = float(uu @ uu)
+        yy = y - y.mean()
+        if suu <= 1e-300:
+            return float(yy @ yy), float(y.mean()), 0.0
+        s = float(uu @ yy) / suu
+        b = float(y.mean() - s * u.mean())
+        res = y - b - s * u
+        return float(res @ res), b, s
+
+    cands = np.concatenate([x, 0.5 * (x[1:] + x[:-1])])
+    cands.sort()
+    errs = np.array([sse(c)[0] for c in cands])
+    j = int(np.argmin(errs))
+    lo = cands[max(j - 1, 0)]
+    hi = cands[min(j + 1, cands.size - 1)]
+    c = float(cands[j])
+    if hi > lo:
+        res = optimize.minimize_scalar(lambda v: sse(v)[0], bounds=(lo, hi), method="bounded",
+                                       options={"xatol": 1e-6})
+        if res.fun <= errs[j]:
+            c = float(res.x)
+    _, b, s = sse(c)
+    return c, b, s
 
 
 @dataclass

@@ -233,7 +233,7 @@ class BandRun:
 def band_run(path: str | os.PathLike, *, R_sys: float = 120.0, phi_0: float = 0.3,
              phi_band: float = 0.8, phi_start: float | None = None, t_jam: float | None = None,
              times: np.ndarray | None = None, R_T0: float = 15.0, exponent: float = 0.75,
-             front_exponent: float | None = None, n_cracks: int = 0,
+             front_exponent: float | None = None, front_factor: float = 1.0, n_cracks: int = 0,
              crack_alpha_deg: float = 20.0, crack_depth_frac: float = 0.6,
              crack_theta0: float = 0.3, vacancy: float = 0.0, disorder: str = "lattice",
              seed: int = 0,
@@ -248,7 +248,8 @@ def band_run(path: str | os.PathLike, *, R_sys: float = 120.0, phi_0: float = 0.
     t_jam on (or always when t_jam is None) ``n_cracks`` wedges at evenly spaced angles
     starting at ``crack_theta0`` (radians), of depth crack_depth_frac * W. The particle
     count is held fixed by removing random disks from the undisturbed region.
-    The front radius observable is R_s = R_T(t) (t/t_0)^(front_exponent - exponent).
+    The front radius observable is R_s = front_factor R_T(t) (t/t_0)^(front_exponent -
+    exponent).
     ``frames_written`` < len(times) stops after that many frames (a run cut short).
     """
     rng = np.random.default_rng(seed)
@@ -272,7 +273,7 @@ def band_run(path: str | os.PathLike, *, R_sys: float = 120.0, phi_0: float = 0.
                                 crack_depth=crack_depth_frac * (R_L[k] - R_T[k]),
                                 crack_alpha_deg=crack_alpha_deg, vacancy=vacancy,
                                 disorder=disorder)
-        frames.append(pts)
+        frames.append(pts.astype(np.float32))          # as stored; halves the memory
         outers.append(outer)
         if progress:
             progress(k)
@@ -281,10 +282,12 @@ def band_run(path: str | os.PathLike, *, R_sys: float = 120.0, phi_0: float = 0.
         extra = len(frames[k]) - n
         if extra:
             cand = np.nonzero(outers[k])[0]
+            if cand.size < extra:
+                raise ValueError(f"frame {k}: the band reaches the wall (R_L = {R_L[k]:.1f} d)")
             drop = rng.choice(cand, size=extra, replace=False)
             frames[k] = np.delete(frames[k], drop, axis=0)
     fe = exponent if front_exponent is None else front_exponent
-    front = R_T * (times / times[0]) ** (fe - exponent)
+    front = front_factor * R_T * (times / times[0]) ** (fe - exponent)
     nw = F if frames_written is None else frames_written
     write_trajectory(path, times[:nw], frames[:nw], np.ones(n), front_radius=front[:nw],
                      system={"radius": R_sys, "phi_init": phi_0, "polydispersity": 0.0,

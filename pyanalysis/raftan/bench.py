@@ -1,0 +1,114 @@
+"""Benchmark ``raftan analyze`` on a paper-size trajectory.
+
+    python -m raftan.bench [FILE] [--repeat N] [--keep PATH]
+
+Without FILE, writes a synthetic trajectory of the paper's size (R_sys = 410 d,
+phi_init = 0.3: about 190 k particles; 200 frames; the front growing as
+R_s = K sqrt(dgamma) t^(3/4) from 2 d to 0.8 R_sys; a band trailing it at R_T = 0.8 R_s,
+compacting to 0.8 until R_s = 60 d, then cracking into 14 wedges) to a temporary folder. Each run is
+``raftan analyze FILE --json OUT --quiet`` in a fresh process; the wall time (median over the
+runs) and the peak resident memory of the analysing process (getrusage maxrss) are printed.
+Targets: under 60 s and under 2 GB on a 2-core machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+TARGET_S = 60.0
+TARGET_MB = 2048.0
+
+
+def write_paper_size(path: str, frames: int = 200, radius: float = 410.0, seed: int = 0) -> int:
+    """Write the synthetic paper-size trajectory; returns its particle count."""
+    from . import synthetic as S
+
+    K, dgamma = 0.94, 3.0
+    pref = K * np.sqrt(dgamma)                      # R_s = pref * t^(3/4)
+
+    def t_of(R):
+        return (R / pref) ** (4.0 / 3.0)
+
+    times = np.geomspace(t_of(2.0), t_of(0.8 * radius), frames)
+    # The band trails the front: R_T = 0.8 R_s (as in raftbox runs), so that at the last
+    # frame R_L = R_T sqrt(0.8 / 0.5) stays inside the wall.
+    R_T0 = 0.8 * pref * times[0] ** 0.75
+
+    def progress(k):
+        if k % 20 == 0:
+            print(f"  writing synthetic frame {k}/{frames}", file=sys.stderr, flush=True)
+
+    run = S.band_run(path, R_sys=radius, phi_0=0.3, phi_band=0.8, phi_start=0.4,
+                     t_jam=t_of(60.0), times=times, R_T0=R_T0, exponent=0.75,
+                     front_factor=1.25, n_cracks=14,
+                     crack_alpha_deg=20.0, crack_depth_frac=0.6, vacancy=0.01, seed=seed,
+                     progress=progress)
+    return run.n_particles
+
+
+def time_analyze(path: str, repeat: int) -> tuple[list[float], float]:
+    """Wall times (s) of ``repeat`` analyses and the largest child maxrss (MB)."""
+    walls = []
+    with tempfile.TemporaryDirectory() as tmp:
+        out = os.path.join(tmp, "bench.json")
+        cmd = [sys.executable, "-m", "raftan.cli", "analyze", path, "--json", out, "--quiet"]
+        for _ in range(repeat):
+            t = time.perf_counter()
+            r = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+            walls.append(time.perf_counter() - t)
+            if r.returncode not in (0, 2):
+                raise SystemExit(f"raftan analyze failed ({r.returncode}): {r.stderr.strip()}")
+    rss_kb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss   # KiB on Linux
+    return walls, rss_kb / 1024.0
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m raftan.bench", description=__doc__.split("\n")[0])
+    ap.add_argument("file", nargs="?", help="trajectory to analyse (default: synthetic)")
+    ap.add_argument("--repeat", type=int, default=3, help="number of timed runs (default 3)")
+    ap.add_argument("--frames", type=int, default=200, help="synthetic frames (default 200)")
+    ap.add_argument("--radius", type=float, default=410.0,
+                    help="synthetic R_sys in d (default 410: the wedges carved out of the "
+                         "band remove ~5%% of the disks, so this gives ~190 k particles)")
+    ap.add_argument("--keep", help="write the synthetic trajectory here and keep it")
+    args = ap.parse_args(argv)
+
+    tmpdir = None
+    path = args.file
+    if path is None:
+        if args.keep:
+            path = args.keep
+        else:
+            tmpdir = tempfile.TemporaryDirectory()
+            path = os.path.join(tmpdir.name, "paper_size.h5")
+        t = time.perf_counter()
+        n = write_paper_size(path, frames=args.frames, radius=args.radius)
+        print(f"synthetic trajectory: {n} particles, {args.frames} frames, "
+              f"{os.path.getsize(path) / 2**20:.0f} MiB, written in "
+              f"{time.perf_counter() - t:.0f} s", flush=True)
+    try:
+        walls, rss_mb = time_analyze(path, max(1, args.repeat))
+    finally:
+        if tmpdir:
+            tmpdir.cleanup()
+    med = statistics.median(walls)
+    print(f"raftan analyze {path}")
+    print(f"  wall time: median {med:.1f} s over {len(walls)} runs "
+          f"({', '.join(f'{w:.1f}' for w in walls)}), target < {TARGET_S:.0f} s")
+    print(f"  peak memory (maxrss): {rss_mb:.0f} MB, target < {TARGET_MB:.0f} MB")
+    ok = med < TARGET_S and rss_mb < TARGET_MB
+    print("  within targets" if ok else "  OUTSIDE TARGETS")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

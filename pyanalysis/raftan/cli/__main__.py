@@ -1,0 +1,5 @@
+"""python -m raftan.cli: the raftan command."""
+
+from . import main
+
+main()
