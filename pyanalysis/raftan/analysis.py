@@ -19,7 +19,7 @@ from tqdm import tqdm
 from . import __version__, theory
 from .cracks import CrackDetector, CrackResult
 from .fronts import BandEdges, Jamming, PowerLaw, band_edges, find_jamming, fit_power_law, interp_at
-from .io import Trajectory
+from .io import Trajectory, TrajectoryError
 from .profiles import PackingProfile
 
 __all__ = ["Settings", "Results", "Analysis", "save_profiles"]
@@ -244,7 +244,6 @@ class Analysis:
         F = traj.n_frames
         messages: list[str] = []
         if F == 0:
-            from .io import TrajectoryError
             raise TrajectoryError(f"{traj.path}: no complete frame to analyse")
         if traj.frames_skipped:
             messages.append(f"truncated: analysed {F} complete frames, skipped "
@@ -296,8 +295,7 @@ class Analysis:
                 crack_frames.append(F - 1)
             alpha_frame = s.alpha_frame + F if s.alpha_frame < 0 else s.alpha_frame
             if not 0 <= alpha_frame < F:
-                from .io import TrajectoryError
-                raise TrajectoryError(f"{traj.path}: alpha frame {s.alpha_frame} out of range "
+                    raise TrajectoryError(f"{traj.path}: alpha frame {s.alpha_frame} out of range "
                                       f"(the file has {F} complete frames)")
             todo = sorted(set(crack_frames) | {alpha_frame})
             det = s.detector()

@@ -22,8 +22,9 @@ after a boxcar smoothing of width ``smooth`` (default 1.5 d) along r:
   the peak last stood below (phi_0 + phi*) / 2, so that the early rise's shape does not
   bias t*.
   The run has jammed when (i) at least ``min_frames_after`` (default 3) frames lie at or
-  after t*, (ii) the peak rises by less than ``tol`` (default 0.02) over [t*, t_end]
-  (a straight-line fit against ln t over those frames), and (iii) phi* stands at least
+  after t*, (ii) the peak rises over [t*, t_end] (a straight-line fit against ln t over
+  those frames) by less than ``tol`` (default 0.02) or by less than twice that rise's
+  standard error (a noisy plateau), and (iii) phi* stands at least
   ``min_contrast`` above phi_0. When the fitted rise before t* is below ``tol`` the peak is
   taken as flat from the first frame on: t* is then the first frame's time and only an
   upper bound (``t_star_upper_bound``).
@@ -170,18 +171,23 @@ def find_jamming(t: np.ndarray, peak: np.ndarray, phi_0: float, *, tol: float = 
     after = x >= c - 1e-12
     n_after = int(after.sum())
     rise = None
+    rise_err = 0.0
     if n_after >= 2 and np.ptp(x[after]) > 0:
-        slope = np.polyfit(x[after], y[after], 1)[0]
-        rise = float(slope * (x[-1] - c))
+        if n_after >= 4:
+            coef, cov = np.polyfit(x[after], y[after], 1, cov=True)
+            rise_err = float(np.sqrt(max(cov[0, 0], 0.0)) * (x[-1] - c))
+        else:
+            coef = np.polyfit(x[after], y[after], 1)
+        rise = float(coef[0] * (x[-1] - c))
         phi_star = float(np.mean(y[after]))
     frame_star = int(fidx[np.argmax(after)]) if n_after else None
     reason = ""
     if n_after < min_frames_after:
         reason = (f"too short to reach jamming: the peak packing fraction is still rising at "
                   f"the last frame (phi_p = {y[-1]:.3f} at t = {t[-1]:.4g})")
-    elif rise is not None and rise >= tol:
+    elif rise is not None and rise >= tol and rise > 2.0 * rise_err:
         reason = (f"too short to reach jamming: the peak packing fraction rises by {rise:.3f} "
-                  f"(tolerance {tol}) after the best saturation point, up to "
+                  f"+- {rise_err:.3f} (tolerance {tol}) after the best saturation point, up to "
                   f"{y[-1]:.3f} at the last frame")
     elif phi_star - phi_0 < min_contrast:
         reason = (f"too short to reach jamming: no compaction band (peak {phi_star:.3f} vs "

@@ -76,3 +76,14 @@ def test_short_run_does_not_jam(short_run):
     assert any("too short to reach jamming" in m for m in res.messages)
     # What can be measured still is: the edges of the still-compacting band.
     assert np.max(np.abs(res.edges.R_T - short_run.R_T)) < 0.5
+
+
+def test_find_jamming_tolerates_a_noisy_plateau_but_not_a_noisy_rise():
+    rng = np.random.default_rng(3)
+    t = np.geomspace(1, 200, 50)
+    noise = rng.normal(0, 0.012, t.size)
+    peak = np.where(t < 10, 0.75 - 0.12 * np.log(10 / t), 0.75) + noise
+    j = find_jamming(t, peak, 0.3)
+    assert j.jammed and j.t_star == pytest.approx(10, rel=0.25)
+    rising = 0.4 + 0.06 * np.log(t) + noise          # +0.3 over the run, never flat
+    assert not find_jamming(t, rising, 0.3).jammed
