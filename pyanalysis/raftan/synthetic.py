@@ -13,7 +13,7 @@ removed. All lengths in d, times in tau.
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Sequence
 
 import h5py
@@ -227,7 +227,6 @@ class BandRun:
     crack_frames: np.ndarray    # (F,) bool: frame has cracks
     n_particles: int
     phi_0: float
-    extra: dict = field(default_factory=dict)
 
 
 def band_run(path: str | os.PathLike, *, R_sys: float = 120.0, phi_0: float = 0.3,

@@ -20,6 +20,10 @@ from raftan import synthetic as S
 # Ground truth of the crack band used by several tests.
 CRACKS = dict(n_cracks=7, crack_alpha_deg=15.0)
 
+# The jamming ramp, shared by the ramp, truncated and physical-units files.
+RAMP = dict(R_sys=120.0, R_T0=12.0, exponent=0.75, phi_start=0.45, t_jam=30.0,
+            times=np.geomspace(10.0, 100.0, 20), seed=2)
+
 
 _BUILT: dict = {}
 
@@ -53,8 +57,7 @@ def power_run(request, data_dir):
 def ramp_run(request, data_dir):
     """Peak rises from 0.45 to 0.8 (linearly in ln t) until t_jam = 30, then flat."""
     def build():
-        return S.band_run(data_dir / "ramp.h5", R_sys=120.0, R_T0=12.0, exponent=0.75,
-                          phi_start=0.45, t_jam=30.0, times=np.geomspace(10.0, 100.0, 20), seed=2)
+        return S.band_run(data_dir / "ramp.h5", **RAMP)
     return _once(request, build)
 
 
@@ -62,8 +65,9 @@ def ramp_run(request, data_dir):
 def short_run(request, data_dir):
     """The same ramp, stopped long before jamming (t_jam = 300 > last frame at 40)."""
     def build():
-        return S.band_run(data_dir / "short.h5", R_sys=80.0, R_T0=12.0, exponent=0.75,
-                          phi_start=0.45, t_jam=300.0, times=np.geomspace(10.0, 40.0, 8), seed=3)
+        return S.band_run(data_dir / "short.h5", **{**RAMP, "R_sys": 80.0, "t_jam": 300.0,
+                                                    "times": np.geomspace(10.0, 40.0, 8),
+                                                    "seed": 3})
     return _once(request, build)
 
 
@@ -73,7 +77,8 @@ def crack_run(request, data_dir):
     frames; the first crack straddles theta = 0."""
     def build():
         return S.band_run(data_dir / "cracks.h5", R_sys=125.0, phi_0=0.5, R_T0=60.0,
-                          exponent=0.75, times=np.array([100.0, 110.0, 121.0]), disorder="random",
+                          exponent=0.75, times=np.array([100.0, 110.0, 121.0]),
+                          disorder="random",
                           crack_depth_frac=0.6, crack_theta0=0.0, seed=4, **CRACKS)
     return _once(request, build)
 
@@ -82,9 +87,7 @@ def crack_run(request, data_dir):
 def truncated_run(request, data_dir):
     """A run cut short while being written: 2 frames have positions only."""
     def build():
-        return S.band_run(data_dir / "truncated.h5", R_sys=120.0, R_T0=12.0, exponent=0.75,
-                          phi_start=0.45, t_jam=30.0, times=np.geomspace(10.0, 100.0, 20),
-                          drop_last=2, seed=2)
+        return S.band_run(data_dir / "truncated.h5", drop_last=2, **RAMP)
     return _once(request, build)
 
 
@@ -94,9 +97,7 @@ def units_run(request, data_dir):
     def build():
         units = {"d": 50e-6, "dgamma": 23.58e-3, "mu": 1e-3, "rho": 1e3, "length_m": 50e-6,
                  "time_s": 5e-5, "force_N": 3.9e-7, "mass_kg": 1.6e-11, "velocity_m_per_s": 1.0}
-        return S.band_run(data_dir / "units.h5", R_sys=120.0, R_T0=12.0, exponent=0.75,
-                          phi_start=0.45, t_jam=30.0, times=np.geomspace(10.0, 100.0, 20),
-                          units=units, seed=2)
+        return S.band_run(data_dir / "units.h5", units=units, **RAMP)
     return _once(request, build)
 
 
