@@ -49,6 +49,7 @@
 
 #define RB_REFERENCE_STEPS_PER_PERIOD 20.0 // default dt = T_c / 20: about ten steps per contact
 #define RB_REFERENCE_LIMIT_FRACTION 0.75	// and never above 3/4 of the stability bound
+#define RB_REFERENCE_SORT_INTERVAL 200		// steps between re-sorts of the storage by cell
 
 struct rbEngine
 {
@@ -58,15 +59,20 @@ struct rbEngine
 	double radius;	  // wall radius R_sys [d]
 	double stiffness; // k_n [k / d]
 	double damping;	  // gamma [1 / tau]
-	double contact_cutoff; // largest centre distance of a contact: d_max [d]
 	int thread_count;
 
+	// The storage is kept sorted by cell, so that the disks a cell search visits lie close in
+	// memory; order maps it back to the caller's indices.
 	rbParticles state; // x, y, vx, vy at the current time; diameter and mass
 	rbParticles next;  // x, y, vx, vy being written by a step, swapped in after it
+	int* order;		   // order[k]: the caller's index of the disk stored at k
 	int* all;		   // 0 .. count-1, the list of particles rb_forces_attraction sums for
-	double* fx;		   // attraction [k]
+	int* scratch_index;
+	double* scratch;
+	double* fx; // attraction [k]
 	double* fy;
 	rbCells cells;
+	long long step_count; // steps taken, for the sort schedule
 };
 
 static void rb_reference_describe( char* buffer, int capacity )
@@ -169,7 +175,10 @@ static void rb_reference_destroy( rbEngine* engine )
 	{
 		return;
 	}
+	free( engine->order );
 	free( engine->all );
+	free( engine->scratch_index );
+	free( engine->scratch );
 	free( engine->fx );
 	free( engine->fy );
 	rb_cells_destroy( &engine->cells );
@@ -206,10 +215,15 @@ static rbStatus rb_reference_create( const rbEngineDef* def, rbEngine** out, rbE
 		rb_reference_destroy( engine );
 		return status;
 	}
-	engine->all = malloc( ( count > 0 ? (size_t)count : 1 ) * sizeof( int ) );
-	engine->fx = calloc( count > 0 ? (size_t)count : 1, sizeof( double ) );
-	engine->fy = calloc( count > 0 ? (size_t)count : 1, sizeof( double ) );
-	if ( engine->all == NULL || engine->fx == NULL || engine->fy == NULL )
+	size_t capacity = count > 0 ? (size_t)count : 1;
+	engine->order = malloc( capacity * sizeof( int ) );
+	engine->all = malloc( capacity * sizeof( int ) );
+	engine->scratch_index = malloc( capacity * sizeof( int ) );
+	engine->scratch = malloc( capacity * sizeof( double ) );
+	engine->fx = calloc( capacity, sizeof( double ) );
+	engine->fy = calloc( capacity, sizeof( double ) );
+	if ( engine->order == NULL || engine->all == NULL || engine->scratch_index == NULL || engine->scratch == NULL ||
+		 engine->fx == NULL || engine->fy == NULL )
 	{
 		rb_reference_destroy( engine );
 		return rb_error_set( error, RB_ERR_RUNTIME, "engine reference: error: out of memory for %d particles", count );
@@ -223,10 +237,10 @@ static rbStatus rb_reference_create( const rbEngineDef* def, rbEngine** out, rbE
 		engine->state.vy[i] = initial->vy[i];
 		engine->state.diameter[i] = engine->next.diameter[i] = initial->diameter[i];
 		engine->state.mass[i] = engine->next.mass[i] = initial->mass[i];
+		engine->order[i] = i;
 		engine->all[i] = i;
 		max_diameter = fmax( max_diameter, initial->diameter[i] );
 	}
-	engine->contact_cutoff = max_diameter;
 	// One grid serves both: the cell side d_max + range covers contacts (r < d_max) and attraction.
 	status = rb_cells_create( &engine->cells, engine->radius, rb_forces_cutoff( &engine->forces, max_diameter ), count,
 							  error );
@@ -237,6 +251,29 @@ static rbStatus rb_reference_create( const rbEngineDef* def, rbEngine** out, rbE
 	}
 	*out = engine;
 	return RB_OK;
+}
+
+// Reorders the storage as the freshly built cell list orders the disks, then rebuilds it.
+static void rb_reference_sort( rbEngine* engine )
+{
+	int count = engine->state.count;
+	const int* by_cell = engine->cells.cell_particle;
+	double* arrays[] = { engine->state.x,  engine->state.y,		   engine->state.vx,
+						 engine->state.vy, engine->state.diameter, engine->state.mass };
+	for ( size_t a = 0; a < sizeof( arrays ) / sizeof( arrays[0] ); ++a )
+	{
+		for ( int k = 0; k < count; ++k )
+		{
+			engine->scratch[k] = arrays[a][by_cell[k]];
+		}
+		memcpy( arrays[a], engine->scratch, (size_t)count * sizeof( double ) );
+	}
+	for ( int k = 0; k < count; ++k )
+	{
+		engine->scratch_index[k] = engine->order[by_cell[k]];
+	}
+	memcpy( engine->order, engine->scratch_index, (size_t)count * sizeof( int ) );
+	rb_cells_build( &engine->cells, engine->state.x, engine->state.y, count );
 }
 
 static rbStatus rb_reference_step( rbEngine* engine, double t, rbError* error )
@@ -250,7 +287,6 @@ static rbStatus rb_reference_step( rbEngine* engine, double t, rbError* error )
 	double k = engine->stiffness;
 	double gamma = engine->damping;
 	double radius = engine->radius;
-	double cutoff = engine->contact_cutoff;
 	const rbFlowState* flow = &flow_now;
 	const rbCells* cells = &engine->cells;
 	const double* x = engine->state.x;
@@ -267,33 +303,45 @@ static rbStatus rb_reference_step( rbEngine* engine, double t, rbError* error )
 	double* vy_next = engine->next.vy;
 
 	rb_cells_build( &engine->cells, x, y, count );
+	if ( engine->step_count % RB_REFERENCE_SORT_INTERVAL == 0 )
+	{
+		rb_reference_sort( engine );
+	}
+	engine->step_count += 1;
 	rb_forces_attraction( &engine->forces, cells, &engine->state, engine->all, count, engine->fx, engine->fy, NULL );
 
 	int first_bad = count;
 #pragma omp parallel for schedule( static ) num_threads( engine->thread_count ) reduction( min : first_bad )
 	for ( int i = 0; i < count; ++i )
 	{
-		int neighbours[RB_NEIGHBOUR_CAPACITY];
-		int neighbour_count = rb_cells_gather( cells, x, y, i, cutoff, neighbours, RB_NEIGHBOUR_CAPACITY );
 		double xi = x[i], yi = y[i], vxi = vx[i], vyi = vy[i], mi = mass[i];
 		double force_x = fx[i], force_y = fy[i];
-		for ( int n = 0; n < neighbour_count; ++n )
+		// The 3 x 3 block around i's cell, a row of three cells at a time: the cells of a row are
+		// consecutive in the list. Same pairs, in the same order, as rb_cells_gather visits.
+		int side = cells->side;
+		int cx = cells->particle_cell[i] % side, cy = cells->particle_cell[i] / side;
+		int x_low = cx > 0 ? cx - 1 : 0, x_high = cx < side - 1 ? cx + 1 : side - 1;
+		for ( int row = cy > 0 ? cy - 1 : 0; row <= cy + 1 && row < side; ++row )
 		{
-			int j = neighbours[n];
-			double dx = x[j] - xi, dy = y[j] - yi;
-			double contact = 0.5 * ( diameter[i] + diameter[j] );
-			double r2 = dx * dx + dy * dy;
-			if ( r2 >= contact * contact || r2 == 0.0 )
+			int end = cells->cell_start[row * side + x_high + 1];
+			for ( int slot = cells->cell_start[row * side + x_low]; slot < end; ++slot )
 			{
-				continue;
+				int j = cells->cell_particle[slot];
+				double dx = x[j] - xi, dy = y[j] - yi;
+				double contact = 0.5 * ( diameter[i] + diameter[j] );
+				double r2 = dx * dx + dy * dy;
+				if ( r2 >= contact * contact || j == i || r2 == 0.0 )
+				{
+					continue;
+				}
+				double r = sqrt( r2 );
+				double nx = dx / r, ny = dy / r;
+				double normal_speed = ( vx[j] - vxi ) * nx + ( vy[j] - vyi ) * ny;
+				double reduced_mass = mi * mass[j] / ( mi + mass[j] );
+				double f = k * ( contact - r ) - gamma * reduced_mass * normal_speed;
+				force_x -= f * nx;
+				force_y -= f * ny;
 			}
-			double r = sqrt( r2 );
-			double nx = dx / r, ny = dy / r;
-			double normal_speed = ( vx[j] - vxi ) * nx + ( vy[j] - vyi ) * ny;
-			double reduced_mass = mi * mass[j] / ( mi + mass[j] );
-			double f = k * ( contact - r ) - gamma * reduced_mass * normal_speed;
-			force_x -= f * nx;
-			force_y -= f * ny;
 		}
 		double ri = sqrt( xi * xi + yi * yi );
 		double wall_overlap = ri + 0.5 * diameter[i] - radius;
@@ -322,7 +370,7 @@ static rbStatus rb_reference_step( rbEngine* engine, double t, rbError* error )
 		return rb_error_set( error, RB_ERR_RUNTIME,
 							 "engine reference: error: particle %d: position not finite at t = %g (the contacts "
 							 "diverged; lower run.dt)",
-							 first_bad, t + h );
+							 engine->order[first_bad], t + h );
 	}
 
 	// Swap the current and next position and velocity arrays.
@@ -340,11 +388,14 @@ static rbStatus rb_reference_step( rbEngine* engine, double t, rbError* error )
 static void rb_reference_read_state( rbEngine* engine, rbParticles* state )
 {
 	assert( state->count == engine->state.count );
-	size_t size = (size_t)state->count * sizeof( double );
-	memcpy( state->x, engine->state.x, size );
-	memcpy( state->y, engine->state.y, size );
-	memcpy( state->vx, engine->state.vx, size );
-	memcpy( state->vy, engine->state.vy, size );
+	for ( int k = 0; k < state->count; ++k )
+	{
+		int i = engine->order[k];
+		state->x[i] = engine->state.x[k];
+		state->y[i] = engine->state.y[k];
+		state->vx[i] = engine->state.vx[k];
+		state->vy[i] = engine->state.vy[k];
+	}
 }
 
 const rbEngineClass rb_engine_reference = {
