@@ -47,12 +47,17 @@ def test_jamming_found(quick_doc):
 
 
 def test_cracks_present_and_steady_after_jamming(quick_doc):
-    """N > 0 from t* on and steady: every count after t* within 40% of the median N
-    (the quick raft is small, R* ~ 20 d, so single cracks come and go across the depth
-    threshold)."""
+    """N > 0 from t* on, and steady once the cracks are deeper than the detection threshold:
+    from 2 t* on every count is within 40% of the median of those counts. (The quick raft is
+    small, R* ~ 17 d and W* ~ 6 d: just after t* the young cracks are about as deep as the
+    threshold max(2 d, 0.2 W), and single ones come and go across it.)"""
     c = quick_doc["cracks"]
     assert c["N"] > 0 and c["N_min"] > 0
-    assert all(abs(n - c["N"]) <= 0.4 * c["N"] for n in c["N_series"])
+    t_star = quick_doc["jamming"]["t_star"]
+    later = [n for t, n in zip(c["times"], c["N_series"]) if t >= 2 * t_star]
+    assert len(later) >= 5
+    median = sorted(later)[len(later) // 2]
+    assert all(abs(n - median) <= 0.4 * median for n in later)
     assert quick_doc["alpha"]["n_faces"] > 0
     assert 0 < quick_doc["alpha"]["mean_deg"] < 90
 
