@@ -11,16 +11,17 @@ SYSTEM_PACKAGES := gcc make pkg-config libgsl-dev libhdf5-dev libinih-dev libcmo
 CC ?= cc
 CFLAGS ?= -O2 -g
 # -ffp-contract=off: no fused multiply-adds, so a seed gives the same run on every x86-64.
-RB_CFLAGS := -std=c17 -D_DEFAULT_SOURCE -Wall -Wextra -fopenmp -ffp-contract=off \
+# Recursive (=): pkg-config runs after `make deps` has installed the libraries.
+RB_CFLAGS = -std=c17 -D_DEFAULT_SOURCE -Wall -Wextra -fopenmp -ffp-contract=off \
 	-I$(BOX2D)/include $(shell pkg-config --cflags gsl hdf5 inih 2>/dev/null)
-RB_LIBS := $(BOX2D)/lib64/libbox2d.a $(shell pkg-config --libs gsl hdf5 inih 2>/dev/null) -lm -fopenmp
+RB_LIBS = $(BOX2D)/lib64/libbox2d.a $(shell pkg-config --libs gsl hdf5 inih 2>/dev/null) -lm -fopenmp
 
 CORE := status params particles flow cells forces init engine engine_box2d engine_reference output run
 CORE_OBJECTS := $(CORE:%=build/%.o)
 HEADERS := $(wildcard csrc/*.h)
 C_TESTS := $(patsubst tests/c/%.c,build/tests/%,$(wildcard tests/c/test_*.c))
 
-.PHONY: all deps venv demo test test-c test-python bench clean
+.PHONY: all deps venv demo test test-c test-python bench bench-default clean
 
 all: raftbox
 
@@ -81,6 +82,9 @@ test: test-c test-python
 
 bench: raftbox
 	$(VENV_PY) tests/bench/bench.py
+
+bench-default: raftbox
+	$(VENV_PY) tests/bench/bench.py --default
 
 clean:
 	rm -rf build raftbox demo.h5
