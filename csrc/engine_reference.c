@@ -24,8 +24,9 @@
 // the same for any thread count. run.substeps is Box2D's and is ignored here.
 //
 // Time step. The pair contact period is T_c = 2 pi sqrt(m_red / k_n) for the lightest pair; the
-// default is T_c / 20, or 3/4 of the bound below when that is smaller. A user dt is refused above the stability limit
-// of symplectic Euler for the stiffest mode any contact network of these disks can have: for
+// default is T_c / 20 (0.0025 tau for quick.ini), or 3/4 of the bound below when that is
+// smaller. A user dt is refused above the stability limit of symplectic Euler for the stiffest
+// mode any contact network of these disks can have: for
 // a linear mode of rate lambda (omega^2) and damping rate Gamma, symplectic Euler is stable
 // while h^2 lambda + 2 h Gamma < 4, i.e. h < 4 / (Gamma + sqrt(Gamma^2 + 4 lambda)). Gershgorin
 // row sums of the mass-weighted stiffness and damping matrices bound lambda and Gamma: disk i
@@ -34,7 +35,8 @@
 //   lambda <= max_i k_n [K_i (1/m_i + 1/sqrt(m_i m_min)) + 1/m_i],
 //   Gamma  <= max_i gamma [K_i f_i + 1],  f_i = max over m_j of (m_j + sqrt(m_i m_j)) / (m_i + m_j).
 // For equal disks of mass m this is lambda <= 13 k_n / m against 2 k_n / m for an isolated pair
-// and 6 k_n / m for a close-packed triangular lattice.
+// and 6 k_n / m for a close-packed triangular lattice (whose measured limit, 0.0082 tau for
+// k_n = 5000, gamma = 40, m = 1, is where the formula puts it: tests/c/test_engine_reference.c).
 #include "engine.h"
 
 #include "cells.h"
