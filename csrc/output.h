@@ -12,7 +12,8 @@ typedef struct rbOutput rbOutput;
 typedef struct rbRunInfo
 {
 	const char* raftbox_version;
-	const char* engine_version; // e.g. "Box2D 3.1.1", or "none"
+	const char* engine_version; // the running engine's library, e.g. "Box2D 3.1.1"
+	const char* box2d_version;	// the Box2D linked into raftbox, whatever the engine
 	double t_start;				// t_hat [tau]
 	double t_end;				// [tau]
 	double dt;					// [tau]

@@ -77,7 +77,7 @@ static const rbParamInfo rb_param_table[] = {
 	{ "run", "dt", RB_TYPE_DOUBLE, RB_FIELD( dt ), 0.0, 1.0, false, NULL, "tau",
 	  "time step; 0 = engine default (box2d 0.1, reference from stiffness and mass)" },
 	{ "run", "substeps", RB_TYPE_INT, RB_FIELD( substeps ), 1, 64, false, NULL, "-",
-	  "Box2D sub-steps per time step" },
+	  "Box2D sub-steps per time step (the reference engine ignores it)" },
 	{ "run", "stop_time", RB_TYPE_DOUBLE, RB_FIELD( stop_time ), 0.0, 1.0e9, false, NULL, "tau",
 	  "end time of the run; 0 = no time limit" },
 	{ "run", "stop_front_fraction", RB_TYPE_DOUBLE, RB_FIELD( stop_front_fraction ), 0.0, 1.0, false, NULL, "-",

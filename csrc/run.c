@@ -229,11 +229,13 @@ rbStatus rb_run_execute( const rbRunDef* def, rbError* error )
 				 params->output );
 	}
 
-	char engine_version[64];
+	char engine_version[64], box2d_version[64];
 	engine_class->describe( engine_version, sizeof( engine_version ) );
+	rb_engine_find( "box2d" )->describe( box2d_version, sizeof( box2d_version ) );
 	rbRunInfo info = {
 		.raftbox_version = RB_VERSION,
 		.engine_version = engine_version,
+		.box2d_version = box2d_version,
 		.t_start = t_start,
 		.t_end = t_start + dt * (double)step_count,
 		.dt = dt,

@@ -110,6 +110,7 @@ def test_h5md_layout(quick):
         assert parameters.attrs["dimension"] == 2
         assert parameters.attrs["engine"] == "box2d"
         assert parameters.attrs["box2d_version"] == "Box2D 3.1.1"
+        assert parameters.attrs["engine_version"] == "Box2D 3.1.1"
         assert parameters.attrs["seed"] == int(config["system"]["seed"])
         assert parameters["system"].attrs["radius"] == radius
         # Every key raftbox knows is recorded, defaults included.
