@@ -9,7 +9,7 @@
 //
 // Sleep. Resting islands sleep and Box2D ignores forces on sleepers. Once the front has passed
 // a disk the fluid keeps moving under it for the rest of the run, so its sleep is disabled for
-// good: its relaxation time m / c (4 tau late in a run) is longer than Box2D's time to sleep,
+// good: its relaxation time m / c (8 tau at t = 170 tau, 19 tau at 1000) exceeds Box2D's time to sleep,
 // and a body put back to sleep loses its velocity. A sleeper outside the front is woken when an
 // awake disk comes within attraction range.
 #include "engine.h"
