@@ -14,9 +14,9 @@ CFLAGS ?= -O2 -g
 # Recursive (=): pkg-config runs after `make deps` has installed the libraries.
 RB_CFLAGS = -std=c17 -D_DEFAULT_SOURCE -Wall -Wextra -fopenmp -ffp-contract=off \
 	-I$(BOX2D)/include $(shell pkg-config --cflags gsl hdf5 inih 2>/dev/null)
-RB_LIBS = $(BOX2D)/lib64/libbox2d.a $(shell pkg-config --libs gsl hdf5 inih 2>/dev/null) -lm -fopenmp
+RB_LIBS = $(BOX2D)/lib64/libbox2d.a $(shell pkg-config --libs gsl hdf5 inih 2>/dev/null) -lm -fopenmp -pthread
 
-CORE := status params particles flow cells forces init engine engine_box2d engine_reference output run
+CORE := status params particles flow cells forces init tasks engine engine_box2d engine_reference output run
 CORE_OBJECTS := $(CORE:%=build/%.o)
 HEADERS := $(wildcard csrc/*.h)
 C_TESTS := $(patsubst tests/c/%.c,build/tests/%,$(wildcard tests/c/test_*.c))

@@ -17,9 +17,9 @@
 #include "cells.h"
 #include "flow.h"
 #include "forces.h"
+#include "tasks.h"
 
 #include <box2d/box2d.h>
-#include <omp.h>
 
 #include <assert.h>
 #include <math.h>
@@ -47,6 +47,7 @@ struct rbEngine
 	double dt;		   // [tau]
 	int thread_count;
 
+	rbTaskPool* tasks; // Box2D's workers
 	b2WorldId world;
 	b2BodyId* bodies;
 
@@ -77,37 +78,6 @@ static rbStatus rb_box2d_choose_dt( const rbParams* params, const rbParticles* i
 	return RB_OK;
 }
 
-// Box2D's task interface on OpenMP: each task runs as a parallel for and returns NULL, which
-// tells Box2D it completed inside the call. The solver task asks for exactly workerCount items
-// that spin-wait on each other, so the team must have that many threads.
-static void* rb_box2d_enqueue( b2TaskCallback* task, int item_count, int min_range, void* task_context,
-							   void* user_context )
-{
-	const struct rbEngine* engine = user_context;
-	int workers = engine->thread_count;
-	int blocks = min_range > 0 ? item_count / min_range : item_count;
-	blocks = blocks < 1 ? 1 : ( blocks > workers ? workers : blocks );
-	if ( blocks == 1 )
-	{
-		task( 0, item_count, 0, task_context );
-		return NULL;
-	}
-#pragma omp parallel num_threads( blocks )
-	{
-		int worker = omp_get_thread_num();
-		int start = (int)( (long long)item_count * worker / blocks );
-		int end = (int)( (long long)item_count * ( worker + 1 ) / blocks );
-		task( start, end, worker, task_context );
-	}
-	return NULL;
-}
-
-static void rb_box2d_finish( void* user_task, void* user_context )
-{
-	(void)user_task;
-	(void)user_context;
-}
-
 static void rb_box2d_destroy( rbEngine* engine )
 {
 	if ( engine == NULL )
@@ -118,6 +88,7 @@ static void rb_box2d_destroy( rbEngine* engine )
 	{
 		b2DestroyWorld( engine->world );
 	}
+	rb_tasks_destroy( engine->tasks );
 	free( engine->bodies );
 	free( engine->awake );
 	free( engine->in_range );
@@ -204,15 +175,23 @@ static rbStatus rb_box2d_create( const rbEngineDef* def, rbEngine** out, rbError
 		return status;
 	}
 
+	int task_threads = engine->thread_count < RB_TASKS_WORKERS ? engine->thread_count : RB_TASKS_WORKERS;
+	status = rb_tasks_create( &engine->tasks, task_threads, error );
+	if ( status != RB_OK )
+	{
+		rb_box2d_destroy( engine );
+		return status;
+	}
+
 	b2SetLengthUnitsPerMeter( RB_BOX2D_LENGTH_UNITS );
 	b2WorldDef world_def = b2DefaultWorldDef();
 	world_def.gravity = ( b2Vec2 ){ 0.0f, 0.0f };
 	world_def.enableSleep = engine->params.sleep;
 	world_def.maximumLinearSpeed = (float)RB_BOX2D_MAX_SPEED;
-	world_def.workerCount = engine->thread_count;
-	world_def.enqueueTask = rb_box2d_enqueue;
-	world_def.finishTask = rb_box2d_finish;
-	world_def.userTaskContext = engine;
+	world_def.workerCount = RB_TASKS_WORKERS;
+	world_def.enqueueTask = rb_tasks_enqueue;
+	world_def.finishTask = rb_tasks_finish;
+	world_def.userTaskContext = engine->tasks;
 	engine->world = b2CreateWorld( &world_def );
 
 	rb_box2d_create_wall( engine );
