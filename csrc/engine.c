@@ -3,6 +3,7 @@
 
 #include <stddef.h>
 #include <string.h>
+#include <time.h>
 
 extern const rbEngineClass rb_engine_box2d;
 extern const rbEngineClass rb_engine_reference;
@@ -38,4 +39,11 @@ const char* rb_engine_names( void )
 		}
 	}
 	return names;
+}
+
+double rb_engine_clock( void )
+{
+	struct timespec now;
+	clock_gettime( CLOCK_MONOTONIC, &now );
+	return (double)now.tv_sec + 1e-9 * (double)now.tv_nsec;
 }

@@ -11,7 +11,7 @@ typedef struct rbEngineDef
 {
 	const rbParams* params;
 	const rbParticles* initial; // copied by create
-	double dt;					// the time step chosen by choose_dt [tau]
+	double dt;					// the largest time step, chosen by choose_dt [tau]
 	int thread_count;
 } rbEngineDef;
 
@@ -22,21 +22,28 @@ typedef struct rbEngineClass
 	// Fills a one-line version of the library the engine uses, e.g. "Box2D 3.1.1".
 	void ( *describe )( char* buffer, int capacity );
 
-	// The time step: params->dt when positive (refused when unstable), else the engine's own.
+	// The largest time step: params->dt when positive (refused when unstable), else the engine's own.
 	// A note on how it was chosen goes to note (may stay empty).
 	rbStatus ( *choose_dt )( const rbParams* params, const rbParticles* initial, double* dt, char* note,
 							 int note_capacity, rbError* error );
 
 	rbStatus ( *create )( const rbEngineDef* def, rbEngine** engine, rbError* error );
 
-	// Advances the state from t to t + dt.
-	rbStatus ( *step )( rbEngine* engine, double t, rbError* error );
+	// Advances the state from t to t + dt, with 0 < dt <= the engine's largest time step.
+	rbStatus ( *step )( rbEngine* engine, double t, double dt, rbError* error );
 
 	// Copies positions and velocities into state (same count and order as the initial state).
 	void ( *read_state )( rbEngine* engine, rbParticles* state );
 
 	void ( *destroy )( rbEngine* engine );
+
+	// Wall time spent so far in the contact library itself (Box2D's world step) [s], so a run can
+	// report what the model's own forces cost beside it; NULL when contacts are not a separate call.
+	double ( *contact_seconds )( const rbEngine* engine );
 } rbEngineClass;
+
+// A monotonic wall clock [s].
+double rb_engine_clock( void );
 
 // NULL when no engine has this name.
 const rbEngineClass* rb_engine_find( const char* name );

@@ -28,7 +28,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define RB_BOX2D_DEFAULT_DT 0.1	 // [tau], with 8 sub-steps of 0.0125 tau (see RB_BOX2D_LENGTH_UNITS)
+#define RB_BOX2D_DEFAULT_DT 0.5	 // the largest step [tau]; run.front_step sets it below that (see run.h)
 // Box2D's tolerances scale with its length unit: speculative contact distance 4 x 0.005,
 // broad-phase margin 0.1, overlap push-out speed 3 per second. Counting 4 length units per
 // "metre" (a disk is 0.25 m to Box2D) gives a speculative distance of 0.08 d, so pairs closing
@@ -59,6 +59,7 @@ struct rbEngine
 	double* fx;		   // attraction [k]
 	double* fy;
 	rbCells cells;
+	double contact_seconds; // wall time inside b2World_Step [s]
 };
 
 static void rb_box2d_describe( char* buffer, int capacity )
@@ -73,8 +74,8 @@ static rbStatus rb_box2d_choose_dt( const rbParams* params, const rbParticles* i
 	(void)initial;
 	(void)error;
 	*dt = params->dt > 0.0 ? params->dt : RB_BOX2D_DEFAULT_DT;
-	snprintf( note, note_capacity, "dt = %g tau with %d sub-steps (%s)", *dt, params->substeps,
-			  params->dt > 0.0 ? "run.dt" : "box2d default" );
+	snprintf( note, note_capacity, "dt <= %g tau (%s) in sub-steps <= %g tau", *dt, params->dt > 0.0 ? "run.dt" : "box2d default",
+			  params->substep );
 	return RB_OK;
 }
 
@@ -223,11 +224,13 @@ static rbStatus rb_box2d_create( const rbEngineDef* def, rbEngine** out, rbError
 	return RB_OK;
 }
 
-static rbStatus rb_box2d_step( rbEngine* engine, double t, rbError* error )
+static rbStatus rb_box2d_step( rbEngine* engine, double t, double dt, rbError* error )
 {
+	assert( 0.0 < dt && dt <= engine->dt * ( 1.0 + 1e-12 ) );
 	int count = engine->state.count;
-	double dt = engine->dt;
-	int substeps = engine->params.substeps;
+	// Sub-steps of at most run.substep: the soft contacts' overlap under a load grows as h^2.
+	int substeps = (int)ceil( dt / engine->params.substep - 1e-9 );
+	substeps = substeps < 1 ? 1 : substeps;
 	double h = dt / substeps;
 	// The explicit time dependence of the flow is taken at the middle of the step.
 	double t_mid = t + 0.5 * dt;
@@ -282,7 +285,9 @@ static rbStatus rb_box2d_step( rbEngine* engine, double t, rbError* error )
 		b2Body_ApplyForceToCenter( engine->bodies[i], force, false );
 	}
 
+	double started = rb_engine_clock();
 	b2World_Step( engine->world, (float)dt, substeps );
+	engine->contact_seconds += rb_engine_clock() - started;
 
 	b2BodyEvents events = b2World_GetBodyEvents( engine->world );
 	memset( engine->awake, 0, (size_t)(unsigned)count );
@@ -316,6 +321,11 @@ static void rb_box2d_read_state( rbEngine* engine, rbParticles* state )
 	}
 }
 
+static double rb_box2d_contact_seconds( const rbEngine* engine )
+{
+	return engine->contact_seconds;
+}
+
 const rbEngineClass rb_engine_box2d = {
 	.name = "box2d",
 	.describe = rb_box2d_describe,
@@ -324,4 +334,5 @@ const rbEngineClass rb_engine_box2d = {
 	.step = rb_box2d_step,
 	.read_state = rb_box2d_read_state,
 	.destroy = rb_box2d_destroy,
+	.contact_seconds = rb_box2d_contact_seconds,
 };

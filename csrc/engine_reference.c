@@ -21,7 +21,7 @@
 //   v' = (v + h (F + c u) / m) / (1 + h c / m)   (rb_forces_drag_update: backward-Euler drag)
 //   x' = x + h v'
 // Every particle sums its own pairs in cell order and writes into a second buffer, so the step is
-// the same for any thread count. run.substeps is Box2D's and is ignored here.
+// the same for any thread count. run.substep is Box2D's and is ignored here.
 //
 // Time step. The pair contact period is T_c = 2 pi sqrt(m_red / k_n) for the lightest pair; the
 // default is T_c / 20 (0.0025 tau for quick.ini), or 3/4 of the bound below when that is
@@ -278,10 +278,10 @@ static void rb_reference_sort( rbEngine* engine )
 	rb_cells_build( &engine->cells, engine->state.x, engine->state.y, count );
 }
 
-static rbStatus rb_reference_step( rbEngine* engine, double t, rbError* error )
+static rbStatus rb_reference_step( rbEngine* engine, double t, double h, rbError* error )
 {
+	assert( 0.0 < h && h <= engine->dt * ( 1.0 + 1e-12 ) );
 	int count = engine->state.count;
-	double h = engine->dt;
 	// The explicit time dependence of the flow is taken at the middle of the step, as in box2d.
 	double t_mid = t + 0.5 * h;
 	rbFlowState flow_now = rb_flow_state( &engine->flow, t_mid );

@@ -31,7 +31,8 @@ void rb_forces_attraction( const rbForceDef* def, const rbCells* cells, const rb
 	const double* diameter = particles->diameter;
 	double cutoff = cells->cell_size;
 
-#pragma omp parallel for schedule( static )
+	// Awake disks cluster in index ranges (the band), so fixed halves would load one thread.
+#pragma omp parallel for schedule( dynamic, 512 )
 	for ( int k = 0; k < list_count; ++k )
 	{
 		int i = list[k];

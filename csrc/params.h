@@ -32,8 +32,9 @@ typedef struct rbParams
 
 	// [run]
 	char engine[RB_NAME_CAPACITY];		 // contact engine, a name registered in engine.c
-	double dt;							 // time step, 0 = the engine's default [tau]
-	int substeps;						 // Box2D sub-steps per step [-]
+	double dt;							 // largest time step, 0 = the engine's default [tau]
+	double front_step;					 // largest front advance per step, 0 = off [d]
+	double substep;						 // longest Box2D sub-step [tau]
 	double stop_time;					 // stop at this time, 0 = no time limit [tau]
 	double stop_front_fraction;			 // stop when R_s reaches this fraction of R_sys, 0 = off [-]
 	int frames;							 // number of frames written, first and last included [-]

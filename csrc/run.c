@@ -28,49 +28,72 @@ rbRunDef rb_run_default( void )
 	return def;
 }
 
-static double rb_run_clock( void )
+static double rb_run_step_limit( const rbScheduleDef* def, const rbFlow* flow, double t )
 {
-	struct timespec now;
-	clock_gettime( CLOCK_MONOTONIC, &now );
-	return (double)now.tv_sec + 1e-9 * (double)now.tv_nsec;
+	double speed = rb_flow_state( flow, t ).front_speed;
+	return def->front_step > 0.0 && speed > 0.0 ? fmin( def->dt_max, def->front_step / speed ) : def->dt_max;
 }
 
-rbStatus rb_run_frame_steps( double t_start, double dt, long long step_count, int frame_count, bool log_spacing,
-							 long long* frame_steps, rbError* error )
+static double rb_run_frame_time( const rbScheduleDef* def, int k )
 {
-	assert( frame_count >= 2 && step_count >= 1 && t_start > 0.0 && dt > 0.0 );
-	if ( (long long)frame_count > step_count + 1 )
+	if ( k == def->frame_count - 1 )
 	{
-		return rb_error_set( error, RB_ERR_INPUT,
-							 "parameters: error: run.frames: more frames than steps (got %d, expected at most %lld "
-							 "for this dt and stop condition)",
-							 frame_count, step_count + 1 );
+		return def->t_end;
 	}
-	double t_end = t_start + dt * (double)step_count;
-	for ( int k = 0; k < frame_count; ++k )
+	double fraction = (double)k / (double)( def->frame_count - 1 );
+	return def->log_spacing ? def->t_start * pow( def->t_end / def->t_start, fraction )
+							: def->t_start + fraction * ( def->t_end - def->t_start );
+}
+
+static long long rb_run_interval_steps( const rbScheduleDef* def, const rbFlow* flow, int k )
+{
+	double t0 = rb_run_frame_time( def, k ), t1 = rb_run_frame_time( def, k + 1 );
+	double steps = ceil( ( t1 - t0 ) / rb_run_step_limit( def, flow, t0 ) - 1e-9 );
+	return steps < 1.0 ? 1 : (long long)steps;
+}
+
+rbStatus rb_run_schedule_build( const rbScheduleDef* def, const rbFlow* flow, rbSchedule* schedule, rbError* error )
+{
+	assert( def->frame_count >= 2 && def->t_end > def->t_start && def->t_start > 0.0 && def->dt_max > 0.0 );
+	memset( schedule, 0, sizeof( *schedule ) );
+	long long step_count = 0;
+	for ( int k = 0; k + 1 < def->frame_count; ++k )
 	{
-		double fraction = (double)k / (double)( frame_count - 1 );
-		double t = log_spacing ? t_start * pow( t_end / t_start, fraction ) : t_start + fraction * ( t_end - t_start );
-		frame_steps[k] = llround( ( t - t_start ) / dt );
+		step_count += rb_run_interval_steps( def, flow, k );
 	}
-	// Early log frames can fall on the same step: push them apart, then pull back from the end.
-	frame_steps[0] = 0;
-	for ( int k = 1; k < frame_count; ++k )
+	schedule->step_count = step_count;
+	schedule->frame_count = def->frame_count;
+	schedule->times = malloc( (size_t)( step_count + 1 ) * sizeof( double ) );
+	schedule->frame_steps = malloc( (size_t)def->frame_count * sizeof( long long ) );
+	if ( schedule->times == NULL || schedule->frame_steps == NULL )
 	{
-		if ( frame_steps[k] <= frame_steps[k - 1] )
+		rb_run_schedule_destroy( schedule );
+		return rb_error_set( error, RB_ERR_RUNTIME, "run: error: out of memory for a schedule of %lld steps",
+							 step_count );
+	}
+	long long step = 0;
+	for ( int k = 0; k + 1 < def->frame_count; ++k )
+	{
+		double t0 = rb_run_frame_time( def, k ), t1 = rb_run_frame_time( def, k + 1 );
+		long long steps = rb_run_interval_steps( def, flow, k );
+		schedule->frame_steps[k] = step;
+		for ( long long n = 0; n < steps; ++n )
 		{
-			frame_steps[k] = frame_steps[k - 1] + 1;
+			schedule->times[step + n] = t0 + ( t1 - t0 ) * (double)n / (double)steps;
 		}
+		step += steps;
 	}
-	frame_steps[frame_count - 1] = step_count;
-	for ( int k = frame_count - 2; k >= 0; --k )
-	{
-		if ( frame_steps[k] >= frame_steps[k + 1] )
-		{
-			frame_steps[k] = frame_steps[k + 1] - 1;
-		}
-	}
+	assert( step == step_count );
+	schedule->times[step_count] = def->t_end;
+	schedule->frame_steps[def->frame_count - 1] = step_count;
 	return RB_OK;
+}
+
+void rb_run_schedule_destroy( rbSchedule* schedule )
+{
+	free( schedule->times );
+	free( schedule->frame_steps );
+	memset( schedule, 0, sizeof( *schedule ) );
 }
 
 // The end of the run: the earlier of stop_time and the time R_s reaches the given fraction.
@@ -124,7 +147,7 @@ static void rb_progress_report( rbProgress* progress, double t, double front, lo
 	{
 		return;
 	}
-	double now = rb_run_clock();
+	double now = rb_engine_clock();
 	double interval = progress->terminal ? RB_PROGRESS_INTERVAL_TTY : RB_PROGRESS_INTERVAL_LOG;
 	if ( final == false && now - progress->reported < interval )
 	{
@@ -206,26 +229,27 @@ rbStatus rb_run_execute( const rbRunDef* def, rbError* error )
 		rb_particles_destroy( &state );
 		return status;
 	}
-	long long step_count = (long long)ceil( ( t_end - t_start ) / dt - 1e-9 );
-	step_count = step_count < 1 ? 1 : step_count;
-	long long* frame_steps = malloc( (size_t)params->frames * sizeof( long long ) );
-	if ( frame_steps == NULL )
-	{
-		rb_particles_destroy( &state );
-		return rb_error_set( error, RB_ERR_RUNTIME, "run: error: out of memory" );
-	}
-	status = rb_run_frame_steps( t_start, dt, step_count, params->frames, strcmp( params->frame_spacing, "log" ) == 0,
-								 frame_steps, error );
+	rbScheduleDef schedule_def = {
+		.t_start = t_start,
+		.t_end = t_end,
+		.frame_count = params->frames,
+		.log_spacing = strcmp( params->frame_spacing, "log" ) == 0,
+		.dt_max = dt,
+		.front_step = params->front_step,
+	};
+	rbSchedule schedule;
+	status = rb_run_schedule_build( &schedule_def, &flow, &schedule, error );
 	if ( status != RB_OK )
 	{
-		free( frame_steps );
 		rb_particles_destroy( &state );
 		return status;
 	}
+	long long step_count = schedule.step_count;
 	if ( def->quiet == false )
 	{
-		fprintf( stderr, "raftbox: engine %s, %s, t = %.4g .. %.4g tau in %lld steps, %d frames -> %s\n",
-				 engine_class->name, note, t_start, t_start + dt * (double)step_count, step_count, params->frames,
+		fprintf( stderr, "raftbox: engine %s, %s, front advance <= %g d per step, t = %.4g .. %.4g tau in %lld steps, "
+				 "%d frames -> %s\n",
+				 engine_class->name, note, params->front_step, t_start, t_end, step_count, params->frames,
 				 params->output );
 	}
 
@@ -237,7 +261,7 @@ rbStatus rb_run_execute( const rbRunDef* def, rbError* error )
 		.engine_version = engine_version,
 		.box2d_version = box2d_version,
 		.t_start = t_start,
-		.t_end = t_start + dt * (double)step_count,
+		.t_end = t_end,
 		.dt = dt,
 		.step_count = step_count,
 		.thread_count = def->thread_count,
@@ -266,17 +290,19 @@ rbStatus rb_run_execute( const rbRunDef* def, rbError* error )
 	rbProgress progress = {
 		.enabled = def->quiet == false,
 		.terminal = isatty( STDERR_FILENO ) != 0,
-		.started = rb_run_clock(),
-		.reported = rb_run_clock(),
+		.started = rb_engine_clock(),
+		.reported = rb_engine_clock(),
 	};
 	int frame = 0;
 	double t = t_start;
 	double deepest = 0.0;
+	double step_seconds = 0.0, frame_seconds = 0.0;
 	for ( long long step = 0; status == RB_OK && step <= step_count; ++step )
 	{
-		t = t_start + dt * (double)step;
-		if ( step == frame_steps[frame] )
+		t = schedule.times[step];
+		if ( step == schedule.frame_steps[frame] )
 		{
+			double frame_started = rb_engine_clock();
 			engine_class->read_state( engine, &state );
 			status = rb_run_check_state( params, &state, t, error );
 			if ( status != RB_OK )
@@ -292,10 +318,13 @@ rbStatus rb_run_execute( const rbRunDef* def, rbError* error )
 			deepest = fmax( deepest, observables.max_overlap );
 			status = rb_output_write_frame( output, step, t, &state, &observables, error );
 			frame += 1;
+			frame_seconds += rb_engine_clock() - frame_started;
 		}
 		if ( status == RB_OK && step < step_count )
 		{
-			status = engine_class->step( engine, t, error );
+			double step_started = rb_engine_clock();
+			status = engine_class->step( engine, t, schedule.times[step + 1] - t, error );
+			step_seconds += rb_engine_clock() - step_started;
 		}
 		rb_progress_report( &progress, t, rb_flow_front_radius( &flow, t ), step, step_count, frame, params->frames,
 							false );
@@ -317,12 +346,22 @@ rbStatus rb_run_execute( const rbRunDef* def, rbError* error )
 							params->frames, true );
 		if ( def->quiet == false )
 		{
-			double elapsed = rb_run_clock() - progress.started;
+			double elapsed = rb_engine_clock() - progress.started;
 			fprintf( stderr,
 					 "raftbox: wrote %s: %d frames of %d particles, R_s = %.4g d at t = %.4g tau, deepest overlap "
 					 "%.2e d, %.3g particle-steps/s\n",
 					 params->output, frame, state.count, rb_flow_front_radius( &flow, t ), t, deepest,
 					 (double)state.count * (double)step_count / fmax( elapsed, 1e-9 ) );
+			if ( engine_class->contact_seconds != NULL )
+			{
+				double contacts = engine_class->contact_seconds( engine );
+				double model = step_seconds - contacts;
+				fprintf( stderr,
+						 "raftbox: time split: steps %.3g s = contact solver %.3g s + model forces, cells and wake "
+						 "rules %.3g s (%.0f%% of the solver); frames %.3g s (%.0f%%)\n",
+						 step_seconds, contacts, model, 100.0 * model / fmax( contacts, 1e-9 ), frame_seconds,
+						 100.0 * frame_seconds / fmax( contacts, 1e-9 ) );
+			}
 		}
 	}
 	else if ( output != NULL && frame > 0 )
@@ -337,7 +376,7 @@ rbStatus rb_run_execute( const rbRunDef* def, rbError* error )
 		engine_class->destroy( engine );
 	}
 	rb_cells_destroy( &contact_cells );
-	free( frame_steps );
+	rb_run_schedule_destroy( &schedule );
 	rb_particles_destroy( &state );
 	return status;
 }

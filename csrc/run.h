@@ -1,6 +1,7 @@
 // One simulation from parameters to trajectory: initial state, engine steps, frames, progress.
 #pragma once
 
+#include "flow.h"
 #include "params.h"
 
 #include <stdbool.h>
@@ -18,10 +19,29 @@ typedef struct rbRunDef
 
 rbRunDef rb_run_default( void );
 
-// The frame steps for a run of step_count steps from t_start with step dt: frame_count strictly
-// increasing step indices from 0 to step_count, spaced evenly in t (linear) or in log t (log).
-// Returns RB_ERR_INPUT when there are more frames than steps.
-rbStatus rb_run_frame_steps( double t_start, double dt, long long step_count, int frame_count, bool log_spacing,
-							 long long* frame_steps, rbError* error );
+// The time grid of a run. Frames fall at frame_count times from t_start to t_end, spaced evenly
+// in t (linear) or in log t (log). Between two frames the steps are equal and no longer than
+// dt(t) = min(dt_max, front_step / U(t)) at the first of the two frames, U the front speed
+// (front_step = 0: dt_max). The front slows as t^(-1/4), so late steps are longer than early ones
+// while the front, and the band it drives, advances at most front_step per step.
+typedef struct rbSchedule
+{
+	long long step_count;
+	double* times;			// step_count + 1 step times [tau]
+	long long* frame_steps; // frame_count step indices, from 0 to step_count
+	int frame_count;
+} rbSchedule;
+
+typedef struct rbScheduleDef
+{
+	double t_start, t_end; // [tau]
+	int frame_count;
+	bool log_spacing;
+	double dt_max;	   // [tau]
+	double front_step; // [d], 0 = off
+} rbScheduleDef;
+
+rbStatus rb_run_schedule_build( const rbScheduleDef* def, const rbFlow* flow, rbSchedule* schedule, rbError* error );
+void rb_run_schedule_destroy( rbSchedule* schedule );
 
 rbStatus rb_run_execute( const rbRunDef* def, rbError* error );

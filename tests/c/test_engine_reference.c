@@ -103,7 +103,7 @@ static void attracting_pair_settles_at_force_over_stiffness( void** state )
 		// The dashpot damps the contact at gamma / 2 = 20 / tau: 5 tau leaves e^-100 of the motion.
 		for ( int n = 0; n * dt < 5.0; ++n )
 		{
-			assert_int_equal( reference()->step( engine, 1.0, &error ), RB_OK );
+			assert_int_equal( reference()->step( engine, 1.0, dt, &error ), RB_OK );
 		}
 		reference()->read_state( engine, &particles );
 		double overlap = 1.0 - ( particles.x[1] - particles.x[0] );
@@ -136,7 +136,7 @@ static void head_on_collision_has_the_dashpot_restitution( void** state )
 		int contact_steps = 0;
 		for ( int n = 0; n < 60000; ++n )
 		{
-			assert_int_equal( reference()->step( engine, 1.0, &error ), RB_OK );
+			assert_int_equal( reference()->step( engine, 1.0, dt, &error ), RB_OK );
 			reference()->read_state( engine, &particles );
 			contact_steps += particles.x[1] - particles.x[0] < 1.0;
 		}
@@ -170,7 +170,7 @@ static void wall_bounce_has_the_dashpot_restitution( void** state )
 	double deepest = 0.0;
 	for ( int n = 0; n < 150000; ++n )
 	{
-		assert_int_equal( reference()->step( engine, 1.0, &error ), RB_OK );
+		assert_int_equal( reference()->step( engine, 1.0, dt, &error ), RB_OK );
 		reference()->read_state( engine, &particles );
 		deepest = fmax( deepest, particles.x[0] + 0.5 - params.radius );
 	}
@@ -212,7 +212,7 @@ static void free_disk_relaxes_onto_the_fluid_implicitly( void** state )
 	rbError error;
 	for ( int n = 1; n <= 200; ++n )
 	{
-		assert_int_equal( reference()->step( engine, t, &error ), RB_OK );
+		assert_int_equal( reference()->step( engine, t, dt, &error ), RB_OK );
 		reference()->read_state( engine, &particles );
 		double expected = U * ( 1.0 - pow( 1.0 + dt * c / m[0], -n ) );
 		assert_float_equal( particles.vx[0], expected, 1e-12 );
@@ -238,7 +238,7 @@ static void flow_presses_a_disk_into_the_wall( void** state )
 	rbError error;
 	for ( int n = 0; n < 10000; ++n ) // 25 tau, six relaxation times m / c of the drag
 	{
-		assert_int_equal( reference()->step( engine, t, &error ), RB_OK );
+		assert_int_equal( reference()->step( engine, t, dt, &error ), RB_OK );
 	}
 	reference()->read_state( engine, &particles );
 	double c = model_drag( &params, t + 0.5 * dt ), U = model_front_speed( &params, t + 0.5 * dt );
@@ -371,7 +371,7 @@ static double packed_cluster_growth( double dt, int step_count )
 	double growth = 0.0;
 	for ( int n = 0; n < step_count; ++n )
 	{
-		if ( reference()->step( engine, 1.0, &error ) != RB_OK )
+		if ( reference()->step( engine, 1.0, dt, &error ) != RB_OK )
 		{
 			growth = INFINITY;
 			break;
@@ -459,7 +459,7 @@ static uint64_t raft_hash( int thread_count, double* moved )
 	double t = 20.0; // R_s = 15.4 d: the whole raft is inside the front
 	for ( int n = 0; n < 300; ++n )
 	{
-		assert_int_equal( reference()->step( engine, t, &error ), RB_OK );
+		assert_int_equal( reference()->step( engine, t, dt, &error ), RB_OK );
 		t += dt;
 	}
 	reference()->read_state( engine, &particles );
@@ -513,7 +513,7 @@ static void compaction_keeps_overlaps_below_one_percent( void** state )
 	double band_speed = 0.0;
 	for ( long n = 0; t < t_end; ++n, t += dt )
 	{
-		assert_int_equal( reference()->step( engine, t, &error ), RB_OK );
+		assert_int_equal( reference()->step( engine, t, dt, &error ), RB_OK );
 		if ( n % 20 == 0 )
 		{
 			reference()->read_state( engine, &particles );

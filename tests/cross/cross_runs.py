@@ -71,9 +71,11 @@ class Runs:
         key = (engine, variant)
         if key not in self.paths:
             if variant == "half_dt":
+                # Halve every bound on the step: the largest step and the front's advance per step.
                 with h5py.File(self.path(engine, "base"), "r") as f:
                     dt = float(f["parameters"].attrs["dt"])
-                extra = ["--set", f"run.dt={dt / 2!r}"]
+                    front_step = float(f["parameters/run"].attrs["front_step"])
+                extra = ["--set", f"run.dt={dt / 2!r}", "--set", f"run.front_step={front_step / 2!r}"]
             else:
                 extra = VARIANTS[variant]
             output = self.directory / f"{engine}_{variant}.h5"
