@@ -80,35 +80,22 @@ int rb_cells_gather( const rbCells* cells, const double* x, const double* y, int
 					 int capacity )
 {
 	assert( cutoff <= cells->cell_size * ( 1.0 + 1e-12 ) );
-	int side = cells->side;
-	int cell = cells->particle_cell[i];
-	int cx = cell % side, cy = cell / side;
 	double xi = x[i], yi = y[i];
 	double cutoff2 = cutoff * cutoff;
+	int start[3], end[3];
+	int rows = rb_cells_block( cells, cells->particle_cell[i], start, end );
 	int found = 0;
-	for ( int ny = cy - 1; ny <= cy + 1; ++ny )
+	for ( int r = 0; r < rows; ++r )
 	{
-		if ( ny < 0 || ny >= side )
+		for ( int slot = start[r]; slot < end[r]; ++slot )
 		{
-			continue;
-		}
-		for ( int nx = cx - 1; nx <= cx + 1; ++nx )
-		{
-			if ( nx < 0 || nx >= side )
+			int j = cells->cell_particle[slot];
+			double dx = x[j] - xi, dy = y[j] - yi;
+			if ( j != i && dx * dx + dy * dy < cutoff2 )
 			{
-				continue;
-			}
-			int c = ny * side + nx;
-			for ( int slot = cells->cell_start[c]; slot < cells->cell_start[c + 1]; ++slot )
-			{
-				int j = cells->cell_particle[slot];
-				double dx = x[j] - xi, dy = y[j] - yi;
-				if ( j != i && dx * dx + dy * dy < cutoff2 )
-				{
-					// Disks of diameter >= 0.5 d cannot crowd more than a few dozen centres into the cutoff.
-					assert( found < capacity );
-					neighbours[found++] = j;
-				}
+				// Disks of diameter >= 0.5 d cannot crowd more than a few dozen centres into the cutoff.
+				assert( found < capacity );
+				neighbours[found++] = j;
 			}
 		}
 	}

@@ -22,6 +22,24 @@ void rb_cells_destroy( rbCells* cells );
 // Counting sort of the particles into their cells.
 void rb_cells_build( rbCells* cells, const double* x, const double* y, int count );
 
+// The 3 x 3 block of cells around a cell as at most three slot ranges [start, end) of
+// cell_particle, one per row: the three cells of a row are consecutive in the sorted list.
+// Returns the number of rows (fewer at the border of the grid).
+static inline int rb_cells_block( const rbCells* cells, int cell, int start[3], int end[3] )
+{
+	int side = cells->side;
+	int cx = cell % side, cy = cell / side;
+	int x_low = cx > 0 ? cx - 1 : 0, x_high = cx < side - 1 ? cx + 1 : side - 1;
+	int rows = 0;
+	for ( int row = cy > 0 ? cy - 1 : 0; row <= cy + 1 && row < side; ++row )
+	{
+		start[rows] = cells->cell_start[row * side + x_low];
+		end[rows] = cells->cell_start[row * side + x_high + 1];
+		rows += 1;
+	}
+	return rows;
+}
+
 // Writes into neighbours the indices j != i whose centre lies within cutoff of particle i's
 // (cutoff <= cell_size); returns how many, at most capacity.
 int rb_cells_gather( const rbCells* cells, const double* x, const double* y, int i, double cutoff, int* neighbours,

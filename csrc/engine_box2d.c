@@ -272,6 +272,9 @@ static rbStatus rb_box2d_step( rbEngine* engine, double t, double dt, rbError* e
 	rb_forces_attraction( &engine->forces, &engine->cells, &engine->state, engine->active + woken_start,
 						  active_count - woken_start, engine->fx, engine->fy, NULL );
 
+	// Box2D's body setters touch only that body's simulation record, so distinct bodies may be set
+	// from several threads while the world is not stepping.
+#pragma omp parallel for schedule( static )
 	for ( int k = 0; k < active_count; ++k )
 	{
 		int i = engine->active[k];

@@ -318,15 +318,12 @@ static rbStatus rb_reference_step( rbEngine* engine, double t, double h, rbError
 	{
 		double xi = x[i], yi = y[i], vxi = vx[i], vyi = vy[i], mi = mass[i];
 		double force_x = fx[i], force_y = fy[i];
-		// The 3 x 3 block around i's cell, a row of three cells at a time: the cells of a row are
-		// consecutive in the list. Same pairs, in the same order, as rb_cells_gather visits.
-		int side = cells->side;
-		int cx = cells->particle_cell[i] % side, cy = cells->particle_cell[i] / side;
-		int x_low = cx > 0 ? cx - 1 : 0, x_high = cx < side - 1 ? cx + 1 : side - 1;
-		for ( int row = cy > 0 ? cy - 1 : 0; row <= cy + 1 && row < side; ++row )
+		// Same pairs, in the same order, as rb_cells_gather visits.
+		int start[3], end[3];
+		int rows = rb_cells_block( cells, cells->particle_cell[i], start, end );
+		for ( int row = 0; row < rows; ++row )
 		{
-			int end = cells->cell_start[row * side + x_high + 1];
-			for ( int slot = cells->cell_start[row * side + x_low]; slot < end; ++slot )
+			for ( int slot = start[row]; slot < end[row]; ++slot )
 			{
 				int j = cells->cell_particle[slot];
 				double dx = x[j] - xi, dy = y[j] - yi;

@@ -29,33 +29,45 @@ void rb_forces_attraction( const rbForceDef* def, const rbCells* cells, const rb
 	const double* x = particles->x;
 	const double* y = particles->y;
 	const double* diameter = particles->diameter;
-	double cutoff = cells->cell_size;
+	assert( cells->cell_size >= rb_forces_cutoff( def, 0.0 ) );
 
 	// Awake disks cluster in index ranges (the band), so fixed halves would load one thread.
 #pragma omp parallel for schedule( dynamic, 512 )
 	for ( int k = 0; k < list_count; ++k )
 	{
 		int i = list[k];
-		int neighbours[RB_NEIGHBOUR_CAPACITY];
-		int count = rb_cells_gather( cells, x, y, i, cutoff, neighbours, RB_NEIGHBOUR_CAPACITY );
+		double xi = x[i], yi = y[i];
 		double sum_x = 0.0, sum_y = 0.0;
-		for ( int n = 0; n < count; ++n )
+		int start[3], end[3];
+		int rows = rb_cells_block( cells, cells->particle_cell[i], start, end );
+		for ( int row = 0; row < rows; ++row )
 		{
-			int j = neighbours[n];
-			double dx = x[j] - x[i], dy = y[j] - y[i];
-			double distance = sqrt( dx * dx + dy * dy );
-			double gap = distance - 0.5 * ( diameter[i] + diameter[j] );
-			double magnitude = rb_forces_attraction_at( def, gap );
-			if ( magnitude == 0.0 || distance == 0.0 )
+			for ( int slot = start[row]; slot < end[row]; ++slot )
 			{
-				continue;
-			}
-			sum_x += magnitude * dx / distance;
-			sum_y += magnitude * dy / distance;
-			if ( in_range != NULL )
-			{
+				int j = cells->cell_particle[slot];
+				double dx = x[j] - xi, dy = y[j] - yi;
+				double r2 = dx * dx + dy * dy;
+				// Most candidates are out of range: skip their square root. The margin keeps the
+				// decision to the exact gap test below.
+				double reach = 0.5 * ( diameter[i] + diameter[j] ) + def->range;
+				if ( r2 > reach * reach * ( 1.0 + 1e-9 ) || j == i || r2 == 0.0 )
+				{
+					continue;
+				}
+				double distance = sqrt( r2 );
+				double gap = distance - 0.5 * ( diameter[i] + diameter[j] );
+				double magnitude = rb_forces_attraction_at( def, gap );
+				if ( magnitude == 0.0 )
+				{
+					continue;
+				}
+				sum_x += magnitude * dx / distance;
+				sum_y += magnitude * dy / distance;
+				if ( in_range != NULL )
+				{
 #pragma omp atomic write
-				in_range[j] = 1;
+					in_range[j] = 1;
+				}
 			}
 		}
 		fx[i] = sum_x;

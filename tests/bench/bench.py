@@ -3,13 +3,19 @@
 1. Both engines on one fixed configuration (params/quick.ini, 2 threads), run alternately
    REPEATS times: wall time to the same simulated time (time to solution), particle-steps per
    second, peak resident memory; medians and the box2d/reference ratio from the same session.
-2. raftan analyze on a paper-size trajectory (python -m raftan.bench).
-With --default, also a full params/default.ini run (the paper's 190 000 disks; 15 min budget).
+   For box2d also Box2D alone: the wall time inside its world step on the same bodies (the
+   limit this engine can approach), and the model's own work (forces, cell list, wake rules)
+   and the frames (overlap check, HDF5) as fractions of it, from raftbox's "time split" line.
+2. Scaling with N: box2d at R_sys = 100, 200, 400 and 800 d (phi_init 0.3) to R_s = 0.1 R_sys;
+   the wall time per particle-step should not grow with N.
+3. raftan analyze on a paper-size trajectory (python -m raftan.bench).
+With --default, also a full params/default.ini run (the paper's 190 000 disks; 5 min target).
 """
 from __future__ import annotations
 
 import argparse
 import os
+import re
 import statistics
 import subprocess
 import sys
@@ -23,8 +29,8 @@ ROOT = Path(__file__).resolve().parents[2]
 RAFTBOX = ROOT / "raftbox"
 
 
-def timed_run(args: list[str]) -> tuple[float, float]:
-    """Runs a command; returns (wall seconds, peak RSS in MiB) of that child alone."""
+def timed_run(args: list[str]) -> tuple[float, float, str]:
+    """Runs a command; returns (wall seconds, peak RSS in MiB, stderr) of that child alone."""
     start = time.perf_counter()
     process = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     _, status, usage = os.wait4(process.pid, 0)
@@ -34,18 +40,25 @@ def timed_run(args: list[str]) -> tuple[float, float]:
     process.returncode = os.waitstatus_to_exitcode(status)
     if process.returncode != 0:
         sys.exit(f"bench: error: {' '.join(args)} failed: {stderr.strip()}")
-    return wall, usage.ru_maxrss / 1024.0
+    return wall, usage.ru_maxrss / 1024.0, stderr
 
 
-def engine_run(ini: Path, engine: str, out: Path, threads: int) -> dict:
-    wall, rss = timed_run([str(RAFTBOX), str(ini), "--engine", engine, "-o", str(out), "--force", "--quiet",
-                           "--threads", str(threads)])
+TIME_SPLIT = re.compile(r"time split: steps ([0-9.e+]+) s = contact solver ([0-9.e+]+) s \+ model forces, cells "
+                        r"and wake rules ([0-9.e+]+) s .*; frames ([0-9.e+]+) s")
+
+
+def engine_run(ini: Path, engine: str, out: Path, threads: int, extra: tuple[str, ...] = ()) -> dict:
+    wall, rss, log = timed_run([str(RAFTBOX), str(ini), "--engine", engine, "-o", str(out), "--force",
+                                "--threads", str(threads), *extra])
     with h5py.File(out, "r") as f:
         parameters = f["parameters"].attrs
         n, steps = int(parameters["particle_count"]), int(parameters["step_count"])
         t_end, dt = float(parameters["t_end"]), float(parameters["dt"])
-    return {"wall": wall, "rss": rss, "n": n, "steps": steps, "t_end": t_end, "dt": dt,
-            "rate": n * steps / wall}
+    result = {"wall": wall, "rss": rss, "n": n, "steps": steps, "t_end": t_end, "dt": dt, "rate": n * steps / wall}
+    split = TIME_SPLIT.search(log)
+    if split:
+        result.update(zip(("step_s", "solver_s", "model_s", "frames_s"), map(float, split.groups())))
+    return result
 
 
 def bench_engines(ini: Path, repeats: int, threads: int, workdir: Path) -> None:
@@ -71,13 +84,35 @@ def bench_engines(ini: Path, repeats: int, threads: int, workdir: Path) -> None:
               f"{rate:17.3e} {rss:15.0f}")
     print(f"time to solution, reference / box2d: {medians['reference'][0] / medians['box2d'][0]:.2f}; "
           f"particle-steps/s, box2d / reference: {medians['box2d'][1] / medians['reference'][1]:.2f}")
+    rows = results["box2d"]
+    solver = statistics.median(r["solver_s"] for r in rows)
+    model = statistics.median(r["model_s"] / r["solver_s"] for r in rows)
+    frames = statistics.median(r["frames_s"] / r["solver_s"] for r in rows)
+    n, steps = rows[0]["n"], rows[0]["steps"]
+    print(f"Box2D alone (inside b2World_Step, same bodies): {solver:.2f} s, {n * steps / solver:.3e} particle-steps/s; "
+          f"box2d engine / Box2D alone: {medians['box2d'][0] / solver:.2f}; model forces, cells and wake rules "
+          f"{100 * model:.0f}% and frames {100 * frames:.0f}% of Box2D's time (medians)")
+
+
+def bench_scaling(threads: int, workdir: Path) -> None:
+    print(f"\nScaling with N (box2d, {threads} threads, phi_init 0.3, to R_s = 0.1 R_sys):")
+    print(f"{'R_sys [d]':>9s} {'particles':>9s} {'steps':>6s} {'wall [s]':>9s} {'us per particle-step':>21s} "
+          f"{'Box2D share':>11s} {'peak RSS [MiB]':>15s} {'KiB/particle':>12s}")
+    for radius in (100, 200, 400, 800):
+        r = engine_run(ROOT / "params" / "quick.ini", "box2d", workdir / "scale.h5", threads,
+                       ("--set", f"system.radius={radius}", "--set", "run.stop_front_fraction=0.1",
+                        "--set", "run.frames=10"))
+        print(f"{radius:9d} {r['n']:9d} {r['steps']:6d} {r['wall']:9.2f} {1e6 * r['wall'] / (r['n'] * r['steps']):21.3f} "
+              f"{r['solver_s'] / r['wall']:11.2f} {r['rss']:15.0f} {1024 * r['rss'] / r['n']:12.2f}", flush=True)
 
 
 def bench_default(threads: int, workdir: Path) -> None:
     r = engine_run(ROOT / "params" / "default.ini", "box2d", workdir / "default.h5", threads)
     print(f"\ndefault.ini (box2d, {threads} threads): {r['n']} particles, {r['steps']} steps to t = "
           f"{r['t_end']:.0f} tau in {r['wall'] / 60:.1f} min, {r['rate']:.3e} particle-steps/s, "
-          f"peak RSS {r['rss']:.0f} MiB")
+          f"peak RSS {r['rss']:.0f} MiB ({1024 * r['rss'] / r['n']:.2f} KiB per particle); Box2D alone "
+          f"{r['solver_s']:.0f} s, model {100 * r['model_s'] / r['solver_s']:.0f}% and frames "
+          f"{100 * r['frames_s'] / r['solver_s']:.0f}% of it")
 
 
 def main() -> None:
@@ -90,6 +125,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         workdir = Path(tmp)
         bench_engines(args.ini.resolve(), args.repeats, args.threads, workdir)
+        bench_scaling(args.threads, workdir)
         if args.default:
             bench_default(args.threads, workdir)
     print("\nraftan analyze on a paper-size trajectory:", flush=True)
