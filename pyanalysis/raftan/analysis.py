@@ -167,6 +167,7 @@ class Results:
                 "R_star": self.R_star,
                 "W_star": self.W_star,
                 "rise_after": j.rise_after,
+                "t_knee": j.t_knee,
             },
             "exponents": fits,
             "cracks": {

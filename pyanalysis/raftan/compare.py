@@ -6,7 +6,9 @@ Quantities (A and B are two :class:`raftan.analysis.Results`):
   r in [min R_T, max R_L] of the two final frames (B's profile interpolated onto A's r).
 - ``R_L``, ``R_T``: the largest relative difference |a - b| / ((a + b) / 2) over A's frames in
   the common time range after the transient, t >= fit_from * max(t*_A, t*_B) (without both
-  t*: the second half of the common range in ln t); B interpolated linearly in t.
+  t*, the knees of the peak series, which end the band's formation even in a run whose peak
+  still creeps too much to call it jammed; without those, the second half of the common
+  range in ln t); B interpolated linearly in t.
   The table's A and B columns show the final peak (phi_final) and final R_L, R_T.
 - ``phi_star`` (absolute), ``t_star`` (relative), ``N`` (absolute, the median counts),
   ``alpha_mean`` (absolute, degrees).
@@ -73,6 +75,8 @@ def _front_difference(A: Results, B: Results, key: str, fit_from: float) -> floa
         return None
     if A.jamming.t_star and B.jamming.t_star:
         t_after = max(t0, fit_from * max(A.jamming.t_star, B.jamming.t_star))
+    elif A.jamming.t_knee and B.jamming.t_knee:
+        t_after = max(t0, fit_from * max(A.jamming.t_knee, B.jamming.t_knee))
     else:
         t_after = float(np.sqrt(t0 * t1))
     sel = (ta >= t_after) & (ta <= t1) & np.isfinite(xa)

@@ -27,7 +27,8 @@ after a boxcar smoothing of width ``smooth`` (default 1.5 d) along r:
   standard error (a noisy plateau), and (iii) phi* stands at least
   ``min_contrast`` above phi_0. When the fitted rise before t* is below ``tol`` the peak is
   taken as flat from the first frame on: t* is then the first frame's time and only an
-  upper bound (``t_star_upper_bound``).
+  upper bound (``t_star_upper_bound``). The knee is kept as ``t_knee`` even when (i) to
+  (iii) fail: the end of the band's formation, where its slow creep begins.
 - R* = R_T(t*) and W* = W(t*), interpolated linearly in t between frames.
 - Scaling exponents: least-squares fit of ln X = ln A + beta ln t over the frames with
   t >= fit_from * t* (default 0.4 t*), for X = R_L, R_T, W and the surfactant front R_s;
@@ -135,6 +136,7 @@ class Jamming:
     frame_star: int | None       # first frame with t >= t*
     rise_after: float | None     # peak rise over [t*, t_end] from a line fit
     t_star_upper_bound: bool = False
+    t_knee: float | None = None  # the hinge's knee, t* candidate, also when not jammed
 
 
 def find_jamming(t: np.ndarray, peak: np.ndarray, phi_0: float, *, tol: float = 0.02,
@@ -193,8 +195,8 @@ def find_jamming(t: np.ndarray, peak: np.ndarray, phi_0: float, *, tol: float = 
         reason = (f"too short to reach jamming: no compaction band (peak {phi_star:.3f} vs "
                   f"undisturbed {phi_0:.3f})")
     if reason:
-        return Jamming(False, reason, None, None, None, rise)
-    return Jamming(True, "", float(phi_star), t_star, frame_star, rise, upper)
+        return Jamming(False, reason, None, None, None, rise, t_knee=t_star)
+    return Jamming(True, "", float(phi_star), t_star, frame_star, rise, upper, t_knee=t_star)
 
 
 def _hinge(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
