@@ -6,7 +6,8 @@ VENV := .venv
 VENV_PY := $(VENV)/bin/python
 STAMP := $(VENV)/.raftbox-stamp
 BOX2D := build/box2d
-SYSTEM_PACKAGES := gcc make pkg-config libgsl-dev libhdf5-dev libinih-dev libcmocka-dev
+# ffmpeg: raftan render writes .mp4 through it (93 packages, 56 MB, 17 s to install).
+SYSTEM_PACKAGES := gcc make pkg-config libgsl-dev libhdf5-dev libinih-dev libcmocka-dev ffmpeg
 
 CC ?= cc
 CFLAGS ?= -O2 -g

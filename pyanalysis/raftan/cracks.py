@@ -46,6 +46,8 @@ class Face:
     alpha: float          # angle to the radial line through the tip, degrees
     n_points: int         # grid rows fitted
     rms: float            # rms distance of the points from the fitted line, d
+    segment: np.ndarray = field(default_factory=lambda: np.zeros((2, 2)))
+    """End points (2, 2) in d of the fitted line over the face points' extent (for drawing)."""
 
 
 @dataclass
@@ -55,6 +57,9 @@ class Crack:
     depth: float          # tip_radius - R_T, d
     n_cells: int          # grid cells beyond r_cut
     faces: list[Face] = field(default_factory=list)
+    outline: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    """Closed polygon (m, 2) in d around the crack's cells beyond r_cut: the cw face edge
+    outwards to the tip, then the ccw edge back (for drawing)."""
 
 
 @dataclass
@@ -215,8 +220,8 @@ class CrackDetector:
         for c in range(nc):                     # loop over cracks (tens), not particles
             if (tip_row[c] - cut_row + 1) * dr < self.min_extent:
                 continue
-            rows = np.nonzero(jmax[c] >= jmin[c])[0]
-            rows = rows[rows <= tip_row[c] - int(round(self.tip_trim / dr))]
+            all_rows = np.nonzero(jmax[c] >= jmin[c])[0]
+            rows = all_rows[all_rows <= tip_row[c] - int(round(self.tip_trim / dr))]
             e_r = np.array([np.cos(tip_theta[c]), np.sin(tip_theta[c])])
             faces = []
             for side, cols in (("cw", jmin[c, rows]), ("ccw", jmax[c, rows] + 1)):
@@ -224,19 +229,25 @@ class CrackDetector:
                     continue
                 ang = (ref_col[c] + cols) * dth
                 pts = np.column_stack([r_rows[rows] * np.cos(ang), r_rows[rows] * np.sin(ang)])
-                alpha, rms = _face_angle(pts, e_r)
-                faces.append(Face(side, alpha, int(rows.size), rms))
+                alpha, rms, segment = _face_angle(pts, e_r)
+                faces.append(Face(side, alpha, int(rows.size), rms, segment))
             tip_r = r_in + (tip_row[c] + 1) * dr
+            ang_cw = (ref_col[c] + jmin[c, all_rows]) * dth
+            ang_ccw = (ref_col[c] + jmax[c, all_rows] + 1) * dth
+            rad = np.concatenate([r_rows[all_rows], r_rows[all_rows][::-1]])
+            ang = np.concatenate([ang_cw, ang_ccw[::-1]])
+            outline = np.column_stack([rad * np.cos(ang), rad * np.sin(ang)])
             cracks.append(Crack(theta=float(np.degrees(tip_theta[c]) % 360.0),
                                 tip_radius=float(tip_r), depth=float(tip_r - R_T),
-                                n_cells=int(counts[c]), faces=faces))
+                                n_cells=int(counts[c]), faces=faces, outline=outline))
         cracks.sort(key=lambda k: k.theta)
         return CrackResult(len(cracks), cracks, float(r_cut), occ.shape)
 
 
-def _face_angle(pts: np.ndarray, e_r: np.ndarray) -> tuple[float, float]:
+def _face_angle(pts: np.ndarray, e_r: np.ndarray) -> tuple[float, float, np.ndarray]:
     """Angle (degrees, 0..90) between the TLS line through ``pts`` (m, 2) and ``e_r``,
-    and the rms perpendicular distance of the points from that line."""
+    the rms perpendicular distance of the points from that line, and the line's segment
+    (2, 2) spanning the points' projections onto it."""
     def tls(p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         m = p.mean(axis=0)
         _, _, vt = np.linalg.svd(p - m, full_matrices=False)
@@ -249,4 +260,6 @@ def _face_angle(pts: np.ndarray, e_r: np.ndarray) -> tuple[float, float]:
         m, u, dist = tls(pts[keep])
         rms = float(np.sqrt(np.mean(dist ** 2)))
     cosang = min(1.0, abs(float(u @ e_r)))
-    return float(np.degrees(np.arccos(cosang))), rms
+    t = (pts - m) @ u
+    segment = m + np.outer([t.min(), t.max()], u)
+    return float(np.degrees(np.arccos(cosang))), rms, segment

@@ -1,0 +1,53 @@
+"""``raftan plot``: the figures of one run."""
+
+from __future__ import annotations
+
+import os
+
+import click
+
+from ..analysis import Analysis
+from ..io import open_trajectory
+from ..plots import FIGURES, FORMATS, plot_run
+from . import fail
+from .options import analysis_options, settings_from
+
+
+@click.command()
+@click.argument("trajectory", type=click.Path(dir_okay=True))
+@click.option("-o", "--output", "outdir", required=True, type=click.Path(file_okay=False),
+              help="Folder for the figures (created if missing; existing figures of the "
+                   "same names are replaced).")
+@click.option("--format", "fmt", type=click.Choice(FORMATS), default="png", show_default=True,
+              help="png (300 dpi), pdf or svg (vector; the snapshots are embedded images).")
+@analysis_options
+def plot(trajectory: str, outdir: str, fmt: str, **kwargs) -> None:
+    """Analyse TRAJECTORY (as `raftan analyze`, with the same options) and write its
+    figures to OUTDIR: profiles (phi_theta/phi* against r over time), fronts (R_L, R_T, W,
+    R_s against t with the power-law fits), snapshots (the raft at t* and at the last frame
+    with its cracks and faces), alpha (histogram of the crack face angles) and summary (one
+    page with all of them and the key numbers).
+
+    Exits 2 with a one-line message on bad input or an unwritable folder; for a truncated
+    file or one too short to reach jamming it still draws what could be measured.
+    """
+    settings = settings_from(kwargs)
+    if os.path.exists(outdir) and not os.path.isdir(outdir):
+        fail(f"{outdir}: exists and is not a folder")
+    try:
+        os.makedirs(outdir, exist_ok=True)
+    except OSError as exc:
+        fail(f"{outdir}: cannot create the folder ({exc.strerror or exc})")
+    if not os.access(outdir, os.W_OK):
+        fail(f"{outdir}: folder is not writable")
+    with open_trajectory(trajectory) as traj:
+        res = Analysis(settings).compute(traj)
+        try:
+            paths = plot_run(res, traj, outdir, fmt)
+        except OSError as exc:
+            fail(f"{outdir}: cannot write ({exc.strerror or exc})")
+    for name in FIGURES:
+        if name in paths:
+            click.echo(paths[name])
+    if res.messages:
+        fail(f"{trajectory}: " + "; ".join(res.messages))

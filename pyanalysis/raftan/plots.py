@@ -1,0 +1,423 @@
+"""Figures of one analysed run (the only module that uses matplotlib).
+
+:func:`plot_run` writes, from an :class:`raftan.analysis.Results` and its trajectory:
+
+``profiles``  phi_theta(r, t) / phi* against r at about a dozen times spread evenly in
+              log t (colour: time, cividis), R_T and R_L of the last of them marked;
+``fronts``    R_L, R_T, W and the surfactant front R_s against t (log-log), the fitted
+              power laws over t >= fit_from t* with their exponents in the legend, t* marked;
+``snapshots`` the raft at t* and at the last frame, every disk drawn to scale (the exact
+              covered area per pixel, :mod:`raftan.raster`), R_T, R_L and R_s as circles,
+              each detected crack outlined and numbered (the order of ``alpha.cracks`` in
+              the JSON), its fitted face lines drawn, N and alpha in the caption;
+``alpha``     the histogram of the face angles alpha with their mean and standard deviation;
+``summary``   one A4 page with all of these and the key numbers (t*, R*, W*, phi*, N,
+              alpha, exponents, theory comparison).
+
+Sizes are those of a journal: 3.4 in (one column) wide, 7 in for the snapshot pair, 8 pt
+text; colours are the Okabe-Ito palette and cividis, both readable with colour-vision
+deficiencies. Axes are in d and tau, or in metres and seconds (with an SI prefix) when the
+file carries physical units (:mod:`raftan.scales`). Figures are built with
+``matplotlib.figure.Figure`` (Agg), never pyplot, so nothing global is touched.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+
+import matplotlib
+import numpy as np
+from matplotlib.cm import ScalarMappable
+from matplotlib.colors import LogNorm, Normalize
+from matplotlib.figure import Figure
+from matplotlib.ticker import LogFormatter
+
+from .analysis import Results
+from .cracks import CrackResult
+from .io import Trajectory
+from .raster import View, coverage
+from .scales import Scale, length_scale, time_scale
+
+__all__ = ["OKABE_ITO", "Snapshot", "snapshots_of", "plot_run", "FORMATS", "FIGURES"]
+
+FORMATS = ("png", "pdf", "svg")
+FIGURES = ("profiles", "fronts", "snapshots", "alpha", "summary")
+COLUMN_IN = 3.4       # one journal column, inches
+PAGE_IN = 7.0         # two columns
+A4_IN = (8.27, 11.69)
+SNAPSHOT_PIXELS = 2048   # raster resolution of a snapshot panel (pixels across)
+
+OKABE_ITO = {"black": "#000000", "orange": "#E69F00", "sky": "#56B4E9", "green": "#009E73",
+             "yellow": "#F0E442", "blue": "#0072B2", "vermillion": "#D55E00",
+             "purple": "#CC79A7"}
+_C = OKABE_ITO
+SERIES_COLOURS = {"R_L": _C["vermillion"], "R_T": _C["blue"], "W": _C["green"],
+                  "R_s": _C["purple"]}
+CRACK_COLOUR = _C["orange"]
+FACE_COLOUR = _C["sky"]
+
+STYLE = {
+    "font.size": 8, "axes.titlesize": 8, "axes.labelsize": 8, "legend.fontsize": 6.5,
+    "xtick.labelsize": 7, "ytick.labelsize": 7, "lines.linewidth": 1.0,
+    "axes.linewidth": 0.6, "xtick.major.width": 0.6, "ytick.major.width": 0.6,
+    "legend.frameon": False, "savefig.dpi": 300, "savefig.bbox": "tight",
+    "savefig.pad_inches": 0.03, "pdf.fonttype": 42, "svg.fonttype": "none",
+    "image.interpolation": "antialiased",
+}
+
+
+@dataclass
+class Snapshot:
+    """One frame to draw: positions (N, 2) d, diameters (N,) d, band edges and front (d,
+    NaN when undefined), the frame's cracks (None when not detected)."""
+
+    frame: int
+    time: float
+    positions: np.ndarray
+    diameters: np.ndarray
+    R_T: float
+    R_L: float
+    R_s: float
+    cracks: CrackResult | None
+    label: str
+
+
+def snapshots_of(res: Results, traj: Trajectory) -> list[Snapshot]:
+    """The frames to draw: the first frame at or after t* (when jammed) and the last."""
+    found = dict(zip(res.crack_frames, res.crack_results))
+    if res.alpha_frame is not None and res.alpha_result is not None:
+        found[res.alpha_frame] = res.alpha_result
+    last = res.n_frames - 1
+    picks = []
+    if res.jamming.jammed and res.jamming.frame_star is not None:
+        picks.append((res.jamming.frame_star, "at t*"))
+    if not picks or picks[0][0] != last:
+        picks.append((last, "last frame"))
+    front = res.front_radius
+    out = []
+    for k, label in picks:
+        out.append(Snapshot(frame=k, time=float(res.time[k]), positions=traj.positions(k),
+                            diameters=traj.diameter, R_T=float(res.edges.R_T[k]),
+                            R_L=float(res.edges.R_L[k]),
+                            R_s=float(front[k]) if front is not None else math.nan,
+                            cracks=found.get(k), label=label))
+    return out
+
+
+# ---------------------------------------------------------------------- panels
+def _scales(res: Results) -> tuple[Scale, Scale]:
+    R = res.parameters.get("R_sys") or float(res.r[-1])
+    return length_scale(res.units, R), time_scale(res.units, float(res.time[-1]))
+
+
+def _phi_norm(res: Results) -> tuple[float, str]:
+    j = res.jamming
+    if j.jammed and j.phi_star:
+        return float(j.phi_star), r"$\phi_\theta / \phi^*$"
+    peak = np.nanmax(res.edges.peak) if np.isfinite(res.edges.peak).any() else 1.0
+    return float(peak), r"$\phi_\theta / \max_t \phi_p$ (not jammed)"
+
+
+def profile_frames(time: np.ndarray, count: int = 12) -> np.ndarray:
+    """About ``count`` frame indices whose times spread evenly in log t over the run."""
+    t = np.asarray(time, dtype=float)
+    if t.size <= count:
+        return np.arange(t.size)
+    lo = t[0] if t[0] > 0 else t[t > 0][0]
+    target = np.geomspace(lo, t[-1], count)
+    idx = np.unique(np.clip(np.searchsorted(t, target), 0, t.size - 1))
+    return idx
+
+
+def draw_profiles(fig: Figure, ax, res: Results) -> None:
+    """phi_theta/phi* against r, one curve per time, colour by time."""
+    ls, ts = _scales(res)
+    norm_phi, ylabel = _phi_norm(res)
+    idx = profile_frames(res.time)
+    t_sel = ts(res.time[idx])
+    norm = LogNorm(t_sel[0], t_sel[-1]) if t_sel[0] > 0 and t_sel[-1] > t_sel[0] else \
+        Normalize(t_sel[0], t_sel[-1] + 1e-12)
+    cmap = matplotlib.colormaps["cividis"]
+    r = ls(res.r)
+    for k, tk in zip(idx, t_sel):
+        ax.plot(r, res.phi[k] / norm_phi, color=cmap(norm(tk)), lw=0.8)
+    k = idx[-1]
+    edges = [("R_T", res.edges.R_T[k]), ("R_L", res.edges.R_L[k])]
+    for name, x in edges:
+        if np.isfinite(x):
+            ax.axvline(ls(x), color=SERIES_COLOURS[name], ls="--", lw=0.8)
+            ax.annotate(rf"${name[0]}_{name[2]}$", (ls(x), 1.0), xycoords=("data", "axes fraction"),
+                        xytext=(2, -8), textcoords="offset points", fontsize=7,
+                        color=SERIES_COLOURS[name])
+    R_L_max = np.nanmax(res.edges.R_L) if np.isfinite(res.edges.R_L).any() else np.nan
+    xmax = min(r[-1], ls(1.3 * R_L_max)) if np.isfinite(R_L_max) else r[-1]
+    ax.set_xlim(0, xmax)
+    ax.set_ylim(0, None)
+    ax.set_xlabel(ls.label("$r$"))
+    ax.set_ylabel(ylabel)
+    ax.set_title(rf"edges marked at $t$ = {ts(res.time[k]):.3g} {ts.unit}", fontsize=7)
+    cb = fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=ax, pad=0.02)
+    cb.set_label(ts.label("$t$"))
+    cb.outline.set_linewidth(0.5)
+    if isinstance(norm, LogNorm):
+        _plain_log_ticks(cb.ax.yaxis)
+
+
+def _plain_log_ticks(axis) -> None:
+    """Log-axis labels as plain numbers (20, 50, 100), minor ticks labelled when the axis
+    spans few decades, instead of mathtext powers of ten."""
+    axis.set_major_formatter(LogFormatter(labelOnlyBase=False))
+    axis.set_minor_formatter(LogFormatter(labelOnlyBase=False, minor_thresholds=(1.5, 0.6)))
+
+
+def draw_fronts(ax, res: Results) -> None:
+    """R_L, R_T, W, R_s against t on log-log axes, with the power-law fits."""
+    ls, ts = _scales(res)
+    t = ts(res.time)
+    series = {"R_L": res.edges.R_L, "R_T": res.edges.R_T, "W": res.edges.W}
+    if res.front_radius is not None:
+        series["R_s"] = res.front_radius
+    names = {"R_L": "$R_L$", "R_T": "$R_T$", "W": "$W$", "R_s": "$R_s$"}
+    for key, y in series.items():
+        ok = np.isfinite(y) & (y > 0)
+        style = dict(ls=":", lw=1.2) if key == "R_s" else dict(ls="-", marker="o", ms=1.6,
+                                                               lw=0.8)
+        fit = res.fits.get(key)
+        label = names[key]
+        if fit is not None:
+            label += rf" $\propto t^{{{fit.exponent:.3f} \pm {fit.stderr:.3f}}}$"
+            tt = np.geomspace(fit.t_min, fit.t_max, 50)
+            ax.plot(ts(tt), ls(fit.prefactor * tt ** fit.exponent), color=SERIES_COLOURS[key],
+                    ls="--", lw=2.2, alpha=0.45)
+        ax.plot(t[ok], ls(y[ok]), color=SERIES_COLOURS[key], label=label, **style)
+    j = res.jamming
+    if j.jammed and j.t_star:
+        ax.axvline(ts(j.t_star), color="0.4", ls="-.", lw=0.8)
+        ax.annotate(r"$t^*$", (ts(j.t_star), 0.02), xycoords=("data", "axes fraction"),
+                    xytext=(2, 0), textcoords="offset points", fontsize=7, color="0.3")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    _plain_log_ticks(ax.xaxis)
+    _plain_log_ticks(ax.yaxis)
+    ax.set_xlabel(ts.label("$t$"))
+    ax.set_ylabel(ls.label("length"))
+    ax.legend(loc="upper left", handlelength=1.8, title="wide dashes: fits", title_fontsize=6)
+
+
+def _circle(ax, R: float, scale: Scale, **kw) -> None:
+    if np.isfinite(R) and R > 0:
+        th = np.linspace(0, 2 * np.pi, 361)
+        ax.plot(scale(R) * np.cos(th), scale(R) * np.sin(th), **kw)
+
+
+def snapshot_view(snap: Snapshot, R_sys: float | None, pixels: int = SNAPSHOT_PIXELS) -> View:
+    """Square view on the band: half-width 1.3 R_L (or the domain when there is no band)."""
+    pos = snap.positions
+    extent = float(np.max(np.hypot(pos[:, 0], pos[:, 1]))) + 1.0 if len(pos) else 1.0
+    full = R_sys or extent
+    half = min(full, 1.3 * snap.R_L) if np.isfinite(snap.R_L) and snap.R_L > 0 else full
+    return View.disk(half, size=pixels)
+
+
+def alpha_text(cr: CrackResult | None) -> str:
+    if cr is None:
+        return "cracks not measured"
+    a = cr.alphas
+    if a.size == 0:
+        return f"N = {cr.n}, no face fitted"
+    sd = f" \u00b1 {a.std(ddof=1):.1f}" if a.size > 1 else ""
+    return f"N = {cr.n}, \u03b1 = {a.mean():.1f}{sd}\u00b0 ({a.size} faces)"
+
+
+def draw_snapshot(ax, snap: Snapshot, res: Results, cover: np.ndarray | None = None,
+                  view: View | None = None) -> tuple[np.ndarray, View]:
+    """The raft of one frame with the band edges, front and cracks; returns the coverage
+    raster and its view (so that the summary page can reuse them)."""
+    ls, ts = _scales(res)
+    if view is None:
+        view = snapshot_view(snap, res.parameters.get("R_sys"))
+    if cover is None:
+        cover = coverage(snap.positions, snap.diameters, view)
+    x0, x1, y0, y1 = view.extent
+    ax.imshow(cover, cmap="Greys", vmin=0.0, vmax=1.0, extent=(ls(x0), ls(x1), ls(y0), ls(y1)),
+              origin="upper", interpolation="antialiased", rasterized=True)
+    _circle(ax, snap.R_T, ls, color=SERIES_COLOURS["R_T"], ls="--", lw=0.8)
+    _circle(ax, snap.R_L, ls, color=SERIES_COLOURS["R_L"], ls="--", lw=0.8)
+    _circle(ax, snap.R_s, ls, color=SERIES_COLOURS["R_s"], ls=":", lw=1.0)
+    cr = snap.cracks
+    if cr is not None:
+        for n, c in enumerate(cr.cracks, start=1):
+            if len(c.outline):
+                o = np.vstack([c.outline, c.outline[:1]])
+                ax.plot(ls(o[:, 0]), ls(o[:, 1]), color=CRACK_COLOUR, lw=0.6)
+            for f in c.faces:
+                # Extended by a quarter of its length each way, so that it shows beside the
+                # outline it runs along.
+                a, b = f.segment
+                seg = np.array([a - 0.25 * (b - a), b + 0.25 * (b - a)])
+                ax.plot(ls(seg[:, 0]), ls(seg[:, 1]), color=FACE_COLOUR, lw=0.8,
+                        solid_capstyle="butt")
+            th = math.radians(c.theta)
+            rr = 0.8 * snap.R_T if np.isfinite(snap.R_T) else c.tip_radius
+            ax.text(ls(rr * math.cos(th)), ls(rr * math.sin(th)), str(n), fontsize=6,
+                    ha="center", va="center", color="black", fontweight="bold")
+    ax.set_xlim(ls(x0), ls(x0 + (y1 - y0)))
+    ax.set_ylim(ls(y0), ls(y1))
+    ax.set_aspect("equal")
+    ax.set_xlabel(ls.label("$x$"))
+    ax.set_ylabel(ls.label("$y$"))
+    ax.set_title(f"{snap.label}: t = {ts(snap.time):.3g} {ts.unit}\n{alpha_text(cr)}",
+                 fontsize=7)
+    return cover, view
+
+
+SNAPSHOT_CAPTION = ("Every disk drawn to scale (grey level: covered area per pixel). Dashed "
+                    "circles: R_T (blue), R_L (vermillion); dotted: surfactant front R_s "
+                    "(purple). Orange outlines: detected cracks beyond the depth threshold, "
+                    "numbered as in the JSON (alpha.cracks); sky blue: fitted faces; "
+                    "\u03b1: angle of a face to the radial line through its crack's tip.")
+
+
+def draw_alpha(ax, res: Results) -> None:
+    """Histogram of alpha with mean and standard deviation."""
+    st = res.alpha_stats()
+    a = res.alphas
+    edges = np.asarray(st["histogram"]["edges_deg"])
+    if a.size:
+        ax.hist(a, bins=edges, color=_C["sky"], edgecolor="white", linewidth=0.4)
+        m = float(a.mean())
+        ax.axvline(m, color=_C["black"], lw=1.0, label=f"mean {m:.1f}\u00b0")
+        if a.size > 1:
+            s = float(a.std(ddof=1))
+            ax.axvspan(m - s, m + s, color=_C["orange"], alpha=0.25, lw=0,
+                       label=f"\u00b1 s.d. {s:.1f}\u00b0")
+        ax.legend(loc="best")
+        hi = edges[np.nonzero(np.histogram(a, bins=edges)[0])[0].max() + 1]
+        ax.set_xlim(0, min(90.0, max(hi + 5.0, m + 3 * (a.std() if a.size > 1 else 5))))
+    else:
+        ax.text(0.5, 0.5, "alpha not measured", ha="center", va="center",
+                transform=ax.transAxes)
+        ax.set_xlim(0, 90)
+    ax.set_xlabel(r"$\alpha$ [deg]")
+    ax.set_ylabel("faces")
+    t = st["time"]
+    ts = _scales(res)[1]
+    ax.set_title(f"{st['n_faces']} faces of {st['N'] if st['N'] is not None else 0} cracks"
+                 + (f", t = {ts(t):.3g} {ts.unit}" if t is not None else ""), fontsize=7)
+
+
+def key_numbers(res: Results) -> list[tuple[str, str]]:
+    """(name, value) rows of the summary page."""
+    d = res.to_dict()
+    j, th, c, a = d["jamming"], d["theory"], d["cracks"], d["alpha"]
+    ls, ts = _scales(res)
+
+    def f(x, fmt=".4g"):
+        return "-" if x is None else f"{x:{fmt}}"
+
+    def both(x, sc: Scale, nat: str):
+        if x is None:
+            return "-"
+        return f"{x:.4g} {nat}" + ("" if sc.natural else f" = {sc(x):.4g} {sc.unit}")
+
+    rows = [("particles", f"{res.n_particles}"),
+            ("frames", f"{res.n_frames}" + (f" ({res.frames_skipped} skipped)"
+                                             if res.frames_skipped else "")),
+            ("\u03c6_0", f"{res.phi_0:.3f}")]
+    if j["jammed"]:
+        rows += [("t*", both(j["t_star"], ts, "\u03c4") + (" (upper bound)"
+                                                             if j["t_star_upper_bound"] else "")),
+                 ("\u03c6*", f(j["phi_star"], ".4f")),
+                 ("R* = R_T(t*)", both(j["R_star"], ls, "d")),
+                 ("W* = W(t*)", both(j["W_star"], ls, "d"))]
+        for k, v in d["exponents"].items():
+            rows.append((f"exponent {k}", "-" if not v else
+                         f"{v['exponent']:.3f} \u00b1 {v['stderr']:.3f}"))
+        rows += [("N (median from t*)", f(c["N"], "d") + f"  (at t*: {f(c['N_star'], 'd')}, "
+                  f"final: {f(c['N_final'], 'd')})"),
+                 ("alpha", f"{f(a['mean_deg'], '.1f')} \u00b1 {f(a['std_deg'], '.1f')}\u00b0 "
+                  f"({a['n_faces']} faces)"),
+                 ("2\u03c0 R*/W*", f(th["N_strain"], ".3g") + f"  (N / it = "
+                  f"{f(th['N_over_N_strain'], '.3f')})"),
+                 ("4\u03c0 \u03c6_RCP/\u03c6_init", f(th["N_mass"], ".3g") + f"  (C2 = "
+                  f"{f(th['C2'], '.3f')})")]
+    else:
+        rows += [("jamming", "not reached: " + (j["reason"] or "")),
+                 ("4\u03c0 \u03c6_RCP/\u03c6_init", f(th["N_mass"], ".3g"))]
+    return rows
+
+
+# ---------------------------------------------------------------------- figures
+def _save(fig: Figure, outdir: str, name: str, fmt: str) -> str:
+    path = os.path.join(outdir, f"{name}.{fmt}")
+    fig.savefig(path, format=fmt)
+    return path
+
+
+def _title(res: Results) -> str:
+    p = res.parameters
+    bits = [os.path.basename(res.path)]
+    if p.get("engine"):
+        bits.append(f"engine {p['engine']}")
+    if p.get("R_sys"):
+        bits.append(f"R_sys = {p['R_sys']:g} d")
+    if p.get("phi_init"):
+        bits.append(f"\u03c6_init = {p['phi_init']:g}")
+    if p.get("dgamma"):
+        bits.append(f"\u0394\u03b3 = {p['dgamma']:g} k/d")
+    return ", ".join(bits)
+
+
+def plot_run(res: Results, traj: Trajectory, outdir: str, fmt: str = "png",
+             figures: tuple[str, ...] = FIGURES) -> dict[str, str]:
+    """Write the figures of ``res`` (analysis of ``traj``) as ``outdir/NAME.fmt``; returns
+    {name: path}. ``fmt``: png (300 dpi), pdf or svg (vector, snapshots embedded as images)."""
+    if fmt not in FORMATS:
+        raise ValueError(f"format must be one of {FORMATS} (got {fmt!r})")
+    out: dict[str, str] = {}
+    snaps = snapshots_of(res, traj) if {"snapshots", "summary"} & set(figures) else []
+    rasters: dict[int, tuple[np.ndarray, View]] = {}
+    with matplotlib.rc_context(STYLE):
+        if "profiles" in figures:
+            fig = Figure(figsize=(COLUMN_IN, 2.5), layout="constrained")
+            draw_profiles(fig, fig.add_subplot(), res)
+            out["profiles"] = _save(fig, outdir, "profiles", fmt)
+        if "fronts" in figures:
+            fig = Figure(figsize=(COLUMN_IN, 2.6), layout="constrained")
+            draw_fronts(fig.add_subplot(), res)
+            out["fronts"] = _save(fig, outdir, "fronts", fmt)
+        if "snapshots" in figures:
+            fig = Figure(figsize=(PAGE_IN, PAGE_IN / len(snaps) + 0.5), layout="constrained")
+            axes = fig.subplots(1, len(snaps), squeeze=False)[0]
+            for ax, s in zip(axes, snaps):
+                rasters[s.frame] = draw_snapshot(ax, s, res)
+            fig.get_layout_engine().set(rect=(0, 0.06, 1, 0.94))
+            fig.text(0.01, 0.0, SNAPSHOT_CAPTION, fontsize=6.5, wrap=True, va="bottom")
+            out["snapshots"] = _save(fig, outdir, "snapshots", fmt)
+        if "alpha" in figures:
+            fig = Figure(figsize=(COLUMN_IN, 2.3), layout="constrained")
+            draw_alpha(fig.add_subplot(), res)
+            out["alpha"] = _save(fig, outdir, "alpha", fmt)
+        if "summary" in figures:
+            fig = Figure(figsize=A4_IN, layout="constrained")
+            fig.suptitle(f"raftan summary: {_title(res)}", fontsize=9)
+            fig.get_layout_engine().set(rect=(0, 0.025, 1, 0.975))
+            gs = fig.add_gridspec(3, 2, height_ratios=[1.0, 1.35, 1.0])
+            draw_profiles(fig, fig.add_subplot(gs[0, 0]), res)
+            draw_fronts(fig.add_subplot(gs[0, 1]), res)
+            for n, s in enumerate(snaps[:2]):
+                cover, view = rasters.get(s.frame, (None, None))
+                draw_snapshot(fig.add_subplot(gs[1, n]), s, res, cover, view)
+            draw_alpha(fig.add_subplot(gs[2, 0]), res)
+            ax = fig.add_subplot(gs[2, 1])
+            ax.axis("off")
+            rows = key_numbers(res)
+            ax.text(0.0, 1.0, "\n".join(name for name, _ in rows), va="top", ha="left",
+                    transform=ax.transAxes, fontsize=7.5, linespacing=1.5)
+            ax.text(0.42, 1.0, "\n".join(v for _, v in rows), va="top", ha="left",
+                    transform=ax.transAxes, fontsize=7.5, linespacing=1.5)
+            fig.text(0.01, 0.002, SNAPSHOT_CAPTION, fontsize=6, wrap=True, va="bottom")
+            out["summary"] = _save(fig, outdir, "summary", fmt)
+    return out
