@@ -1,6 +1,6 @@
-"""Benchmark ``raftan analyze`` on a paper-size trajectory.
+"""Benchmark ``raftan analyze``, ``plot`` and ``render`` on a paper-size trajectory.
 
-    python -m raftan.bench [FILE] [--repeat N] [--keep PATH]
+    python -m raftan.bench [FILE] [--repeat N] [--keep PATH] [--parts analyze,plot,render]
 
 Without FILE, writes a synthetic trajectory of the paper's size (R_sys = 410 d,
 phi_init = 0.3: about 190 k particles; 200 frames; the front growing as
@@ -9,6 +9,13 @@ compacting to 0.8 until R_s = 60 d, then cracking into 14 wedges) to a temporary
 ``raftan analyze FILE --json OUT --quiet`` in a fresh process; the wall time (median over the
 runs) and the peak resident memory of the analysing process (getrusage maxrss) are printed.
 Targets: under 60 s and under 2 GB on a 2-core machine.
+
+The figures and movies, each in a fresh process: ``raftan render FILE --frame -1 -o
+snap.png`` (a 1080 px snapshot of the last frame; median of ``--repeat`` runs; target a few
+seconds: 5 s), ``raftan plot FILE -o DIR`` once (the analysis included), and ``raftan render
+FILE -o movie.mp4`` over ``--movie-frames`` frames (default all; with fewer, the time of all
+frames is extrapolated per frame and printed as such; target 300 s for 200 frames). Without
+ffmpeg the movie is timed as a .gif and the output says so.
 """
 
 from __future__ import annotations
@@ -16,6 +23,7 @@ from __future__ import annotations
 import argparse
 import os
 import resource
+import shutil
 import statistics
 import subprocess
 import sys
@@ -26,6 +34,9 @@ import numpy as np
 
 TARGET_S = 60.0
 TARGET_MB = 2048.0
+TARGET_SNAPSHOT_S = 5.0
+TARGET_MOVIE_200_S = 300.0
+PARTS = ("analyze", "plot", "render")
 
 
 def write_paper_size(path: str, frames: int = 200, radius: float = 410.0, seed: int = 0) -> int:
@@ -71,6 +82,69 @@ def time_analyze(path: str, repeat: int) -> tuple[list[float], float]:
     return walls, rss_kb / 1024.0
 
 
+def _timed(cmd: list[str]) -> tuple[float, float]:
+    """Run ``cmd``; (wall seconds, peak RSS of that process in MB). Exit 0 or 2 accepted
+    (2: the analysis reported a problem but wrote its output)."""
+    t = time.perf_counter()
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - t
+    err = proc.stderr.read().decode(errors="replace").strip()
+    proc.stderr.close()
+    code = os.waitstatus_to_exitcode(status)
+    if code not in (0, 2):
+        raise SystemExit(f"{' '.join(cmd[2:4])} failed ({code}): {err}")
+    return wall, usage.ru_maxrss / 1024.0
+
+
+def bench_render(path: str, repeat: int, movie_frames: int | None, parts: set[str]) -> bool:
+    """Time the snapshot, the figures and the movie; print them; True when within targets."""
+    from .io import open_trajectory
+
+    with open_trajectory(path) as traj:
+        n_frames, n = traj.n_frames, traj.n_particles
+    cli = [sys.executable, "-m", "raftan.cli"]
+    ok = True
+    with tempfile.TemporaryDirectory() as tmp:
+        if "render" in parts:
+            snap = os.path.join(tmp, "snap.png")
+            runs = [_timed(cli + ["render", path, "--frame", "-1", "-o", snap, "--quiet"])
+                    for _ in range(repeat)]
+            med = statistics.median(w for w, _ in runs)
+            print(f"raftan render --frame -1 -o snap.png ({n} disks, 1080 px)")
+            print(f"  wall time: median {med:.2f} s over {len(runs)} runs "
+                  f"({', '.join(f'{w:.2f}' for w, _ in runs)}), target < {TARGET_SNAPSHOT_S:.0f} s;"
+                  f" peak memory {max(m for _, m in runs):.0f} MB")
+            ok &= med < TARGET_SNAPSHOT_S
+        if "plot" in parts:
+            wall, rss = _timed(cli + ["plot", path, "-o", os.path.join(tmp, "fig"), "--quiet"])
+            print(f"raftan plot -o DIR (analysis and the five figures, png)")
+            print(f"  wall time: {wall:.1f} s (one run); peak memory {rss:.0f} MB")
+        if "render" in parts:
+            kind = "mp4" if shutil.which("ffmpeg") else "gif"
+            count = n_frames if movie_frames is None else max(1, min(movie_frames, n_frames))
+            stride = max(1, n_frames // count)
+            movie = os.path.join(tmp, f"movie.{kind}")
+            wall, rss = _timed(cli + ["render", path, "-o", movie, "--stride", str(stride),
+                                      "--quiet"])
+            done = len(range(0, n_frames, stride)) + (0 if (n_frames - 1) % stride == 0 else 1)
+            per = wall / done
+            print(f"raftan render -o movie.{kind} ({n} disks, 1080 px"
+                  + ("" if kind == "mp4" else "; ffmpeg is not installed, timed as .gif at 640 px")
+                  + ")")
+            if done == n_frames:
+                print(f"  wall time: {wall:.1f} s for {done} frames ({per:.2f} s per frame); "
+                      f"peak memory {rss:.0f} MB")
+            else:
+                print(f"  wall time: {wall:.1f} s for {done} of {n_frames} frames ({per:.2f} s "
+                      f"per frame; all {n_frames} frames extrapolated: {per * n_frames:.0f} s);"
+                      f" peak memory {rss:.0f} MB")
+            est200 = per * 200
+            print(f"  200 frames: {est200:.0f} s, target < {TARGET_MOVIE_200_S:.0f} s")
+            ok &= est200 < TARGET_MOVIE_200_S
+    return ok
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m raftan.bench", description=__doc__.split("\n")[0])
     ap.add_argument("file", nargs="?", help="trajectory to analyse (default: synthetic)")
@@ -80,7 +154,15 @@ def main(argv: list[str] | None = None) -> int:
                     help="synthetic R_sys in d (default 410: the wedges carved out of the "
                          "band remove ~5%% of the disks, so this gives ~190 k particles)")
     ap.add_argument("--keep", help="write the synthetic trajectory here and keep it")
+    ap.add_argument("--parts", default=",".join(PARTS),
+                    help="what to time, comma-separated from analyze, plot, render "
+                         "(default all)")
+    ap.add_argument("--movie-frames", type=int, default=None,
+                    help="frames of the timed movie (default all; fewer: extrapolated)")
     args = ap.parse_args(argv)
+    parts = {p.strip() for p in args.parts.split(",") if p.strip()}
+    if not parts or parts - set(PARTS):
+        ap.error(f"--parts: choose from {', '.join(PARTS)} (got {args.parts!r})")
 
     tmpdir = None
     path = args.file
@@ -95,18 +177,22 @@ def main(argv: list[str] | None = None) -> int:
         print(f"synthetic trajectory: {n} particles, {args.frames} frames, "
               f"{os.path.getsize(path) / 2**20:.0f} MiB, written in "
               f"{time.perf_counter() - t:.0f} s", flush=True)
+    ok = True
     try:
-        walls, rss_mb = time_analyze(path, max(1, args.repeat))
+        if "analyze" in parts:
+            walls, rss_mb = time_analyze(path, max(1, args.repeat))
+            med = statistics.median(walls)
+            print(f"raftan analyze {path}")
+            print(f"  wall time: median {med:.1f} s over {len(walls)} runs "
+                  f"({', '.join(f'{w:.1f}' for w in walls)}), target < {TARGET_S:.0f} s")
+            print(f"  peak memory (maxrss): {rss_mb:.0f} MB, target < {TARGET_MB:.0f} MB")
+            ok = med < TARGET_S and rss_mb < TARGET_MB
+        if parts & {"plot", "render"}:
+            ok &= bench_render(path, max(1, args.repeat), args.movie_frames, parts)
     finally:
         if tmpdir:
             tmpdir.cleanup()
-    med = statistics.median(walls)
-    print(f"raftan analyze {path}")
-    print(f"  wall time: median {med:.1f} s over {len(walls)} runs "
-          f"({', '.join(f'{w:.1f}' for w in walls)}), target < {TARGET_S:.0f} s")
-    print(f"  peak memory (maxrss): {rss_mb:.0f} MB, target < {TARGET_MB:.0f} MB")
-    ok = med < TARGET_S and rss_mb < TARGET_MB
-    print("  within targets" if ok else "  OUTSIDE TARGETS")
+    print("within targets" if ok else "OUTSIDE TARGETS")
     return 0 if ok else 1
 
 

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 import os
+import textwrap
 from dataclasses import dataclass
 
 import matplotlib
@@ -268,7 +269,7 @@ def draw_snapshot(ax, snap: Snapshot, res: Results, cover: np.ndarray | None = N
     ax.set_aspect("equal")
     ax.set_xlabel(ls.label("$x$"))
     ax.set_ylabel(ls.label("$y$"))
-    ax.set_title(f"{snap.label}: t = {ts(snap.time):.3g} {ts.unit}\n{alpha_text(cr)}",
+    ax.set_title(f"{snap.label}: t = {ts(snap.time):.4g} {ts.unit}\n{alpha_text(cr)}",
                  fontsize=7)
     return cover, view
 
@@ -349,6 +350,21 @@ def key_numbers(res: Results) -> list[tuple[str, str]]:
     return rows
 
 
+def draw_key_numbers(ax, res: Results) -> None:
+    """The key numbers as a two-column table filling ``ax`` (kept out of the layout, so
+    that a long line cannot squeeze the other panels)."""
+    ax.axis("off")
+    names, values = [], []
+    for name, value in key_numbers(res):
+        lines = textwrap.wrap(value, 38) or [""]
+        names += [name] + [""] * (len(lines) - 1)
+        values += lines
+    for x, col in ((0.0, names), (0.42, values)):
+        t = ax.text(x, 1.0, "\n".join(col), va="top", ha="left", transform=ax.transAxes,
+                    fontsize=7.5, linespacing=1.5)
+        t.set_in_layout(False)
+
+
 # ---------------------------------------------------------------------- figures
 def _save(fig: Figure, outdir: str, name: str, fmt: str) -> str:
     path = os.path.join(outdir, f"{name}.{fmt}")
@@ -412,12 +428,7 @@ def plot_run(res: Results, traj: Trajectory, outdir: str, fmt: str = "png",
                 draw_snapshot(fig.add_subplot(gs[1, n]), s, res, cover, view)
             draw_alpha(fig.add_subplot(gs[2, 0]), res)
             ax = fig.add_subplot(gs[2, 1])
-            ax.axis("off")
-            rows = key_numbers(res)
-            ax.text(0.0, 1.0, "\n".join(name for name, _ in rows), va="top", ha="left",
-                    transform=ax.transAxes, fontsize=7.5, linespacing=1.5)
-            ax.text(0.42, 1.0, "\n".join(v for _, v in rows), va="top", ha="left",
-                    transform=ax.transAxes, fontsize=7.5, linespacing=1.5)
+            draw_key_numbers(ax, res)
             fig.text(0.01, 0.002, SNAPSHOT_CAPTION, fontsize=6, wrap=True, va="bottom")
             out["summary"] = _save(fig, outdir, "summary", fmt)
     return out

@@ -5,8 +5,11 @@ from raftan import bench
 
 def test_bench_small(tmp_path, capsys):
     path = tmp_path / "small.h5"
-    rc = bench.main(["--frames", "8", "--radius", "60", "--repeat", "1", "--keep", str(path)])
+    rc = bench.main(["--frames", "8", "--radius", "60", "--repeat", "1", "--keep", str(path),
+                     "--movie-frames", "4"])
     out = capsys.readouterr().out
     assert path.exists()
     assert "wall time: median" in out and "peak memory (maxrss)" in out
+    assert "raftan render --frame -1" in out and "raftan plot -o DIR" in out
+    assert "5 of 8 frames" in out and "extrapolated" in out   # stride 2 and the last frame
     assert rc == 0                                   # a small file is well within targets

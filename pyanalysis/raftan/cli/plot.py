@@ -15,7 +15,7 @@ from .options import analysis_options, settings_from
 
 @click.command()
 @click.argument("trajectory", type=click.Path(dir_okay=True))
-@click.option("-o", "--output", "outdir", required=True, type=click.Path(file_okay=False),
+@click.option("-o", "--output", "outdir", required=True, type=click.Path(),
               help="Folder for the figures (created if missing; existing figures of the "
                    "same names are replaced).")
 @click.option("--format", "fmt", type=click.Choice(FORMATS), default="png", show_default=True,
