@@ -33,7 +33,7 @@ import numpy as np
 from matplotlib.cm import ScalarMappable
 from matplotlib.colors import LogNorm, Normalize
 from matplotlib.figure import Figure
-from matplotlib.ticker import LogFormatter
+from matplotlib.ticker import LogFormatter, MaxNLocator
 
 from .analysis import Results
 from .cracks import CrackResult
@@ -166,11 +166,19 @@ def draw_profiles(fig: Figure, ax, res: Results) -> None:
         _plain_log_ticks(cb.ax.yaxis)
 
 
+class _PlainLogFormatter(LogFormatter):
+    """LogFormatter's choice of which ticks to label, written as plain numbers (0.6, 20)."""
+
+    def __call__(self, x, pos=None):
+        return f"{x:g}" if super().__call__(x, pos) else ""
+
+
 def _plain_log_ticks(axis) -> None:
-    """Log-axis labels as plain numbers (20, 50, 100), minor ticks labelled when the axis
+    """Log-axis labels as plain numbers (0.5, 20, 100), minor ticks labelled when the axis
     spans few decades, instead of mathtext powers of ten."""
-    axis.set_major_formatter(LogFormatter(labelOnlyBase=False))
-    axis.set_minor_formatter(LogFormatter(labelOnlyBase=False, minor_thresholds=(1.5, 0.6)))
+    axis.set_major_formatter(_PlainLogFormatter(labelOnlyBase=False))
+    axis.set_minor_formatter(_PlainLogFormatter(labelOnlyBase=False,
+                                                minor_thresholds=(1.5, 0.6)))
 
 
 def draw_fronts(ax, res: Results) -> None:
@@ -287,12 +295,13 @@ def draw_alpha(ax, res: Results) -> None:
     a = res.alphas
     edges = np.asarray(st["histogram"]["edges_deg"])
     if a.size:
-        ax.hist(a, bins=edges, color=_C["sky"], edgecolor="white", linewidth=0.4)
+        ax.hist(a, bins=edges, color=_C["sky"], edgecolor="white", linewidth=0.4, zorder=2)
         m = float(a.mean())
-        ax.axvline(m, color=_C["black"], lw=1.0, label=f"mean {m:.1f}\u00b0")
+        ax.axvline(m, color=_C["black"], lw=1.0, zorder=3, label=f"mean {m:.1f}\u00b0")
+        ax.yaxis.set_major_locator(MaxNLocator(integer=True))
         if a.size > 1:
             s = float(a.std(ddof=1))
-            ax.axvspan(m - s, m + s, color=_C["orange"], alpha=0.25, lw=0,
+            ax.axvspan(m - s, m + s, color=_C["orange"], alpha=0.3, lw=0, zorder=1,
                        label=f"\u00b1 s.d. {s:.1f}\u00b0")
         ax.legend(loc="best")
         hi = edges[np.nonzero(np.histogram(a, bins=edges)[0])[0].max() + 1]
