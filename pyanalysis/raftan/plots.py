@@ -272,7 +272,7 @@ def draw_snapshot(ax, snap: Snapshot, res: Results, cover: np.ndarray | None = N
             rr = 0.8 * snap.R_T if np.isfinite(snap.R_T) else c.tip_radius
             ax.text(ls(rr * math.cos(th)), ls(rr * math.sin(th)), str(n), fontsize=6,
                     ha="center", va="center", color="black", fontweight="bold")
-    ax.set_xlim(ls(x0), ls(x0 + (y1 - y0)))
+    ax.set_xlim(ls(x0), ls(x1))
     ax.set_ylim(ls(y0), ls(y1))
     ax.set_aspect("equal")
     ax.set_xlabel(ls.label("$x$"))
