@@ -1,7 +1,7 @@
 """Runs, comparisons and tolerances of the cross-model tests; each trajectory is simulated once.
 
 A run is named by its engine (box2d, reference) and its variant: ``base`` is params/quick.ini
-as it is, ``phi04`` the same raft at phi_init = 0.4, ``half_dt`` the base run with half the
+as it is, ``phi04`` a raft at phi_init = 0.4 (R_sys = 100 d), ``half_dt`` the base run with half the
 engine's default time step (read back from the base run's file), and ``half_mass`` the base
 run with system.mass = 0.5 (the reference engine then picks its own default dt for the lighter
 contacts, smaller by sqrt(2)).
@@ -26,7 +26,9 @@ QUICK = ROOT / "params" / "quick.ini"
 
 VARIANTS = {
     "base": [],
-    "phi04": ["--set", "system.phi_init=0.4"],
+    # At R_sys = 80 d the phi_init = 0.4 band still creeps (+0.03 in peak phi over the last
+    # decade of t) when the run ends, in both engines, so t* is not measured; at 100 d it jams.
+    "phi04": ["--set", "system.phi_init=0.4", "--set", "system.radius=100"],
     "half_mass": ["--set", "system.mass=0.5"],
 }
 
@@ -92,8 +94,11 @@ class Runs:
         if path not in self.analyses:
             result = subprocess.run([str(RAFTAN), "analyze", "-q", "--json", "-", str(path)],
                                     capture_output=True, text=True)
-            assert result.returncode == 0, f"raftan analyze {path}: {result.stderr.strip()}"
-            self.analyses[path] = json.loads(result.stdout)
+            document = json.loads(result.stdout) if result.stdout.strip() else {}
+            # Exit 2 with status not_jammed: raftan still measured the profiles and the fronts.
+            measured = result.returncode == 0 or (result.returncode == 2 and document.get("status") == "not_jammed")
+            assert measured, f"raftan analyze {path}: {result.stderr.strip()}"
+            self.analyses[path] = document
         return self.analyses[path]
 
     def pooled_alpha(self, path: Path) -> float | None:
