@@ -1,0 +1,81 @@
+"""``raftan sweep``: a parameter study, every point run by raftbox and analysed on Dask."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import click
+
+from ..study import build_series, write_summary
+from ..sweep import plan, run_sweep
+from ..sweep_plots import save_figures
+from ..sweepfile import RaftboxKeys, SweepError, find_raftbox, load_sweep
+from . import fail
+
+
+@click.command()
+@click.argument("sweep_file", metavar="SWEEP.toml", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", "outdir", required=True, type=click.Path(file_okay=False),
+              help="Output folder: points/NAME/ per point, results.csv, summary.csv, "
+                   "figures. Rerunning into it redoes only the incomplete points.")
+@click.option("--scheduler", default=None, metavar="tcp://HOST:PORT",
+              show_default="a LocalCluster on this machine",
+              help="Address of a running Dask scheduler (dask scheduler / dask worker, "
+                   "dask-jobqueue); DIR and raftbox must be at the same paths on its workers.")
+@click.option("--workers", type=click.IntRange(min=1), default=None,
+              show_default="cores / threads",
+              help="Worker processes of the LocalCluster, each running one point at a time.")
+@click.option("--threads", type=click.IntRange(min=1), default=1, show_default=True,
+              help="Threads of every raftbox run (raftbox --threads).")
+@click.option("--raftbox", "raftbox_opt", default=None, metavar="PATH",
+              show_default="./raftbox of this repository, else raftbox on PATH",
+              help="The raftbox executable.")
+@click.option("--dry-run", is_flag=True, default=False, show_default="off",
+              help="Check the sweep file and list every point with what it needs; run nothing.")
+@click.option("-q", "--quiet", is_flag=True, default=False, show_default="off",
+              help="No progress bar (there is none either when stderr is not a terminal: "
+                   "one line per finished point instead).")
+def sweep(sweep_file: str, outdir: str, scheduler: str | None, workers: int | None,
+          threads: int, raftbox_opt: str | None, dry_run: bool, quiet: bool) -> None:
+    """Run the parameter study of SWEEP.toml: each point of its grid is run by raftbox
+    (--set section.key=value over the base INI) and analysed; writes DIR/results.csv (one
+    row per point), DIR/summary.csv (means and standard deviations over seeds) and the
+    figures DIR/N_vs_phi_init.png and DIR/RW_vs_phi_init.png.
+
+    Exit status: 0 when every point finished (jammed or not), 1 when some point failed
+    (the others are done and recorded), 2 on bad input (nothing is run).
+    """
+    if workers is not None and scheduler:
+        fail("--workers: only for the LocalCluster (the cluster at --scheduler has its own "
+             "workers)")
+    try:
+        raftbox = find_raftbox(raftbox_opt)
+        spec = load_sweep(sweep_file, RaftboxKeys.from_raftbox(raftbox))
+        if dry_run:
+            for point, _, state in plan(spec, Path(outdir).resolve()):
+                click.echo(f"{point.name}\t{state.todo}\t{state.why}")
+            return
+        outcome = run_sweep(spec, outdir, raftbox, scheduler=scheduler, workers=workers,
+                            threads=threads, progress=not quiet and sys.stderr.isatty(),
+                            log=lambda m: click.echo(m, err=True))
+    except SweepError as exc:
+        fail(str(exc))
+    series = build_series(outcome.rows, [k for k, _ in spec.grid])
+    out = Path(outdir)
+    write_summary(out / "summary.csv", series)
+    files = outcome.files + [str(out / "summary.csv")]
+    if any(p.stats.get("N") or p.stats.get("R_star") for s in series for p in s.points):
+        files += save_figures(series, out)
+    else:
+        click.echo("raftan sweep: no jammed run: no figure", err=True)
+    status = [r["status"] for r in outcome.rows]
+    counts = ", ".join(f"{status.count(s)} {s}" for s in ("ok", "not_jammed", "failed")
+                       if status.count(s))
+    click.echo(f"raftan sweep: {outcome.total} points ({counts}); ran {outcome.ran}, "
+               f"{outcome.skipped} already complete; wrote {', '.join(files)}")
+    if outcome.failed or status.count("failed"):
+        failed = [r["point"] for r in outcome.rows if r["status"] == "failed"]
+        click.echo(f"raftan: {len(failed)} points failed (see their point.json): "
+                   f"{', '.join(failed[:5])}{' ...' if len(failed) > 5 else ''}", err=True)
+        sys.exit(1)

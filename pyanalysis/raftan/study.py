@@ -1,0 +1,161 @@
+"""The study of a sweep: runs grouped over seeds into curves against phi_init, and the
+fitted prefactor C2 of N = C2 * 4 pi phi_RCP / phi_init.
+
+Input rows are those of results.csv (:func:`raftan.sweep.point_row`): values are text or
+numbers, keyed by raftbox's ``section.key`` names and the result columns. Only rows with
+status "ok" (jammed, so R*, W* and N are measured) enter the curves.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable
+
+import numpy as np
+
+from . import theory
+
+__all__ = ["Stat", "SeriesPoint", "Series", "fit_c2", "build_series", "write_summary",
+           "QUANTITIES", "X_KEY", "SEED_KEY"]
+
+X_KEY = "system.phi_init"
+SEED_KEY = "system.seed"
+# Per-run quantities averaged over seeds; N_strain = 2 pi R*/W* of each run.
+QUANTITIES = ("N", "R_star", "W_star", "N_strain", "t_star", "phi_star", "alpha_mean_deg")
+
+
+@dataclass(frozen=True)
+class Stat:
+    """Mean and sample standard deviation (ddof 1; 0 for a single run) over ``n`` runs."""
+
+    mean: float
+    std: float
+    n: int
+
+    @classmethod
+    def of(cls, values: Iterable[float]) -> "Stat | None":
+        v = np.asarray([x for x in values if x is not None and math.isfinite(x)], float)
+        if v.size == 0:
+            return None
+        return cls(float(v.mean()), float(v.std(ddof=1)) if v.size > 1 else 0.0, int(v.size))
+
+
+@dataclass
+class SeriesPoint:
+    """One phi_init of a series: the statistics of each quantity over its runs."""
+
+    phi_init: float
+    runs: int
+    stats: dict[str, Stat | None]
+
+
+@dataclass
+class Series:
+    """Runs sharing every grid value but phi_init and the seed (e.g. one dgamma).
+
+    ``params``: those shared values (section.key -> text); ``C2``/``C2_err``: least-squares
+    prefactor of N = C2 * 4 pi phi_RCP/phi_init over the individual runs and its standard
+    error (None without two runs with N).
+    """
+
+    params: dict[str, str]
+    phi_rcp: float
+    points: list[SeriesPoint] = field(default_factory=list)
+    C2: float | None = None
+    C2_err: float | None = None
+
+    @property
+    def label(self) -> str:
+        parts = []
+        for k, v in self.params.items():
+            if k == "surfactant.dgamma":
+                parts.append(f"Δγ = {v} k/d")
+            else:
+                parts.append(f"{k.partition('.')[2]} = {v}")
+        return ", ".join(parts) or "all runs"
+
+
+def _float(x: Any) -> float | None:
+    if x is None or x == "":
+        return None
+    try:
+        return float(x)
+    except (TypeError, ValueError):
+        return None
+
+
+def fit_c2(phi_init: np.ndarray, n: np.ndarray, phi_rcp: float) -> tuple[float, float] | None:
+    """Least-squares C2 for N = C2 * 4 pi phi_rcp / phi_init through the origin, with the
+    standard error of the slope; None for fewer than two runs."""
+    x = 4.0 * math.pi * phi_rcp / np.asarray(phi_init, float)
+    y = np.asarray(n, float)
+    if x.size < 2:
+        return None
+    c2 = float(np.dot(x, y) / np.dot(x, x))
+    resid = y - c2 * x
+    err = math.sqrt(float(np.dot(resid, resid)) / (x.size - 1) / float(np.dot(x, x)))
+    return c2, err
+
+
+def build_series(rows: list[dict[str, Any]], grid_keys: list[str]) -> list[Series]:
+    """Group the "ok" rows into series (every grid key but phi_init and seed), each a curve
+    over phi_init with statistics over seeds (and any other repeat)."""
+    by = [k for k in grid_keys if k not in (X_KEY, SEED_KEY)]
+    groups: dict[tuple, list[dict[str, Any]]] = {}
+    for row in rows:
+        if row.get("status") != "ok" or _float(row.get(X_KEY)) is None:
+            continue
+        groups.setdefault(tuple(str(row.get(k)) for k in by), []).append(row)
+    out = []
+    for key, members in groups.items():
+        phi_rcp = _float(members[0].get("surfactant.phi_rcp")) or 0.84
+        s = Series(params=dict(zip(by, key)), phi_rcp=phi_rcp)
+        per_x: dict[float, list[dict[str, Any]]] = {}
+        for row in members:
+            per_x.setdefault(_float(row[X_KEY]), []).append(row)
+        for x in sorted(per_x):
+            runs = per_x[x]
+            values: dict[str, list[float | None]] = {q: [] for q in QUANTITIES}
+            for row in runs:
+                for q in QUANTITIES:
+                    values[q].append(_float(row.get(q)))
+                R, W = _float(row.get("R_star")), _float(row.get("W_star"))
+                values["N_strain"][-1] = theory.n_strain(R, W) if R is not None and W else None
+            s.points.append(SeriesPoint(phi_init=x, runs=len(runs),
+                                        stats={q: Stat.of(v) for q, v in values.items()}))
+        with_n = [(_float(r[X_KEY]), _float(r.get("N"))) for r in members
+                  if _float(r.get("N")) is not None]
+        if with_n:
+            fit = fit_c2(np.array([p for p, _ in with_n]), np.array([n for _, n in with_n]),
+                         phi_rcp)
+            if fit:
+                s.C2, s.C2_err = fit
+        out.append(s)
+    return out
+
+
+def write_summary(path: str | os.PathLike, series: list[Series]) -> None:
+    """summary.csv: one row per series and phi_init, with the series values, the number of
+    runs, mean and std of every quantity, 4 pi phi_RCP/phi_init and the series' C2 fit."""
+    keys = sorted({k for s in series for k in s.params})
+    cols = keys + [X_KEY, "runs"]
+    for q in QUANTITIES:
+        cols += [f"{q}_mean", f"{q}_std"]
+    cols += ["N_mass", "C2_fit", "C2_fit_err"]
+    path = Path(path)
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(cols)
+        for s in series:
+            for p in s.points:
+                row: list[Any] = [s.params.get(k, "") for k in keys] + [p.phi_init, p.runs]
+                for q in QUANTITIES:
+                    st = p.stats.get(q)
+                    row += [st.mean, st.std] if st else ["", ""]
+                row += [theory.n_mass(s.phi_rcp, p.phi_init),
+                        "" if s.C2 is None else s.C2, "" if s.C2_err is None else s.C2_err]
+                w.writerow(row)

@@ -1,0 +1,517 @@
+"""``raftan sweep``: every point of a sweep file run by raftbox and analysed, on Dask.
+
+Layout of the output folder DIR::
+
+    DIR/points/NAME/run.h5         the trajectory (renamed into place once raftbox succeeded)
+    DIR/points/NAME/analysis.json  raftan analyze's JSON of it
+    DIR/points/NAME/point.json     the point's record: grid values, status, error, wall times,
+                                   the analysis settings and the trajectory's size and mtime
+    DIR/points/NAME/raftbox.log    raftbox's messages
+    DIR/results.csv                one row per point (:data:`COLUMNS`)
+    DIR/summary.csv, DIR/*.png     the study (raftan.study, raftan.sweep_plots)
+
+A point is *complete* when its run.h5 holds every frame up to the last step, its
+/parameters agree with the point's resolved configuration key by key, and point.json
+records a finished analysis with the current settings of that very file; a rerun submits
+only the other points. A folder whose trajectory or record disagrees with the point's
+parameters stops the sweep before anything runs (:class:`~raftan.sweepfile.SweepError`).
+
+The task (:func:`run_point`) runs on a Dask worker; DIR and raftbox must be reachable at
+the same paths from the submitting machine and every worker.
+"""
+
+from __future__ import annotations
+
+import csv
+import ctypes
+import dataclasses
+import fcntl
+import json
+import math
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+import uuid
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Iterator
+
+from . import __version__
+from .analysis import Analysis, Settings
+from .io import TrajectoryError, open_trajectory
+from .sweepfile import Point, RaftboxKeys, Sweep, SweepError
+
+__all__ = ["PointJob", "PointState", "SweepOutcome", "COLUMNS", "point_state", "run_point",
+           "point_row", "write_results", "run_sweep", "trajectory_problem"]
+
+FINISHED = ("ok", "not_jammed")
+# Resolved values every row carries, whether or not the grid varies them.
+ALWAYS = ("system.radius", "system.phi_init", "surfactant.dgamma", "system.seed",
+          "surfactant.phi_rcp")
+COLUMNS = ("point", "status", "t_star", "R_star", "W_star", "phi_star", "N", "N_star",
+           "N_final", "alpha_mean_deg", "alpha_std_deg", "alpha_faces", "exp_R_L",
+           "exp_R_L_err", "exp_R_T", "exp_R_T_err", "exp_W", "exp_W_err", "exp_R_s",
+           "exp_R_s_err", "N_strain", "N_mass", "C2", "particles", "t_end",
+           "wall_raftbox_s", "wall_analysis_s", "wall_time_s", "error")
+
+
+# --------------------------------------------------------------------------- point files
+def _write_json(path: Path, doc: dict[str, Any]) -> None:
+    """Write ``doc`` to ``path`` through a temporary file, so a reader never sees half."""
+    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:8]}")
+    with open(tmp, "w") as fh:
+        json.dump(doc, fh, indent=1)
+    os.replace(tmp, path)
+
+
+def _read_json(path: Path) -> dict[str, Any] | None:
+    try:
+        with open(path) as fh:
+            doc = json.load(fh)
+    except (OSError, ValueError):
+        return None
+    return doc if isinstance(doc, dict) else None
+
+
+def _fingerprint(path: Path) -> dict[str, int]:
+    st = path.stat()
+    return {"size": st.st_size, "mtime_ns": st.st_mtime_ns}
+
+
+def trajectory_problem(path: Path, expected: dict[str, str], keys: RaftboxKeys
+                       ) -> tuple[str, str] | None:
+    """None when ``path`` is a complete trajectory run with ``expected``; else (kind, why),
+    kind "incomplete" (rerun it) or "mismatch" (it belongs to other parameters).
+
+    Complete means every stored frame is whole, there are run.frames of them and the last
+    is raftbox's final step (/parameters step_count, written when the run starts).
+    """
+    try:
+        traj = open_trajectory(path)
+    except TrajectoryError as exc:
+        return "incomplete", str(exc)
+    with traj:
+        diffs = []
+        for name, text in expected.items():
+            section, _, key = name.partition(".")
+            stored = traj.param(section, key)
+            if stored is None:
+                diffs.append(f"{name} missing (expected {text})")
+            elif not keys.specs[name].same(text, stored):
+                diffs.append(f"{name} = {stored} (expected {text})")
+        if diffs:
+            more = f" and {len(diffs) - 3} more" if len(diffs) > 3 else ""
+            return "mismatch", "; ".join(diffs[:3]) + more
+        frames = int(traj.param("run", "frames", 0))
+        last = traj.parameters.get("step_count")
+        if traj.frames_skipped or traj.n_frames != frames:
+            return "incomplete", (f"{traj.n_frames} of {frames} frames complete")
+        if last is None or int(traj.step[-1]) != int(last):
+            return "incomplete", f"last frame at step {int(traj.step[-1])}, run ends at {last}"
+    return None
+
+
+@dataclass(frozen=True)
+class PointState:
+    """What a point's folder holds: ``todo`` is "done", "analyse" (the trajectory is
+    complete, the analysis missing or stale) or "run"; ``why`` says what is missing."""
+
+    todo: str
+    why: str
+    record: dict[str, Any] | None
+
+
+def point_state(sweep: Sweep, point: Point, folder: Path) -> PointState:
+    """Inspect ``folder`` for ``point``; raises SweepError when it holds other parameters."""
+    record = _read_json(folder / "point.json")
+    if record is not None and record.get("parameters") != dict(point.values):
+        raise SweepError(f"{folder}: point.json records parameters "
+                         f"{record.get('parameters')}, not {dict(point.values)}: use another "
+                         f"output folder or remove this one")
+    run = folder / "run.h5"
+    if not run.exists():
+        return PointState("run", "no trajectory", record)
+    problem = trajectory_problem(run, sweep.expected(point), sweep.keys)
+    if problem and problem[0] == "mismatch":
+        raise SweepError(f"{run}: run with other parameters than the sweep's ({problem[1]}): "
+                         f"use another output folder or remove this one")
+    if problem:
+        return PointState("run", problem[1], record)
+    if record is None or record.get("status") not in FINISHED:
+        return PointState("analyse", "no finished analysis", record)
+    if record.get("trajectory") != _fingerprint(run):
+        return PointState("analyse", "analysis of an older trajectory", record)
+    if record.get("settings") != _settings_dict(sweep.settings):
+        return PointState("analyse", "analysis settings changed", record)
+    if _read_json(folder / "analysis.json") is None:
+        return PointState("analyse", "analysis.json missing or unreadable", record)
+    return PointState("done", "complete", record)
+
+
+def _settings_dict(settings: Settings) -> dict[str, Any]:
+    d = dataclasses.asdict(settings)
+    d.pop("progress")
+    return d
+
+
+# --------------------------------------------------------------------------- the task
+@dataclass(frozen=True)
+class PointJob:
+    """Everything a worker needs to run one point (paths absolute, values as raftbox text)."""
+
+    name: str
+    folder: str
+    parameters: dict[str, str]
+    raftbox: str
+    base: str
+    overrides: tuple[tuple[str, str], ...]
+    expected: dict[str, str]
+    keys: RaftboxKeys
+    settings: dict[str, Any]
+    threads: int
+    simulate: bool
+    previous_raftbox_s: float | None = None
+
+
+def _die_with_parent() -> None:
+    """In the raftbox child (Linux): be killed when the worker that started it dies, so a
+    killed worker leaves no run going on behind the rescheduled one."""
+    _PRCTL(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+
+
+if sys.platform.startswith("linux"):
+    _PRCTL = ctypes.CDLL(None, use_errno=True).prctl  # looked up before any fork
+    _PREEXEC: Callable[[], None] | None = _die_with_parent
+else:
+    _PREEXEC = None
+
+
+def _raftbox_error(log: Path, code: int) -> str:
+    try:
+        lines = [ln.strip() for ln in log.read_text(errors="replace").splitlines() if ln.strip()]
+    except OSError:
+        lines = []
+    errors = [ln for ln in lines if "error" in ln] or lines
+    return f"raftbox exit {code}: {errors[-1] if errors else 'no message'}"
+
+
+def _simulate(job: PointJob, folder: Path) -> tuple[str | None, float]:
+    """Run raftbox into a temporary file and move it to run.h5 once complete and checked.
+    Returns (error or None, wall time in s)."""
+    tmp = folder / f"run.{uuid.uuid4().hex[:8]}.partial.h5"
+    cmd = [job.raftbox, job.base, "-o", str(tmp), "--threads", str(job.threads), "--quiet",
+           "--force"]
+    for name, text in job.overrides:
+        cmd += ["--set", f"{name}={text}"]
+    start = time.perf_counter()
+    log = folder / "raftbox.log"
+    with open(log, "w") as fh:
+        fh.write(" ".join(cmd) + "\n")
+        fh.flush()
+        code = subprocess.run(cmd, stdin=subprocess.DEVNULL, stdout=fh, stderr=fh,
+                              preexec_fn=_PREEXEC).returncode
+    wall = time.perf_counter() - start
+    if code != 0:
+        if tmp.exists():
+            os.replace(tmp, folder / "run.failed.h5")
+        return _raftbox_error(log, code), wall
+    problem = trajectory_problem(tmp, job.expected, job.keys)
+    if problem:
+        os.replace(tmp, folder / "run.failed.h5")
+        return f"raftbox wrote a trajectory the sweep does not accept: {problem[1]}", wall
+    os.replace(tmp, folder / "run.h5")
+    return None, wall
+
+
+def run_point(job: PointJob) -> dict[str, Any]:
+    """Run (unless ``job.simulate`` is False) and analyse one point; write its folder and
+    return its record (the content of point.json). Failures are recorded, not raised."""
+    folder = Path(job.folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    record: dict[str, Any] = {
+        "name": job.name, "parameters": job.parameters, "overrides": dict(job.overrides),
+        "status": "running", "error": None, "host": socket.gethostname(), "pid": os.getpid(),
+        "raftan_version": __version__, "settings": job.settings, "trajectory": None,
+        "wall_raftbox_s": job.previous_raftbox_s, "wall_analysis_s": None,
+        "started": time.time(),
+    }
+    _write_json(folder / "point.json", record)
+    try:
+        if job.simulate:
+            (folder / "analysis.json").unlink(missing_ok=True)
+            error, record["wall_raftbox_s"] = _simulate(job, folder)
+            if error:
+                record.update(status="failed", error=error)
+                return record
+        run = folder / "run.h5"
+        start = time.perf_counter()
+        with open_trajectory(run) as traj:
+            res = Analysis(Settings(**job.settings)).compute(traj)
+        doc = res.to_dict()
+        _write_json(folder / "analysis.json", doc)
+        record.update(status=doc["status"], trajectory=_fingerprint(run),
+                      wall_analysis_s=time.perf_counter() - start)
+        if doc["messages"]:
+            record["error"] = "; ".join(doc["messages"])
+    except (TrajectoryError, OSError, ValueError) as exc:
+        record.update(status="failed", error=" ".join(str(exc).split()) or type(exc).__name__)
+    except Exception as exc:  # noqa: BLE001  (a bug must not take the other points down)
+        record.update(status="failed", error=f"{type(exc).__name__}: "
+                                             f"{' '.join(str(exc).split())}")
+    finally:
+        record["finished"] = time.time()
+        _write_json(folder / "point.json", record)
+    return record
+
+
+# --------------------------------------------------------------------------- the table
+def _num(x: Any) -> Any:
+    return None if x is None or (isinstance(x, float) and not math.isfinite(x)) else x
+
+
+def point_row(sweep: Sweep, point: Point, folder: Path) -> dict[str, Any]:
+    """The results.csv row of a point from its folder (analysis values empty unless ok)."""
+    conf = sweep.expected(point)
+    row: dict[str, Any] = {k: t for k, t in point.values}
+    for k in ALWAYS:
+        row.setdefault(k, conf[k])
+    record = _read_json(folder / "point.json") or {}
+    doc = (_read_json(folder / "analysis.json") or {}) if record.get("status") in FINISHED else {}
+    jam = doc.get("jamming", {})
+    cracks = doc.get("cracks", {})
+    alpha = doc.get("alpha", {})
+    theory = doc.get("theory", {})
+    exps = doc.get("exponents", {}) or {}
+    series = doc.get("series", {})
+    wall = [record.get("wall_raftbox_s"), record.get("wall_analysis_s")]
+    row.update({
+        "point": point.name,
+        "status": record.get("status", "missing"),
+        "t_star": jam.get("t_star"), "R_star": jam.get("R_star"), "W_star": jam.get("W_star"),
+        "phi_star": jam.get("phi_star"),
+        "N": cracks.get("N"), "N_star": cracks.get("N_star"), "N_final": cracks.get("N_final"),
+        "alpha_mean_deg": alpha.get("mean_deg"), "alpha_std_deg": alpha.get("std_deg"),
+        "alpha_faces": alpha.get("n_faces"),
+        "N_strain": theory.get("N_strain"), "N_mass": theory.get("N_mass"),
+        "C2": theory.get("C2"), "particles": doc.get("particles"),
+        "t_end": (series.get("time") or [None])[-1],
+        "wall_raftbox_s": wall[0], "wall_analysis_s": wall[1],
+        "wall_time_s": sum(w for w in wall if w is not None) if any(w is not None for w in wall)
+        else None,
+        "error": record.get("error"),
+    })
+    for q in ("R_L", "R_T", "W", "R_s"):
+        fit = exps.get(q) or {}
+        row[f"exp_{q}"] = fit.get("exponent")
+        row[f"exp_{q}_err"] = fit.get("stderr")
+    return {k: _num(v) for k, v in row.items()}
+
+
+def result_columns(sweep: Sweep) -> list[str]:
+    grid = [k for k, _ in sweep.grid]
+    return grid + [k for k in ALWAYS if k not in grid] + list(COLUMNS)
+
+
+def write_results(path: Path, columns: list[str], rows: list[dict[str, Any]]) -> None:
+    """results.csv: a header of ``columns``, then the rows; empty fields for None."""
+    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:8]}")
+    with open(tmp, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=columns, extrasaction="ignore")
+        w.writeheader()
+        for row in rows:
+            w.writerow({k: ("" if row.get(k) is None else row[k]) for k in columns})
+    os.replace(tmp, path)
+
+
+# --------------------------------------------------------------------------- the driver
+@dataclass
+class SweepOutcome:
+    """What a sweep did: point counts, the rows of results.csv and the files written."""
+
+    total: int = 0
+    skipped: int = 0
+    ran: int = 0
+    failed: int = 0
+    rows: list[dict[str, Any]] = field(default_factory=list)
+    files: list[str] = field(default_factory=list)
+
+
+class _Lock:
+    """An exclusive lock on DIR/.sweep.lock: two sweeps writing one folder would race."""
+
+    def __init__(self, outdir: Path) -> None:
+        self.fh = open(outdir / ".sweep.lock", "w")
+        try:
+            fcntl.flock(self.fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            self.fh.close()
+            raise SweepError(f"{outdir}: another raftan sweep is writing this folder") from None
+
+    def release(self) -> None:
+        self.fh.close()
+
+
+def _executing_counter(keys: set[str]) -> Callable:
+    """A function for Client.run_on_scheduler counting our tasks that workers report as
+    executing (a local function, so it travels by value to the scheduler)."""
+    def count(dask_scheduler=None) -> int:
+        return sum(1 for ws in dask_scheduler.workers.values() for ts in ws.executing
+                   if ts.key in keys)
+    return count
+
+
+def _cpu_count() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:
+        return os.cpu_count() or 1
+
+
+def plan(sweep: Sweep, outdir: Path) -> Iterator[tuple[Point, Path, PointState]]:
+    """Every point with its folder and state (raises SweepError on a mismatched folder)."""
+    for point in sweep.points():
+        folder = outdir / "points" / point.name
+        yield point, folder, point_state(sweep, point, folder)
+
+
+def run_sweep(sweep: Sweep, outdir: str | os.PathLike, raftbox: str, *,
+              scheduler: str | None = None, workers: int | None = None, threads: int = 1,
+              progress: bool = True, log: Callable[[str], None] = print) -> SweepOutcome:
+    """Run every incomplete point of ``sweep`` into ``outdir`` and write results.csv.
+
+    Points run on the Dask scheduler at ``scheduler`` (tcp://HOST:PORT), or on a
+    LocalCluster of ``workers`` single-threaded worker processes (default: the machine's
+    cores divided by ``threads``); each raftbox run gets ``threads`` threads. ``log``
+    receives the one-line messages; ``progress`` draws a tqdm bar (else a line per point).
+    """
+    outdir = Path(outdir).resolve()
+    states = list(plan(sweep, outdir))  # before creating anything: a mismatch stops here
+    outdir.mkdir(parents=True, exist_ok=True)
+    lock = _Lock(outdir)
+    try:
+        return _run_locked(sweep, outdir, raftbox, states, scheduler, workers, threads,
+                           progress, log)
+    finally:
+        lock.release()
+
+
+def _run_locked(sweep, outdir, raftbox, states, scheduler, workers, threads, progress,
+                log) -> SweepOutcome:
+    out = SweepOutcome(total=len(states))
+    columns = result_columns(sweep)
+    todo = [(p, f, s) for p, f, s in states if s.todo != "done"]
+    out.skipped = out.total - len(todo)
+    for _, folder, s in todo:
+        if s.todo == "run" and folder.is_dir():
+            for stale in folder.glob("run.*.partial.h5"):
+                stale.unlink()
+    rows = {p.name: point_row(sweep, p, f) for p, f, s in states if s.todo == "done"}
+
+    def table() -> list[dict[str, Any]]:
+        return [rows[p.name] for p, _, _ in states if p.name in rows]
+
+    if not todo:
+        log(f"raftan sweep: {out.total} points, all complete: nothing to run")
+    else:
+        log(f"raftan sweep: {out.total} points, {out.skipped} complete, {len(todo)} to run "
+            f"({sum(s.todo == 'analyse' for _, _, s in todo)} only to analyse)")
+        _submit(sweep, outdir, raftbox, todo, scheduler, workers, threads, progress, log,
+                out, rows, lambda: write_results(outdir / "results.csv", columns, table()))
+    out.rows = table()
+    write_results(outdir / "results.csv", columns, out.rows)
+    out.files.append(str(outdir / "results.csv"))
+    return out
+
+
+def _submit(sweep, outdir, raftbox, todo, scheduler, workers, threads, progress, log, out,
+            rows, checkpoint) -> None:
+    from distributed import Client, LocalCluster, as_completed
+    from tqdm import tqdm
+
+    token = uuid.uuid4().hex[:8]
+    settings = _settings_dict(sweep.settings)
+    jobs = {}
+    for i, (point, folder, state) in enumerate(todo):
+        prev = (state.record or {}).get("wall_raftbox_s") if state.todo == "analyse" else None
+        jobs[f"raftan-sweep-{token}-{i}"] = (point, folder, PointJob(
+            name=point.name, folder=str(folder), parameters=dict(point.values),
+            raftbox=raftbox, base=sweep.base, overrides=tuple(sweep.overrides(point)),
+            expected=sweep.expected(point), keys=sweep.keys, settings=settings,
+            threads=threads, simulate=state.todo == "run", previous_raftbox_s=prev))
+
+    cluster = None
+    if scheduler:
+        try:
+            client = Client(scheduler, timeout="30s")
+        except (OSError, TimeoutError) as exc:
+            raise SweepError(f"--scheduler {scheduler}: cannot connect "
+                             f"({' '.join(str(exc).split())})") from None
+    else:
+        n = workers or max(1, _cpu_count() // threads)
+        n = min(n, len(todo))
+        import logging
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                               dashboard_address=None, silence_logs=logging.ERROR)
+        client = Client(cluster)
+    try:
+        nthreads = sum(client.nthreads().values())
+        log(f"raftan sweep: Dask scheduler {client.scheduler.address}, "
+            f"{len(client.nthreads())} workers, {nthreads} threads; raftbox --threads {threads}")
+        futures = {client.submit(run_point, job, key=key, pure=False): key
+                   for key, (_, _, job) in jobs.items()}
+        count_executing = _executing_counter(set(jobs))
+        bar = tqdm(total=out.total, initial=out.skipped, desc="points", unit="point",
+                   file=sys.stderr, disable=not progress, dynamic_ncols=True)
+        done = out.skipped
+        pending = as_completed(futures)
+        last_poll = 0.0
+        while pending.count() or pending.has_ready():
+            for fut in pending.next_batch(block=False):
+                point, folder, job = jobs[futures[fut]]
+                if fut.status == "finished":
+                    record = fut.result()
+                else:
+                    exc = fut.exception()
+                    record = _record_lost(job, f"{type(exc).__name__}: "
+                                               f"{' '.join(str(exc).split())}")
+                out.ran += 1
+                done += 1
+                out.failed += record.get("status") == "failed"
+                rows[point.name] = point_row(sweep, point, folder)
+                checkpoint()
+                bar.update()
+                if not progress:
+                    wall = rows[point.name].get("wall_time_s")
+                    took = f" in {wall:.1f} s" if wall is not None else ""
+                    why = f": {record.get('error')}" if record.get("status") == "failed" else ""
+                    log(f"raftan sweep: {done}/{out.total} {point.name} "
+                        f"{record.get('status')}{took}{why}")
+            now = time.monotonic()
+            if now - last_poll > 1.0:
+                last_poll = now
+                try:
+                    running = client.run_on_scheduler(count_executing)
+                except Exception:  # noqa: BLE001  (a count for the bar only)
+                    running = "?"
+                bar.set_postfix_str(f"completed {done - out.failed}, failed {out.failed}, "
+                                    f"running {running}", refresh=True)
+            time.sleep(0.1)
+        bar.close()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def _record_lost(job: PointJob, error: str) -> dict[str, Any]:
+    """Record a point whose task Dask could not finish (e.g. its workers kept dying)."""
+    folder = Path(job.folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    record = _read_json(folder / "point.json") or {"name": job.name,
+                                                   "parameters": job.parameters}
+    record.update(status="failed", error=error, finished=time.time())
+    _write_json(folder / "point.json", record)
+    return record

@@ -1,0 +1,111 @@
+"""Figures of a sweep (matplotlib, no pyplot: safe on headless workers and in tests).
+
+- ``N_vs_phi_init.png``: the crack count N against phi_init, one colour per series
+  (e.g. per dgamma), mean and standard deviation over seeds; with 2 pi R*/W* of the same
+  runs, 4 pi phi_RCP/phi_init and the fitted C2 * 4 pi phi_RCP/phi_init.
+- ``RW_vs_phi_init.png``: R* and W* (in d) against phi_init, one series per colour.
+
+Colours are the Okabe-Ito palette (distinguishable with the common colour-vision
+deficiencies), and every series also has its own marker.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.ticker import NullFormatter, ScalarFormatter
+
+from .study import Series, Stat
+
+__all__ = ["OKABE_ITO", "figure_n", "figure_rw", "save_figures"]
+
+OKABE_ITO = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000")
+MARKERS = ("o", "s", "^", "D", "v", "P", "X")
+PHI_LABEL = r"initial packing fraction $\phi_\mathrm{init}$"
+
+
+def _style(i: int) -> tuple[str, str]:
+    return OKABE_ITO[i % len(OKABE_ITO)], MARKERS[i % len(MARKERS)]
+
+
+def _column(series: Series, q: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """phi_init, mean and std of quantity ``q`` over the points that have it."""
+    pts = [(p.phi_init, p.stats.get(q)) for p in series.points]
+    pts = [(x, s) for x, s in pts if isinstance(s, Stat)]
+    return (np.array([x for x, _ in pts]), np.array([s.mean for _, s in pts]),
+            np.array([s.std for _, s in pts]))
+
+
+def _plain_log_ticks(ax) -> None:
+    for axis in (ax.xaxis, ax.yaxis):
+        axis.set_major_formatter(ScalarFormatter())
+        axis.set_minor_formatter(NullFormatter())
+
+
+def figure_n(series: list[Series]) -> Figure:
+    """N against phi_init with both theories and the C2 fit (log-log axes, on which the
+    1/phi_init laws are straight lines)."""
+    fig = Figure(figsize=(6.4, 4.8), layout="constrained")
+    ax = fig.add_subplot()
+    xs = np.concatenate([_column(s, "N")[0] for s in series] or [np.zeros(0)])
+    if xs.size:
+        grid = np.geomspace(xs.min() * 0.9, xs.max() * 1.1, 100)
+        phi_rcp = series[0].phi_rcp
+        ax.plot(grid, 4 * np.pi * phi_rcp / grid, ":", color="0.3",
+                label=r"$4\pi\phi_\mathrm{RCP}/\phi_\mathrm{init}$")
+    for i, s in enumerate(series):
+        colour, marker = _style(i)
+        x, m, e = _column(s, "N")
+        if x.size:
+            ax.errorbar(x, m, yerr=e, fmt=marker + "-", color=colour, capsize=3,
+                        label=f"N, {s.label}")
+        x, m, e = _column(s, "N_strain")
+        if x.size:
+            ax.errorbar(x, m, yerr=e, fmt=marker + "--", color=colour, mfc="none", capsize=3,
+                        label=rf"$2\pi R^*/W^*$, {s.label}")
+        if s.C2 is not None and x.size:
+            g = np.geomspace(x.min() * 0.9, x.max() * 1.1, 100)
+            ax.plot(g, s.C2 * 4 * np.pi * s.phi_rcp / g, "-.", color=colour, alpha=0.8,
+                    label=rf"$C_2 = {s.C2:.2f} \pm {s.C2_err:.2f}$ fit, {s.label}")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    _plain_log_ticks(ax)
+    ax.set_xlabel(PHI_LABEL + " (dimensionless)")
+    ax.set_ylabel("number of cracks N (count)")
+    ax.set_title("Crack count: mean ± std over seeds")
+    ax.legend(fontsize="small")
+    return fig
+
+
+def figure_rw(series: list[Series]) -> Figure:
+    """R* (left) and W* (right) against phi_init, in d."""
+    fig = Figure(figsize=(9.6, 4.2), layout="constrained")
+    axes = fig.subplots(1, 2)
+    for ax, q, name in zip(axes, ("R_star", "W_star"),
+                           ("hole radius at jamming $R^*$ (d)", "band width at jamming $W^*$ (d)")):
+        for i, s in enumerate(series):
+            colour, marker = _style(i)
+            x, m, e = _column(s, q)
+            if x.size:
+                ax.errorbar(x, m, yerr=e, fmt=marker + "-", color=colour, capsize=3,
+                            label=s.label)
+        ax.set_xlabel(PHI_LABEL + " (dimensionless)")
+        ax.set_ylabel(name)
+        ax.set_ylim(bottom=0)
+        ax.legend(fontsize="small")
+    fig.suptitle("Jamming point: mean ± std over seeds (d = mean particle diameter)")
+    return fig
+
+
+def save_figures(series: list[Series], outdir: str | Path) -> list[str]:
+    """Write both figures as PNG into ``outdir``; returns their paths."""
+    outdir = Path(outdir)
+    paths = []
+    for name, fig in (("N_vs_phi_init.png", figure_n(series)),
+                      ("RW_vs_phi_init.png", figure_rw(series))):
+        path = outdir / name
+        fig.savefig(path, dpi=150)
+        paths.append(str(path))
+    return paths

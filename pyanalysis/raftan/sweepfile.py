@@ -1,0 +1,394 @@
+"""The sweep file of ``raftan sweep``: a base INI, a grid of raftbox parameters, fixed
+overrides and analysis settings; validated against raftbox's own key table.
+
+A sweep file is TOML::
+
+    base = "quick.ini"                 # raftbox INI, relative to this file
+    description = "free text"          # optional
+    [grid]                             # every combination of these values is one point
+    system.phi_init = [0.2, 0.3, 0.4]
+    surfactant.dgamma = [3, 6]
+    system.seed = [1, 2]
+    [set]                              # optional: the same value for every point
+    system.radius = 80
+    [analysis]                         # optional: raftan.analysis.Settings fields
+    crack_stride = 2
+
+Keys are raftbox's ``section.key`` names (``raftbox --print-defaults`` lists them); TOML
+reads ``system.phi_init`` as a dotted key, and ``[grid.system]`` tables or quoted
+``"system.phi_init"`` keys mean the same. Every problem raises :class:`SweepError` with a
+one-line message naming the file and the key, before anything is run.
+"""
+
+from __future__ import annotations
+
+import configparser
+import dataclasses
+import itertools
+import math
+import os
+import re
+import shutil
+import subprocess
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+from urllib.parse import quote
+
+from .analysis import Settings
+
+__all__ = ["SweepError", "KeySpec", "RaftboxKeys", "Point", "Sweep", "find_raftbox",
+           "load_sweep", "value_text"]
+
+TOP_LEVEL = ("base", "description", "grid", "set", "analysis")
+# The sweep names every trajectory itself (DIR/points/NAME/run.h5).
+RESERVED = ("run.output",)
+ANALYSIS_FIELDS = tuple(f.name for f in dataclasses.fields(Settings) if f.name != "progress")
+
+
+class SweepError(Exception):
+    """A sweep that cannot be run as written; the message is one line."""
+
+
+@dataclass(frozen=True)
+class KeySpec:
+    """One raftbox parameter as ``raftbox --print-defaults`` describes it.
+
+    ``kind`` is number, integer, bool, choice or text; ``low``/``high`` bound numbers and
+    integers (``low_open``: the lower bound is excluded); ``choices`` lists a choice's
+    values; ``default`` is the default as raftbox prints it.
+    """
+
+    section: str
+    key: str
+    kind: str
+    default: str
+    expected: str
+    low: float = -math.inf
+    high: float = math.inf
+    low_open: bool = False
+    choices: tuple[str, ...] = ()
+
+    @property
+    def name(self) -> str:
+        return f"{self.section}.{self.key}"
+
+    def check(self, text: str) -> str | None:
+        """Why raftbox would refuse ``text`` for this key, or None when it accepts it."""
+        if self.kind == "number":
+            try:
+                x = float(text)
+            except ValueError:
+                return "not a number"
+            if not math.isfinite(x):
+                return "not a number"
+            if (x <= self.low if self.low_open else x < self.low) or x > self.high:
+                return "out of range"
+        elif self.kind == "integer":
+            if not re.fullmatch(r"[+-]?\d+", text.strip()):
+                return "not an integer"
+            if not self.low <= int(text) <= self.high:
+                return "out of range"
+        elif self.kind == "bool":
+            if text not in ("true", "false", "1", "0", "yes", "no"):
+                return "not a boolean"
+        elif self.kind == "choice":
+            if text not in self.choices:
+                return "unknown choice"
+        elif text == "":
+            return "empty value"
+        return None
+
+    def same(self, text: str, stored: Any) -> bool:
+        """Whether the value ``stored`` in a trajectory's /parameters is ``text``."""
+        try:
+            if self.kind == "number":
+                return float(text) == float(stored)
+            if self.kind == "integer":
+                return int(text) == int(stored)
+            if self.kind == "bool":
+                return (text in ("true", "1", "yes")) == bool(int(stored))
+        except (TypeError, ValueError):
+            return False
+        return str(text) == str(stored)
+
+
+_RANGE_NUMBER = re.compile(r"a number in ([\[(])([^,]+), ([^\]]+)\]")
+_RANGE_INTEGER = re.compile(r"an integer in \[([^,]+), ([^\]]+)\]")
+
+
+def _spec(section: str, key: str, default: str, expected: str) -> KeySpec:
+    if m := _RANGE_NUMBER.fullmatch(expected):
+        return KeySpec(section, key, "number", default, expected, float(m[2]), float(m[3]),
+                       m[1] == "(")
+    if m := _RANGE_INTEGER.fullmatch(expected):
+        return KeySpec(section, key, "integer", default, expected, float(m[1]), float(m[2]))
+    if expected == "true or false":
+        return KeySpec(section, key, "bool", default, expected)
+    if expected.startswith("one of "):
+        return KeySpec(section, key, "choice", default, expected,
+                       choices=tuple(expected[len("one of "):].split("|")))
+    return KeySpec(section, key, "text", default, expected)
+
+
+class RaftboxKeys:
+    """raftbox's parameter table, read from ``raftbox --print-defaults``.
+
+    Each key is preceded there by a comment ``; what [unit]; RANGE`` whose last part says
+    which values raftbox accepts; a form this reader does not know is kept as free text
+    (raftbox itself still checks it when the point runs).
+    """
+
+    def __init__(self, specs: list[KeySpec]) -> None:
+        self.specs = {s.name: s for s in specs}
+        self.sections = sorted({s.section for s in specs})
+
+    @classmethod
+    def from_defaults(cls, text: str) -> "RaftboxKeys":
+        specs: list[KeySpec] = []
+        section = ""
+        comment = ""
+        for line in text.splitlines():
+            line = line.strip()
+            if line.startswith(";"):
+                comment = line
+            elif m := re.fullmatch(r"\[(.+)\]", line):
+                section = m[1]
+            elif "=" in line and section:
+                key, value = (s.strip() for s in line.split("=", 1))
+                expected = comment.rsplit("; ", 1)[-1] if "; " in comment else ""
+                specs.append(_spec(section, key, value, expected))
+                comment = ""
+        if not specs:
+            raise SweepError("raftbox --print-defaults printed no parameter")
+        return cls(specs)
+
+    @classmethod
+    def from_raftbox(cls, raftbox: str) -> "RaftboxKeys":
+        try:
+            out = subprocess.run([raftbox, "--print-defaults"], capture_output=True, text=True,
+                                 timeout=60)
+        except OSError as exc:
+            raise SweepError(f"{raftbox}: cannot run ({exc.strerror or exc})") from None
+        if out.returncode != 0:
+            raise SweepError(f"{raftbox} --print-defaults failed (exit {out.returncode})")
+        return cls.from_defaults(out.stdout)
+
+    def lookup(self, name: str, where: str) -> KeySpec:
+        """The spec of ``section.key``; raises SweepError naming ``where`` otherwise."""
+        section, _, key = name.partition(".")
+        if name in self.specs:
+            return self.specs[name]
+        if not key or "." in key:
+            raise SweepError(f"{where}: {name}: not a section.key name (expected e.g. "
+                             f"system.phi_init; see raftbox --print-defaults)")
+        if section not in self.sections:
+            raise SweepError(f"{where}: {name}: unknown section (got [{section}], expected one "
+                             f"of {' '.join('[' + s + ']' for s in self.sections)})")
+        keys = ", ".join(s.key for s in self.specs.values() if s.section == section)
+        raise SweepError(f"{where}: {name}: unknown key of [{section}] (expected one of {keys})")
+
+
+def find_raftbox(option: str | None) -> str:
+    """The raftbox executable: ``option`` when given, else ``raftbox`` at the root of the
+    repository this package sits in (an editable install), else ``raftbox`` on PATH."""
+    if option:
+        path = shutil.which(option) if os.sep not in option else option
+        if not path or not os.path.isfile(path) or not os.access(path, os.X_OK):
+            raise SweepError(f"--raftbox {option}: not an executable file")
+        return os.path.abspath(path)
+    beside = Path(__file__).resolve().parents[2] / "raftbox"
+    if beside.is_file() and os.access(beside, os.X_OK):
+        return str(beside)
+    on_path = shutil.which("raftbox")
+    if on_path:
+        return os.path.abspath(on_path)
+    raise SweepError(f"raftbox not found (not at {beside} nor on PATH; build it with make "
+                     f"or give --raftbox PATH)")
+
+
+def value_text(value: Any) -> str:
+    """A TOML value as raftbox reads it on ``--set`` (floats in their shortest exact form)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+@dataclass(frozen=True)
+class Point:
+    """One run of the sweep: the grid values (``section.key`` -> raftbox text), in grid
+    order, and the folder name made from them."""
+
+    values: tuple[tuple[str, str], ...]
+    name: str
+
+
+@dataclass
+class Sweep:
+    """A validated sweep file.
+
+    ``base``: absolute path of the base INI; ``grid``: (section.key, values as text) in
+    file order; ``fixed``: (section.key, text) applied to every point; ``settings``: the
+    analysis settings; ``expected(point)`` gives a point's full resolved configuration.
+    """
+
+    path: str
+    base: str
+    description: str
+    grid: list[tuple[str, list[str]]]
+    fixed: list[tuple[str, str]]
+    settings: Settings
+    keys: RaftboxKeys
+    base_values: dict[str, str]
+
+    def points(self) -> list[Point]:
+        names = [k for k, _ in self.grid]
+        bare = [k.partition(".")[2] for k in names]
+        # Bare key names read better; the full name only where two sections share a key.
+        label = [b if bare.count(b) == 1 else k for k, b in zip(names, bare)]
+        out = []
+        for combo in itertools.product(*(v for _, v in self.grid)):
+            name = ",".join(f"{lab}={quote(t, safe='-._+')}" for lab, t in zip(label, combo))
+            out.append(Point(values=tuple(zip(names, combo)), name=name))
+        return out
+
+    def overrides(self, point: Point) -> list[tuple[str, str]]:
+        """The ``--set`` values of a point: the fixed ones, then its grid values."""
+        return list(self.fixed) + list(point.values)
+
+    def expected(self, point: Point) -> dict[str, str]:
+        """Every raftbox key (run.output excepted) -> the value the point runs with, as text:
+        raftbox's default, overridden by the base INI, the fixed values and the grid."""
+        conf = {name: s.default for name, s in self.keys.specs.items() if name not in RESERVED}
+        conf.update({k: v for k, v in self.base_values.items() if k not in RESERVED})
+        conf.update(dict(self.overrides(point)))
+        return conf
+
+
+def _flatten(table: dict[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
+    """Nested TOML tables to (dotted name, value) pairs, in file order."""
+    out = []
+    for k, v in table.items():
+        name = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out.extend(_flatten(v, name + "."))
+        else:
+            out.append((name, v))
+    return out
+
+
+def _scalar(value: Any) -> bool:
+    return isinstance(value, (str, int, float, bool))
+
+
+def _read_base(path: str, keys: RaftboxKeys, where: str) -> dict[str, str]:
+    """The base INI's values (section.key -> text), checked as raftbox would."""
+    parser = configparser.ConfigParser(interpolation=None, comment_prefixes=(";", "#"),
+                                       inline_comment_prefixes=(";", "#"), strict=True)
+    parser.optionxform = str  # raftbox keys are case sensitive (surfactant.K)
+    try:
+        with open(path, encoding="utf-8") as fh:
+            parser.read_file(fh)
+    except OSError as exc:
+        raise SweepError(f"{where}: base: cannot read {path} ({exc.strerror or exc})") from None
+    except (configparser.Error, UnicodeDecodeError) as exc:
+        raise SweepError(f"{path}: not an INI file raftbox reads "
+                         f"({' '.join(str(exc).split())})") from None
+    values = {}
+    for section in parser.sections():
+        for key, text in parser.items(section):
+            name = f"{section}.{key}"
+            spec = keys.lookup(name, path)
+            why = spec.check(text)
+            if why:
+                raise SweepError(f"{path}: {name}: {why} (got \"{text}\", expected "
+                                 f"{spec.expected})")
+            values[name] = text
+    return values
+
+
+def _checked(keys: RaftboxKeys, where: str, name: str, value: Any) -> str:
+    if name in RESERVED:
+        raise SweepError(f"{where}: {name}: set by the sweep (each point writes "
+                         f"DIR/points/NAME/run.h5)")
+    spec = keys.lookup(name, where)
+    if not _scalar(value):
+        raise SweepError(f"{where}: {name}: not a single value (got {value!r})")
+    text = value_text(value)
+    why = spec.check(text)
+    if why:
+        raise SweepError(f"{where}: {name}: {why} (got {value!r}, expected {spec.expected})")
+    return text
+
+
+def load_sweep(path: str | os.PathLike, keys: RaftboxKeys) -> Sweep:
+    """Read and validate a sweep file; raises :class:`SweepError` on any problem."""
+    path = os.fspath(path)
+    try:
+        with open(path, "rb") as fh:
+            doc = tomllib.load(fh)
+    except OSError as exc:
+        raise SweepError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise SweepError(f"{path}: not valid TOML ({' '.join(str(exc).split())})") from None
+
+    for k in doc:
+        if k not in TOP_LEVEL:
+            raise SweepError(f"{path}: {k}: unknown key (expected one of {', '.join(TOP_LEVEL)})")
+    base = doc.get("base")
+    if not isinstance(base, str) or not base:
+        raise SweepError(f"{path}: base: missing (expected the path of a raftbox INI file)")
+    base_path = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(path)), base))
+    if not os.path.isfile(base_path):
+        raise SweepError(f"{path}: base: no such file ({base_path})")
+    description = doc.get("description", "")
+    if not isinstance(description, str):
+        raise SweepError(f"{path}: description: not a string")
+    for table in ("grid", "set", "analysis"):
+        if table in doc and not isinstance(doc[table], dict):
+            raise SweepError(f"{path}: {table}: not a table (expected [{table}])")
+
+    grid: list[tuple[str, list[str]]] = []
+    for name, values in _flatten(doc.get("grid", {})):
+        where = f"{path}: grid"
+        if not isinstance(values, list):
+            values = [values]
+        if not values:
+            raise SweepError(f"{where}: {name}: empty list of values")
+        texts = [_checked(keys, where, name, v) for v in values]
+        spec = keys.specs[name]
+        for i, t in enumerate(texts):
+            if any(spec.same(t, u) for u in texts[:i]):
+                raise SweepError(f"{where}: {name}: value {t} given twice")
+        grid.append((name, texts))
+    if not grid:
+        raise SweepError(f"{path}: grid: empty (expected [grid] with at least one "
+                         f"section.key = [values])")
+
+    fixed: list[tuple[str, str]] = []
+    in_grid = {k for k, _ in grid}
+    for name, value in _flatten(doc.get("set", {})):
+        if name in in_grid:
+            raise SweepError(f"{path}: set: {name}: also in [grid] (give it in one place)")
+        fixed.append((name, _checked(keys, f"{path}: set", name, value)))
+
+    analysis = doc.get("analysis", {})
+    defaults = Settings()
+    values: dict[str, Any] = {}
+    for name, value in _flatten(analysis):
+        if name not in ANALYSIS_FIELDS:
+            raise SweepError(f"{path}: analysis: {name}: unknown setting (expected one of "
+                             f"{', '.join(ANALYSIS_FIELDS)})")
+        want = type(getattr(defaults, name))
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or (
+                want is int and not isinstance(value, int)):
+            raise SweepError(f"{path}: analysis: {name}: expected {want.__name__} "
+                             f"(got {value!r})")
+        values[name] = want(value)
+
+    base_values = _read_base(base_path, keys, f"{path}")
+    return Sweep(path=path, base=base_path, description=description, grid=grid, fixed=fixed,
+                 settings=Settings(**values), keys=keys, base_values=base_values)
