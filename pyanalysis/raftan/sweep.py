@@ -29,6 +29,7 @@ import fcntl
 import json
 import math
 import os
+import shutil
 import signal
 import socket
 import subprocess
@@ -277,7 +278,10 @@ def point_row(sweep: Sweep, point: Point, folder: Path) -> dict[str, Any]:
     conf = sweep.expected(point)
     row: dict[str, Any] = {k: t for k, t in point.values}
     for k in ALWAYS:
-        row.setdefault(k, conf[k])
+        # raftbox prints defaults with 17 digits (0.83999999999999997): the shortest form.
+        text = conf[k]
+        row.setdefault(k, repr(float(text)) if sweep.keys.specs[k].kind == "number" and
+                       k not in dict(sweep.overrides(point)) else text)
     record = _read_json(folder / "point.json") or {}
     doc = (_read_json(folder / "analysis.json") or {}) if record.get("status") in FINISHED else {}
     jam = doc.get("jamming", {})
@@ -444,17 +448,22 @@ def _submit(sweep, outdir, raftbox, todo, scheduler, workers, threads, progress,
 
     cluster = None
     if scheduler:
+        where = ({"scheduler_file": scheduler} if os.path.isfile(scheduler)
+                 else {"address": scheduler})
         try:
-            client = Client(scheduler, timeout="30s")
-        except (OSError, TimeoutError) as exc:
+            client = Client(**where, timeout="30s")
+        except (OSError, TimeoutError, ValueError) as exc:
             raise SweepError(f"--scheduler {scheduler}: cannot connect "
                              f"({' '.join(str(exc).split())})") from None
     else:
         n = workers or max(1, _cpu_count() // threads)
         n = min(n, len(todo))
         import logging
+        # No dashboard; its HTTP server (health checks) on a free port, not 8787.
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=logging.ERROR)
+                               host="127.0.0.1", dashboard_address=":0",
+                               scheduler_kwargs={"dashboard": False},
+                               silence_logs=logging.ERROR)
         client = Client(cluster)
     try:
         nthreads = sum(client.nthreads().values())
@@ -464,12 +473,15 @@ def _submit(sweep, outdir, raftbox, todo, scheduler, workers, threads, progress,
                    for key, (_, _, job) in jobs.items()}
         count_executing = _executing_counter(set(jobs))
         bar = tqdm(total=out.total, initial=out.skipped, desc="points", unit="point",
-                   file=sys.stderr, disable=not progress, dynamic_ncols=True)
+                   file=sys.stderr, disable=not progress,
+                   ncols=shutil.get_terminal_size().columns)
         done = out.skipped
         pending = as_completed(futures)
+        running: int | str = 0
         last_poll = 0.0
         while pending.count() or pending.has_ready():
-            for fut in pending.next_batch(block=False):
+            finished = pending.next_batch(block=False)
+            for fut in finished:
                 point, folder, job = jobs[futures[fut]]
                 if fut.status == "finished":
                     record = fut.result()
@@ -496,8 +508,9 @@ def _submit(sweep, outdir, raftbox, todo, scheduler, workers, threads, progress,
                     running = client.run_on_scheduler(count_executing)
                 except Exception:  # noqa: BLE001  (a count for the bar only)
                     running = "?"
+            if finished or now == last_poll:
                 bar.set_postfix_str(f"completed {done - out.failed}, failed {out.failed}, "
-                                    f"running {running}", refresh=True)
+                                    f"running {running if pending.count() else 0}")
             time.sleep(0.1)
         bar.close()
     finally:

@@ -19,10 +19,11 @@ from . import fail
 @click.option("-o", "--output", "outdir", required=True, type=click.Path(file_okay=False),
               help="Output folder: points/NAME/ per point, results.csv, summary.csv, "
                    "figures. Rerunning into it redoes only the incomplete points.")
-@click.option("--scheduler", default=None, metavar="tcp://HOST:PORT",
+@click.option("--scheduler", default=None, metavar="tcp://HOST:PORT|FILE",
               show_default="a LocalCluster on this machine",
-              help="Address of a running Dask scheduler (dask scheduler / dask worker, "
-                   "dask-jobqueue); DIR and raftbox must be at the same paths on its workers.")
+              help="A running Dask scheduler: its address, or the JSON file written by "
+                   "dask scheduler --scheduler-file. DIR and raftbox must be at the same "
+                   "paths on its workers.")
 @click.option("--workers", type=click.IntRange(min=1), default=None,
               show_default="cores / threads",
               help="Worker processes of the LocalCluster, each running one point at a time.")
@@ -62,7 +63,7 @@ def sweep(sweep_file: str, outdir: str, scheduler: str | None, workers: int | No
     except SweepError as exc:
         fail(str(exc))
     series = build_series(outcome.rows, [k for k, _ in spec.grid])
-    out = Path(outdir)
+    out = Path(outdir).resolve()
     write_summary(out / "summary.csv", series)
     files = outcome.files + [str(out / "summary.csv")]
     if any(p.stats.get("N") or p.stats.get("R_star") for s in series for p in s.points):

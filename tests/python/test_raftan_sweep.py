@@ -1,0 +1,455 @@
+"""raftan sweep: sweep files, resumption, LocalCluster against an external Dask scheduler,
+a worker killed mid-run, the study's table and figures.
+
+The sweeps are tiny (R_sys 35 to 45 d, 20 to 30 frames, raftbox --threads 1, single-threaded
+workers); the external scheduler and workers are started on 127.0.0.1 by the module's
+fixture and stopped afterwards. Skipped when ./raftbox has not been built (``make``).
+"""
+
+from __future__ import annotations
+
+import csv
+import fcntl
+import json
+import math
+import os
+import pty
+import shutil
+import struct
+import subprocess
+import sys
+import termios
+import time
+from pathlib import Path
+
+import h5py
+import numpy as np
+import psutil
+import pytest
+from click.testing import CliRunner
+
+from raftan.cli import main
+from raftan.study import build_series, fit_c2
+from raftan.sweep import trajectory_problem
+from raftan.sweep_plots import figure_n, figure_rw
+from raftan.sweepfile import RaftboxKeys, SweepError, load_sweep
+
+from raftan_fixtures import repo_root
+
+RAFTBOX = os.path.join(repo_root(), "raftbox")
+QUICK = os.path.join(repo_root(), "params", "quick.ini")
+DASK = os.path.join(os.path.dirname(sys.executable), "dask")
+RAFTAN = [sys.executable, "-m", "raftan.cli", "sweep"]
+TIMEOUT = 180
+WALL_COLUMNS = ("wall_raftbox_s", "wall_analysis_s", "wall_time_s")
+
+pytestmark = pytest.mark.skipif(not os.access(RAFTBOX, os.X_OK),
+                                reason="./raftbox not built (run make)")
+
+TINY = f"""
+base = "{QUICK}"
+[grid]
+system.phi_init = [0.3, 0.45]
+system.seed = [1, 2]
+[set]
+system.radius = 35
+run.frames = 30
+"""
+
+
+def write(path: Path, text: str) -> Path:
+    path.write_text(text)
+    return path
+
+
+def sweep_cli(*args, check=True, **kw) -> subprocess.CompletedProcess:
+    out = subprocess.run(RAFTAN + [str(a) for a in args], capture_output=True, text=True,
+                         timeout=TIMEOUT, **kw)
+    if check:
+        assert out.returncode == 0, out.stdout + out.stderr
+    return out
+
+
+def table(outdir: Path) -> list[dict[str, str]]:
+    with open(outdir / "results.csv", newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def mtimes(outdir: Path) -> dict[str, int]:
+    return {str(p.relative_to(outdir)): p.stat().st_mtime_ns
+            for p in (outdir / "points").rglob("*") if p.is_file()}
+
+
+@pytest.fixture(scope="module")
+def keys() -> RaftboxKeys:
+    return RaftboxKeys.from_raftbox(RAFTBOX)
+
+
+@pytest.fixture(scope="module")
+def cluster(tmp_path_factory):
+    """A Dask scheduler and two single-threaded workers (each under its nanny) on
+    127.0.0.1, started as a user would with the dask command; yields the address and the
+    worker (nanny) processes."""
+    from distributed import Client
+
+    d = tmp_path_factory.mktemp("dask")
+    info = d / "scheduler.json"
+    logs = open(d / "dask.log", "w")
+    procs = [subprocess.Popen([DASK, "scheduler", "--host", "127.0.0.1", "--port", "0",
+                               "--no-dashboard", "--scheduler-file", str(info)],
+                              stdout=logs, stderr=subprocess.STDOUT, cwd=d)]
+    try:
+        for _ in range(300):
+            if info.exists() and info.stat().st_size:
+                break
+            time.sleep(0.1)
+        address = json.loads(info.read_text())["address"]
+        nannies = [subprocess.Popen([DASK, "worker", address, "--nthreads", "1",
+                                     "--nworkers", "1", "--no-dashboard", "--host",
+                                     "127.0.0.1"], stdout=logs, stderr=subprocess.STDOUT,
+                                    cwd=d) for _ in range(2)]
+        procs += nannies
+        with Client(address, timeout="30s") as c:
+            c.wait_for_workers(2, timeout=60)
+        yield {"address": address, "file": info, "nannies": nannies}
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+        for p in reversed(procs):
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+        logs.close()
+
+
+@pytest.fixture(scope="module")
+def tiny_file(tmp_path_factory) -> Path:
+    return write(tmp_path_factory.mktemp("sweepfile") / "tiny.toml", TINY)
+
+
+@pytest.fixture(scope="module")
+def local_run(tiny_file, tmp_path_factory):
+    """The tiny sweep on a LocalCluster of two workers."""
+    out = tmp_path_factory.mktemp("local") / "out"
+    res = sweep_cli(tiny_file, "-o", out, "--workers", "2")
+    return out, res
+
+
+# --------------------------------------------------------------------------- bad input
+BAD = {
+    "unknown top-level key": (f'base = "{QUICK}"\nbogus = 1\n[grid]\nsystem.seed = [1]\n',
+                              "bogus: unknown key"),
+    "empty grid": (f'base = "{QUICK}"\n[grid]\n', "grid: empty"),
+    "no grid": (f'base = "{QUICK}"\n', "grid: empty"),
+    "empty list": (f'base = "{QUICK}"\n[grid]\nsystem.seed = []\n', "empty list of values"),
+    "unknown section": (f'base = "{QUICK}"\n[grid]\nsistem.seed = [1]\n', "unknown section"),
+    "unknown key": (f'base = "{QUICK}"\n[grid]\nsystem.sed = [1]\n', "unknown key of [system]"),
+    "bare key": (f'base = "{QUICK}"\n[grid]\nphi_init = [0.3]\n', "not a section.key name"),
+    "too deep": (f'base = "{QUICK}"\n[grid]\nsystem.phi_init.x = [0.3]\n',
+                 "not a section.key name"),
+    "out of range": (f'base = "{QUICK}"\n[grid]\nsystem.phi_init = [0.3, 0.9]\n',
+                     "system.phi_init: out of range"),
+    "not an integer": (f'base = "{QUICK}"\n[grid]\nsystem.seed = [1.5]\n', "not an integer"),
+    "bad choice": (f'base = "{QUICK}"\n[grid]\nrun.engine = ["box3d"]\n', "unknown choice"),
+    "duplicate value": (f'base = "{QUICK}"\n[grid]\nsurfactant.dgamma = [3, 3.0]\n',
+                        "given twice"),
+    "run.output": (f'base = "{QUICK}"\n[grid]\nrun.output = ["a.h5"]\n', "set by the sweep"),
+    "grid and set": (f'base = "{QUICK}"\n[grid]\nsystem.seed = [1]\n[set]\nsystem.seed = 2\n',
+                     "also in [grid]"),
+    "list in set": (f'base = "{QUICK}"\n[grid]\nsystem.seed = [1]\n[set]\n'
+                    f'system.radius = [30]\n', "not a single value"),
+    "unknown analysis": (f'base = "{QUICK}"\n[grid]\nsystem.seed = [1]\n[analysis]\ndrr = 1\n',
+                         "drr: unknown setting"),
+    "analysis type": (f'base = "{QUICK}"\n[grid]\nsystem.seed = [1]\n[analysis]\n'
+                      f'crack_stride = 1.5\n', "crack_stride: expected int"),
+    "no base": ('[grid]\nsystem.seed = [1]\n', "base: missing"),
+    "base missing": ('base = "nowhere.ini"\n[grid]\nsystem.seed = [1]\n', "base: no such file"),
+    "not toml": ('base = "x\n[grid', "not valid TOML"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD))
+def test_bad_sweep_file_one_line_exit_2(case, tmp_path):
+    text, message = BAD[case]
+    path = write(tmp_path / "bad.toml", text)
+    out = tmp_path / "out"
+    r = CliRunner().invoke(main, ["sweep", str(path), "-o", str(out)])
+    assert r.exit_code == 2, r.output
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("raftan: error: "), r.stderr
+    assert message in lines[0]
+    assert "Traceback" not in r.output and not out.exists()
+
+
+def test_bad_base_ini_key(tmp_path):
+    ini = write(tmp_path / "base.ini", "[system]\nradius = 40\nwobble = 2\n")
+    path = write(tmp_path / "s.toml", f'base = "{ini}"\n[grid]\nsystem.seed = [1]\n')
+    r = CliRunner().invoke(main, ["sweep", str(path), "-o", str(tmp_path / "out")])
+    assert r.exit_code == 2 and "system.wobble: unknown key" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+
+
+def test_missing_sweep_file_and_raftbox(tmp_path):
+    r = CliRunner().invoke(main, ["sweep", str(tmp_path / "none.toml"), "-o", str(tmp_path)])
+    assert r.exit_code == 2 and "cannot read" in r.stderr
+    path = write(tmp_path / "s.toml", TINY)
+    r = CliRunner().invoke(main, ["sweep", str(path), "-o", str(tmp_path / "o"),
+                                  "--raftbox", str(tmp_path / "nope")])
+    assert r.exit_code == 2 and "--raftbox" in r.stderr and "not an executable" in r.stderr
+
+
+# --------------------------------------------------------------------------- units
+def test_key_table_from_raftbox(keys):
+    """The ranges read from --print-defaults are raftbox's (see its README table)."""
+    phi = keys.specs["system.phi_init"]
+    assert (phi.kind, phi.low, phi.high, phi.low_open) == ("number", 0.0, 0.7, True)
+    assert phi.check("0") == "out of range" and phi.check("0.7") is None
+    assert keys.specs["run.frames"].check("1") == "out of range"
+    assert keys.specs["run.engine"].choices == ("box2d", "reference")
+    assert keys.specs["box2d.sleep"].check("maybe") == "not a boolean"
+    assert keys.specs["box2d.sleep"].same("false", 0) and not keys.specs["box2d.sleep"].same(
+        "yes", 0)
+
+
+def test_point_names_and_resolved_config(keys, tmp_path):
+    """Folder names from the grid values (full names where two sections share a key), and
+    the resolved configuration: default < base INI < [set] < grid."""
+    path = write(tmp_path / "s.toml", f'base = "{QUICK}"\n[grid]\nsystem.seed = [1, 2]\n'
+                                      f'units.dgamma = [0.02]\nsurfactant.dgamma = [3, 6.5]\n'
+                                      f'[set]\nrun.frames = 25\n')
+    sweep = load_sweep(path, keys)
+    pts = sweep.points()
+    assert [p.name for p in pts] == [
+        "seed=1,units.dgamma=0.02,surfactant.dgamma=3",
+        "seed=1,units.dgamma=0.02,surfactant.dgamma=6.5",
+        "seed=2,units.dgamma=0.02,surfactant.dgamma=3",
+        "seed=2,units.dgamma=0.02,surfactant.dgamma=6.5"]
+    conf = sweep.expected(pts[1])
+    assert conf["system.radius"] == "80"          # quick.ini
+    assert conf["run.frames"] == "25"             # [set] over quick.ini's 60
+    assert conf["surfactant.dgamma"] == "6.5" and conf["system.seed"] == "1"
+    assert float(conf["surfactant.K"]) == 0.94    # raftbox default
+    assert "run.output" not in conf
+
+
+def test_fit_c2_and_series():
+    """C2 of exact data N = 0.3 * 4 pi phi_RCP/phi_init is 0.3 with zero error; means and
+    standard deviations over seeds are those of the constructed values."""
+    phi = np.array([0.2, 0.3, 0.4, 0.5])
+    c2, err = fit_c2(phi, 0.3 * 4 * math.pi * 0.84 / phi, 0.84)
+    assert c2 == pytest.approx(0.3, rel=1e-12) and err == pytest.approx(0.0, abs=1e-12)
+    rows = []
+    for dg in ("3", "6"):
+        for p in (0.2, 0.4):
+            for seed, dn in ((1, -1.0), (2, 1.0)):
+                n = (0.25 if dg == "3" else 0.5) * 4 * math.pi * 0.84 / p
+                rows.append({"system.phi_init": str(p), "system.seed": str(seed),
+                             "surfactant.dgamma": dg, "surfactant.phi_rcp": "0.84",
+                             "status": "ok", "N": n + dn, "R_star": 20.0 * (1 - p) + dn,
+                             "W_star": 5.0})
+    rows.append({**rows[0], "status": "failed", "N": 1000.0})
+    series = build_series(rows, ["system.phi_init", "surfactant.dgamma", "system.seed"])
+    assert [s.params for s in series] == [{"surfactant.dgamma": "3"}, {"surfactant.dgamma": "6"}]
+    s3, s6 = series
+    assert [p.phi_init for p in s3.points] == [0.2, 0.4]
+    st = s3.points[0].stats["N"]
+    assert st.n == 2 and st.mean == pytest.approx(0.25 * 4 * math.pi * 0.84 / 0.2)
+    assert st.std == pytest.approx(math.sqrt(2.0))  # values mean -1 and mean +1, ddof 1
+    assert s3.points[1].stats["R_star"].mean == pytest.approx(12.0)
+    assert s3.points[0].stats["N_strain"].mean == pytest.approx(
+        np.mean([2 * math.pi * 15.0 / 5.0, 2 * math.pi * 17.0 / 5.0]))
+    # The +-1 scatter is symmetric at each phi, so the fit recovers each series' C2.
+    assert s3.C2 == pytest.approx(0.25, abs=1e-12) and s6.C2 == pytest.approx(0.5, abs=1e-12)
+
+    fig = figure_n(series)
+    ax = fig.axes[0]
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert any("4\\pi\\phi_\\mathrm{RCP}" in t for t in labels)
+    assert sum("C_2 = 0.25" in t for t in labels) == 1 and sum("C_2 = 0.50" in t for t in labels) == 1
+    assert sum(t.startswith("N, ") for t in labels) == 2
+    assert sum("2\\pi R^*/W^*" in t for t in labels) == 2
+    assert "(count)" in ax.get_ylabel() and "phi" in ax.get_xlabel()
+    rw = figure_rw(series)
+    assert [a.get_ylabel() for a in rw.axes] == ["hole radius at jamming $R^*$ (d)",
+                                                 "band width at jamming $W^*$ (d)"]
+    assert all(len(a.get_legend().get_texts()) == 2 for a in rw.axes)
+
+
+# --------------------------------------------------------------------------- sweeps
+def test_local_cluster_sweep(local_run, keys):
+    """Every point ran with its grid values (read back from the trajectory itself) and
+    has its row; the figures and the summary are written."""
+    out, res = local_run
+    assert "4 points" in res.stdout
+    rows = table(out)
+    assert [(r["system.phi_init"], r["system.seed"]) for r in rows] == [
+        ("0.3", "1"), ("0.3", "2"), ("0.45", "1"), ("0.45", "2")]
+    for r in rows:
+        assert r["status"] in ("ok", "not_jammed"), r
+        folder = out / "points" / r["point"]
+        with h5py.File(folder / "run.h5", "r") as f:
+            assert f["parameters/system"].attrs["phi_init"] == float(r["system.phi_init"])
+            assert f["parameters/system"].attrs["seed"] == int(r["system.seed"])
+            assert f["parameters/system"].attrs["radius"] == 35.0
+            assert int(r["particles"]) == f["particles/trajectory/diameter"].shape[0]
+        doc = json.loads((folder / "analysis.json").read_text())
+        assert doc["status"] == r["status"]
+        assert float(r["wall_raftbox_s"]) > 0
+    assert any(r["status"] == "ok" for r in rows)
+    ok = next(r for r in rows if r["status"] == "ok")
+    assert 0 < float(ok["W_star"]) and float(ok["N"]) >= 0
+    for name in ("N_vs_phi_init.png", "RW_vs_phi_init.png", "summary.csv"):
+        assert (out / name).stat().st_size > 0
+
+
+def test_external_scheduler_gives_same_table(local_run, tiny_file, cluster, tmp_path):
+    out, _ = local_run
+    ext = tmp_path / "ext"
+    res = sweep_cli(tiny_file, "-o", ext, "--scheduler", cluster["address"])
+    assert cluster["address"] in res.stderr
+    a, b = table(out), table(ext)
+    assert len(a) == len(b) == 4
+    for ra, rb in zip(a, b):
+        for k in WALL_COLUMNS:
+            ra.pop(k), rb.pop(k)
+        assert ra == rb
+
+
+def test_rerun_after_completion_does_nothing(local_run, tiny_file):
+    out, _ = local_run
+    before = mtimes(out)
+    res = sweep_cli(tiny_file, "-o", out)
+    assert "all complete: nothing to run" in res.stderr
+    assert "Dask scheduler" not in res.stderr       # no cluster was even started
+    assert mtimes(out) == before
+
+
+def test_rerun_redoes_only_the_deleted_point(tiny_file, cluster, tmp_path):
+    """Deleting one point's trajectory reruns that point only; deleting another's analysis
+    reanalyses it without rerunning raftbox. Run under a terminal: the progress bar shows
+    the completed, failed and running counts."""
+    out = tmp_path / "out"
+    sweep_cli(tiny_file, "-o", out, "--scheduler", cluster["file"])
+    before = mtimes(out)
+    gone = "points/phi_init=0.3,seed=2/run.h5"
+    reanalyse = "points/phi_init=0.45,seed=1/analysis.json"
+    (out / gone).unlink()
+    (out / reanalyse).unlink()
+    plan = sweep_cli(tiny_file, "-o", out, "--dry-run").stdout.splitlines()
+    assert sorted(ln.split("\t")[1] for ln in plan) == ["analyse", "done", "done", "run"]
+
+    master, slave = pty.openpty()
+    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 120, 0, 0))
+    proc = subprocess.Popen(RAFTAN + [str(tiny_file), "-o", str(out), "--scheduler",
+                                      cluster["address"]], stdout=subprocess.PIPE,
+                            stderr=slave, text=True)
+    os.close(slave)
+    screen = b""
+    while True:
+        try:
+            chunk = os.read(master, 4096)
+        except OSError:
+            break
+        if not chunk:
+            break
+        screen += chunk
+    proc.wait(timeout=TIMEOUT)
+    os.close(master)
+    assert proc.returncode == 0, screen.decode(errors="replace")
+    text = screen.decode(errors="replace")
+    assert "2 to run (1 only to analyse)" in text
+    assert "points:" in text and "completed 4, failed 0, running" in text
+
+    after = mtimes(out)
+    changed = {k for k in after if after[k] != before.get(k)}
+    assert {k.split("/")[1] for k in changed} == {"phi_init=0.3,seed=2", "phi_init=0.45,seed=1"}
+    assert gone in changed and "points/phi_init=0.45,seed=1/run.h5" not in changed
+    assert len(table(out)) == 4
+
+
+def test_changed_parameters_refused(local_run, tiny_file, tmp_path):
+    """The same folder names with another [set] value: refused before anything runs."""
+    out, _ = local_run
+    before = mtimes(out)
+    other = write(tmp_path / "other.toml", TINY.replace("system.radius = 35",
+                                                        "system.radius = 36"))
+    res = sweep_cli(other, "-o", out, check=False)
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "other parameters" in lines[0]
+    assert "system.radius = 35.0 (expected 36)" in lines[0]
+    assert mtimes(out) == before
+
+
+def test_trajectory_problems(local_run, keys, tiny_file, tmp_path):
+    """A trajectory cut short is incomplete; one with another parameter is a mismatch."""
+    out, _ = local_run
+    sweep = load_sweep(tiny_file, keys)
+    point = sweep.points()[0]
+    src = out / "points" / point.name / "run.h5"
+    assert trajectory_problem(src, sweep.expected(point), keys) is None
+    cut = tmp_path / "cut.h5"
+    shutil.copy(src, cut)
+    with h5py.File(cut, "r+") as f:
+        f["particles/trajectory/position/value"].resize(20, axis=0)
+    kind, why = trajectory_problem(cut, sweep.expected(point), keys)
+    assert kind == "incomplete" and "20 of 30 frames" in why
+    other = tmp_path / "other.h5"
+    shutil.copy(src, other)
+    with h5py.File(other, "r+") as f:
+        f["parameters/surfactant"].attrs["dgamma"] = 6.0
+    kind, why = trajectory_problem(other, sweep.expected(point), keys)
+    assert kind == "mismatch" and "surfactant.dgamma = 6.0 (expected 3)" in why
+
+
+def test_failed_point_recorded_others_done(cluster, tmp_path):
+    """A point raftbox refuses at run time (more frames than steps) is recorded with its
+    error; the other point completes; exit 1."""
+    path = write(tmp_path / "f.toml", f'base = "{QUICK}"\n[grid]\nrun.frames = [20, 5000]\n'
+                                      f'[set]\nsystem.radius = 35\n')
+    out = tmp_path / "out"
+    res = sweep_cli(path, "-o", out, "--scheduler", cluster["address"], check=False)
+    assert res.returncode == 1, res.stderr
+    rows = {r["run.frames"]: r for r in table(out)}
+    assert rows["20"]["status"] in ("ok", "not_jammed")
+    assert rows["5000"]["status"] == "failed"
+    assert "raftbox exit 2" in rows["5000"]["error"] and "run.frames" in rows["5000"]["error"]
+    assert not (out / "points" / "frames=5000" / "run.h5").exists()
+    assert "1 points failed" in res.stderr
+
+
+def test_worker_killed_mid_run(cluster, tmp_path):
+    """SIGKILL the worker process running a point while its raftbox runs: the raftbox child
+    dies with it, Dask reruns the point on a live worker, and every point completes."""
+    path = write(tmp_path / "k.toml", f'base = "{QUICK}"\n[grid]\nsystem.seed = [1, 2, 3, 4]\n'
+                                      f'[set]\nsystem.radius = 45\nrun.frames = 30\n')
+    out = tmp_path / "out"
+    proc = subprocess.Popen(RAFTAN + [str(path), "-o", str(out), "--scheduler",
+                                      cluster["address"]], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    nannies = [psutil.Process(p.pid) for p in cluster["nannies"]]
+    victim = child = None
+    deadline = time.monotonic() + 60
+    while victim is None and time.monotonic() < deadline and proc.poll() is None:
+        for nanny in nannies:
+            for p in nanny.children(recursive=True):
+                try:
+                    if p.name() == "raftbox":
+                        child, victim = p, p.parent()
+                        break
+                except psutil.NoSuchProcess:
+                    continue
+            if victim is not None:
+                break
+        time.sleep(0.02)
+    assert victim is not None, "no raftbox run seen"
+    victim.kill()
+    gone, alive = psutil.wait_procs([child], timeout=10)
+    assert child in gone, "raftbox outlived its killed worker"
+    stdout, stderr = proc.communicate(timeout=TIMEOUT)
+    assert proc.returncode == 0, stderr
+    rows = table(out)
+    assert len(rows) == 4 and all(r["status"] in ("ok", "not_jammed") for r in rows), rows
+    assert not list(out.glob("points/*/run.*.partial.h5"))
