@@ -486,7 +486,10 @@ def _submit(sweep, outdir, raftbox, todo, scheduler, workers, threads, progress,
                 if fut.status == "finished":
                     record = fut.result()
                 else:
-                    exc = fut.exception()
+                    try:
+                        exc = fut.exception()
+                    except Exception as lost:  # noqa: BLE001  (cancelled: no exception kept)
+                        exc = lost
                     record = _record_lost(job, f"{type(exc).__name__}: "
                                                f"{' '.join(str(exc).split())}")
                 out.ran += 1

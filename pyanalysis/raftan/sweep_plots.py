@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
-from matplotlib.ticker import NullFormatter, ScalarFormatter
+from matplotlib.ticker import FormatStrFormatter, LogLocator, NullFormatter, NullLocator
 
 from .study import Series, Stat
 
@@ -38,10 +38,14 @@ def _column(series: Series, q: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]
             np.array([s.std for _, s in pts]))
 
 
-def _plain_log_ticks(ax) -> None:
-    for axis in (ax.xaxis, ax.yaxis):
-        axis.set_major_formatter(ScalarFormatter())
-        axis.set_minor_formatter(NullFormatter())
+def _plain_log_ticks(ax, xs: np.ndarray) -> None:
+    """Log axes labelled in plain numbers: x at the phi_init values of the study, y at
+    1, 2, 5 times the powers of ten (a range of 0.1 to 0.6 holds no power of ten)."""
+    ax.set_xticks(np.unique(xs), [f"{x:g}" for x in np.unique(xs)])
+    ax.xaxis.set_minor_locator(NullLocator())
+    ax.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+    ax.yaxis.set_major_formatter(FormatStrFormatter("%g"))
+    ax.yaxis.set_minor_formatter(NullFormatter())
 
 
 def figure_n(series: list[Series]) -> Figure:
@@ -71,7 +75,8 @@ def figure_n(series: list[Series]) -> Figure:
                     label=rf"$C_2 = {s.C2:.2f} \pm {s.C2_err:.2f}$ fit, {s.label}")
     ax.set_xscale("log")
     ax.set_yscale("log")
-    _plain_log_ticks(ax)
+    if xs.size:
+        _plain_log_ticks(ax, xs)
     ax.set_xlabel(PHI_LABEL + " (dimensionless)")
     ax.set_ylabel("number of cracks N (count)")
     ax.set_title("Crack count: mean ± std over seeds")
