@@ -27,6 +27,7 @@ import ctypes
 import dataclasses
 import fcntl
 import json
+import logging
 import math
 import os
 import shutil
@@ -40,13 +41,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterator
 
+from tqdm import tqdm
+
 from . import __version__
 from .analysis import Analysis, Settings
 from .io import TrajectoryError, open_trajectory
 from .sweepfile import Point, RaftboxKeys, Sweep, SweepError
 
 __all__ = ["PointJob", "PointState", "SweepOutcome", "COLUMNS", "point_state", "run_point",
-           "point_row", "write_results", "run_sweep", "trajectory_problem"]
+           "point_row", "result_columns", "write_results", "plan", "run_sweep",
+           "trajectory_problem"]
 
 FINISHED = ("ok", "not_jammed")
 # Resolved values every row carries, whether or not the grid varies them.
@@ -402,16 +406,25 @@ def run_sweep(sweep: Sweep, outdir: str | os.PathLike, raftbox: str, *,
         lock.release()
 
 
-def _run_locked(sweep, outdir, raftbox, states, scheduler, workers, threads, progress,
-                log) -> SweepOutcome:
+State = tuple[Point, Path, PointState]
+
+
+def _remove_partials(todo: list[State]) -> None:
+    """Remove what runs cut short left (a killed worker's raftbox dies with it): called
+    before and after the points run, when no task of this sweep is writing them."""
+    for _, folder, _ in todo:
+        for stale in folder.glob("run.*.partial.h5"):
+            stale.unlink(missing_ok=True)
+
+
+def _run_locked(sweep: Sweep, outdir: Path, raftbox: str, states: list[State],
+                scheduler: str | None, workers: int | None, threads: int, progress: bool,
+                log: Callable[[str], None]) -> SweepOutcome:
     out = SweepOutcome(total=len(states))
     columns = result_columns(sweep)
     todo = [(p, f, s) for p, f, s in states if s.todo != "done"]
     out.skipped = out.total - len(todo)
-    for _, folder, s in todo:
-        if s.todo == "run" and folder.is_dir():
-            for stale in folder.glob("run.*.partial.h5"):
-                stale.unlink()
+    _remove_partials(todo)
     rows = {p.name: point_row(sweep, p, f) for p, f, s in states if s.todo == "done"}
 
     def table() -> list[dict[str, Any]]:
@@ -422,18 +435,23 @@ def _run_locked(sweep, outdir, raftbox, states, scheduler, workers, threads, pro
     else:
         log(f"raftan sweep: {out.total} points, {out.skipped} complete, {len(todo)} to run "
             f"({sum(s.todo == 'analyse' for _, _, s in todo)} only to analyse)")
-        _submit(sweep, outdir, raftbox, todo, scheduler, workers, threads, progress, log,
-                out, rows, lambda: write_results(outdir / "results.csv", columns, table()))
+        _submit(sweep, raftbox, todo, scheduler, workers, threads, progress, log, out, rows,
+                lambda: write_results(outdir / "results.csv", columns, table()))
+        _remove_partials(todo)
     out.rows = table()
     write_results(outdir / "results.csv", columns, out.rows)
     out.files.append(str(outdir / "results.csv"))
     return out
 
 
-def _submit(sweep, outdir, raftbox, todo, scheduler, workers, threads, progress, log, out,
-            rows, checkpoint) -> None:
+def _submit(sweep: Sweep, raftbox: str, todo: list[State], scheduler: str | None,
+            workers: int | None, threads: int, progress: bool, log: Callable[[str], None],
+            out: SweepOutcome, rows: dict[str, dict[str, Any]],
+            checkpoint: Callable[[], None]) -> None:
+    """Submit the ``todo`` points, follow them to the end and record each in ``rows``."""
+    # Imported here: distributed takes a second to import, and every raftan command
+    # imports this module through the CLI.
     from distributed import Client, LocalCluster, as_completed
-    from tqdm import tqdm
 
     token = uuid.uuid4().hex[:8]
     settings = _settings_dict(sweep.settings)
@@ -458,7 +476,6 @@ def _submit(sweep, outdir, raftbox, todo, scheduler, workers, threads, progress,
     else:
         n = workers or max(1, _cpu_count() // threads)
         n = min(n, len(todo))
-        import logging
         # No dashboard; its HTTP server (health checks) on a free port, not 8787.
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                host="127.0.0.1", dashboard_address=":0",

@@ -200,6 +200,25 @@ def test_missing_sweep_file_and_raftbox(tmp_path):
     assert r.exit_code == 2 and "--raftbox" in r.stderr and "not an executable" in r.stderr
 
 
+def test_workers_with_scheduler_refused(tmp_path):
+    path = write(tmp_path / "s.toml", TINY)
+    r = CliRunner().invoke(main, ["sweep", str(path), "-o", str(tmp_path / "o"), "--workers",
+                                  "2", "--scheduler", "tcp://127.0.0.1:8786"])
+    assert r.exit_code == 2 and "--workers: only for the LocalCluster" in r.stderr
+
+
+def test_bundled_sweep_files(keys):
+    """params/sweep-quick.toml and sweep-paper.toml validate (base relative to the file)."""
+    quick = load_sweep(os.path.join(repo_root(), "params", "sweep-quick.toml"), keys)
+    paper = load_sweep(os.path.join(repo_root(), "params", "sweep-paper.toml"), keys)
+    assert len(quick.points()) == 16 and quick.base == QUICK
+    assert quick.settings.sat_tol == 0.06
+    assert len(paper.points()) == 48
+    assert paper.expected(paper.points()[0])["system.radius"] == "400"
+    assert {k: len(v) for k, v in paper.grid} == {"system.phi_init": 6, "system.seed": 4,
+                                                  "surfactant.dgamma": 2}
+
+
 # --------------------------------------------------------------------------- units
 def test_key_table_from_raftbox(keys):
     """The ranges read from --print-defaults are raftbox's (see its README table)."""
@@ -420,9 +439,17 @@ def test_failed_point_recorded_others_done(cluster, tmp_path):
     assert "1 points failed" in res.stderr
 
 
+def _dead(p: psutil.Process) -> bool:
+    try:
+        return not p.is_running() or p.status() == psutil.STATUS_ZOMBIE
+    except psutil.NoSuchProcess:
+        return True
+
+
 def test_worker_killed_mid_run(cluster, tmp_path):
-    """SIGKILL the worker process running a point while its raftbox runs: the raftbox child
-    dies with it, Dask reruns the point on a live worker, and every point completes."""
+    """SIGKILL the worker process running a point while its raftbox writes frames: the
+    raftbox child dies with it at once (it would otherwise run on for about a second),
+    Dask reruns the point on a live worker, and every point completes."""
     path = write(tmp_path / "k.toml", f'base = "{QUICK}"\n[grid]\nsystem.seed = [1, 2, 3, 4]\n'
                                       f'[set]\nsystem.radius = 45\nrun.frames = 30\n')
     out = tmp_path / "out"
@@ -433,21 +460,21 @@ def test_worker_killed_mid_run(cluster, tmp_path):
     victim = child = None
     deadline = time.monotonic() + 60
     while victim is None and time.monotonic() < deadline and proc.poll() is None:
-        for nanny in nannies:
-            for p in nanny.children(recursive=True):
+        if list(out.glob("points/*/run.*.partial.h5")):  # a run past its set-up
+            for p in (c for n in nannies for c in n.children(recursive=True)):
                 try:
                     if p.name() == "raftbox":
                         child, victim = p, p.parent()
                         break
                 except psutil.NoSuchProcess:
                     continue
-            if victim is not None:
-                break
-        time.sleep(0.02)
+        time.sleep(0.01)
     assert victim is not None, "no raftbox run seen"
     victim.kill()
-    gone, alive = psutil.wait_procs([child], timeout=10)
-    assert child in gone, "raftbox outlived its killed worker"
+    t0 = time.monotonic()
+    while not _dead(child) and time.monotonic() - t0 < 0.5:
+        time.sleep(0.01)
+    assert _dead(child), "raftbox outlived its killed worker"
     stdout, stderr = proc.communicate(timeout=TIMEOUT)
     assert proc.returncode == 0, stderr
     rows = table(out)

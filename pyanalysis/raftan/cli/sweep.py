@@ -9,7 +9,6 @@ import click
 
 from ..study import build_series, write_summary
 from ..sweep import plan, run_sweep
-from ..sweep_plots import save_figures
 from ..sweepfile import RaftboxKeys, SweepError, find_raftbox, load_sweep
 from . import fail
 
@@ -67,6 +66,8 @@ def sweep(sweep_file: str, outdir: str, scheduler: str | None, workers: int | No
     write_summary(out / "summary.csv", series)
     files = outcome.files + [str(out / "summary.csv")]
     if any(p.stats.get("N") or p.stats.get("R_star") for s in series for p in s.points):
+        from ..sweep_plots import save_figures  # matplotlib only when there is a figure
+
         files += save_figures(series, out)
     else:
         click.echo("raftan sweep: no jammed run: no figure", err=True)
