@@ -424,18 +424,22 @@ def test_trajectory_problems(local_run, keys, tiny_file, tmp_path):
 
 
 def test_failed_point_recorded_others_done(cluster, tmp_path):
-    """A point raftbox refuses at run time (more frames than steps) is recorded with its
-    error; the other point completes; exit 1."""
-    path = write(tmp_path / "f.toml", f'base = "{QUICK}"\n[grid]\nrun.frames = [20, 5000]\n'
-                                      f'[set]\nsystem.radius = 35\n')
+    """A point raftbox refuses once the run is set up (a dt the reference engine's contacts
+    cannot take, which only raftbox can judge) is recorded with raftbox's error; the other
+    point completes; exit 1."""
+    path = write(tmp_path / "f.toml", f'base = "{QUICK}"\n[grid]\n'
+                                      f'run.engine = ["box2d", "reference"]\n'
+                                      f'[set]\nsystem.radius = 35\nrun.dt = 0.5\n'
+                                      f'run.frames = 20\n')
     out = tmp_path / "out"
     res = sweep_cli(path, "-o", out, "--scheduler", cluster["address"], check=False)
     assert res.returncode == 1, res.stderr
-    rows = {r["run.frames"]: r for r in table(out)}
-    assert rows["20"]["status"] in ("ok", "not_jammed")
-    assert rows["5000"]["status"] == "failed"
-    assert "raftbox exit 2" in rows["5000"]["error"] and "run.frames" in rows["5000"]["error"]
-    assert not (out / "points" / "frames=5000" / "run.h5").exists()
+    rows = {r["run.engine"]: r for r in table(out)}
+    assert rows["box2d"]["status"] in ("ok", "not_jammed")
+    assert rows["reference"]["status"] == "failed"
+    error = rows["reference"]["error"]
+    assert "raftbox exit 2" in error and "run.dt: unstable for the reference engine" in error
+    assert not (out / "points" / "engine=reference" / "run.h5").exists()
     assert "1 points failed" in res.stderr
 
 
