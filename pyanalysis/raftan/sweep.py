@@ -49,7 +49,7 @@ from .io import TrajectoryError, open_trajectory
 from .sweepfile import Point, RaftboxKeys, Sweep, SweepError
 
 __all__ = ["PointJob", "PointState", "SweepOutcome", "COLUMNS", "point_state", "run_point",
-           "point_row", "result_columns", "write_results", "plan", "run_sweep",
+           "folder_state", "point_row", "result_columns", "write_results", "plan", "run_sweep",
            "trajectory_problem"]
 
 FINISHED = ("ok", "not_jammed")
@@ -131,15 +131,23 @@ class PointState:
 
 def point_state(sweep: Sweep, point: Point, folder: Path) -> PointState:
     """Inspect ``folder`` for ``point``; raises SweepError when it holds other parameters."""
+    return folder_state(folder, dict(point.values), sweep.expected(point), sweep.keys,
+                        _settings_dict(sweep.settings))
+
+
+def folder_state(folder: Path, parameters: dict[str, str], expected: dict[str, str],
+                 keys: RaftboxKeys, settings: dict[str, Any]) -> PointState:
+    """The state of a point's folder, from the point's grid values, resolved configuration
+    and analysis settings; raises SweepError when the folder holds other parameters."""
     record = _read_json(folder / "point.json")
-    if record is not None and record.get("parameters") != dict(point.values):
+    if record is not None and record.get("parameters") != parameters:
         raise SweepError(f"{folder}: point.json records parameters "
-                         f"{record.get('parameters')}, not {dict(point.values)}: use another "
+                         f"{record.get('parameters')}, not {parameters}: use another "
                          f"output folder or remove this one")
     run = folder / "run.h5"
     if not run.exists():
         return PointState("run", "no trajectory", record)
-    problem = trajectory_problem(run, sweep.expected(point), sweep.keys)
+    problem = trajectory_problem(run, expected, keys)
     if problem and problem[0] == "mismatch":
         raise SweepError(f"{run}: run with other parameters than the sweep's ({problem[1]}): "
                          f"use another output folder or remove this one")
@@ -149,7 +157,7 @@ def point_state(sweep: Sweep, point: Point, folder: Path) -> PointState:
         return PointState("analyse", "no finished analysis", record)
     if record.get("trajectory") != _fingerprint(run):
         return PointState("analyse", "analysis of an older trajectory", record)
-    if record.get("settings") != _settings_dict(sweep.settings):
+    if record.get("settings") != settings:
         return PointState("analyse", "analysis settings changed", record)
     if _read_json(folder / "analysis.json") is None:
         return PointState("analyse", "analysis.json missing or unreadable", record)
@@ -236,6 +244,15 @@ def run_point(job: PointJob) -> dict[str, Any]:
     return its record (the content of point.json). Failures are recorded, not raised."""
     folder = Path(job.folder)
     folder.mkdir(parents=True, exist_ok=True)
+    # Dask recomputes a finished task whose result died with its worker: a point already
+    # complete is left as it is, so the rerun costs nothing and disturbs nothing.
+    try:
+        state = folder_state(folder, job.parameters, job.expected, job.keys, job.settings)
+    except SweepError as exc:
+        return {"name": job.name, "parameters": job.parameters, "status": "failed",
+                "error": str(exc)}
+    if state.todo == "done":
+        return state.record or {}
     record: dict[str, Any] = {
         "name": job.name, "parameters": job.parameters, "overrides": dict(job.overrides),
         "status": "running", "error": None, "host": socket.gethostname(), "pid": os.getpid(),
@@ -502,6 +519,10 @@ def _submit(sweep: Sweep, raftbox: str, todo: list[State], scheduler: str | None
                 point, folder, job = jobs[futures[fut]]
                 if fut.status == "finished":
                     record = fut.result()
+                elif fut.status == "lost":
+                    # Finished, then its worker died before the result was fetched: the
+                    # point's folder holds the record.
+                    record = _read_json(folder / "point.json") or {"status": "failed"}
                 else:
                     try:
                         exc = fut.exception()
@@ -509,6 +530,7 @@ def _submit(sweep: Sweep, raftbox: str, todo: list[State], scheduler: str | None
                         exc = lost
                     record = _record_lost(job, f"{type(exc).__name__}: "
                                                f"{' '.join(str(exc).split())}")
+                fut.release()  # nothing for Dask to keep, or to recompute if a worker dies
                 out.ran += 1
                 done += 1
                 out.failed += record.get("status") == "failed"

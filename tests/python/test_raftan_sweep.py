@@ -466,11 +466,11 @@ def test_worker_killed_mid_run(cluster, tmp_path):
     while victim is None and time.monotonic() < deadline and proc.poll() is None:
         if list(out.glob("points/*/run.*.partial.h5")):  # a run past its set-up
             for p in (c for n in nannies for c in n.children(recursive=True)):
-                try:
-                    if p.name() == "raftbox":
+                try:  # by path: raftbox re-executes itself, and is then named "exe"
+                    if os.path.basename(p.exe()) == "raftbox":
                         child, victim = p, p.parent()
                         break
-                except psutil.NoSuchProcess:
+                except (psutil.NoSuchProcess, psutil.AccessDenied):
                     continue
         time.sleep(0.01)
     assert victim is not None, "no raftbox run seen"
