@@ -7,7 +7,9 @@ VENV_PY := $(VENV)/bin/python
 STAMP := $(VENV)/.raftbox-stamp
 BOX2D := build/box2d
 # ffmpeg: raftan render writes .mp4 through it (93 packages, 56 MB, 17 s to install).
-SYSTEM_PACKAGES := gcc make pkg-config libgsl-dev libhdf5-dev libinih-dev libcmocka-dev ffmpeg
+# valgrind, clang, libclang-rt-dev (libFuzzer): make check-valgrind, check-fuzz (12 s to install).
+SYSTEM_PACKAGES := gcc make pkg-config libgsl-dev libhdf5-dev libinih-dev libcmocka-dev ffmpeg valgrind clang \
+	libclang-rt-dev
 
 CC ?= cc
 CFLAGS ?= -O2 -g
@@ -17,12 +19,13 @@ RB_CFLAGS = -std=c17 -D_DEFAULT_SOURCE -Wall -Wextra -fopenmp -ffp-contract=off 
 	-I$(BOX2D)/include $(shell pkg-config --cflags gsl hdf5 inih 2>/dev/null)
 RB_LIBS = $(BOX2D)/lib64/libbox2d.a $(shell pkg-config --libs gsl hdf5 inih 2>/dev/null) -lm -fopenmp -pthread
 
-CORE := status params particles flow cells forces init tasks engine engine_box2d engine_reference output run
+CORE := status signals params particles flow cells forces init tasks engine engine_box2d engine_reference output run
 CORE_OBJECTS := $(CORE:%=build/%.o)
 HEADERS := $(wildcard csrc/*.h)
 C_TESTS := $(patsubst tests/c/%.c,build/tests/%,$(wildcard tests/c/test_*.c))
 
-.PHONY: all deps venv demo test test-c test-python bench bench-default clean
+.PHONY: all deps venv demo test test-c test-python check-sanitize check-fuzz fuzz fuzz-merge check-valgrind \
+	bench bench-default clean
 
 all: raftbox
 
@@ -79,7 +82,71 @@ test-c: $(C_TESTS)
 test-python: raftbox
 	$(VENV)/bin/pytest -q tests/python tests/cross
 
-test: test-c test-python
+test: test-c check-sanitize check-fuzz check-valgrind test-python
+
+# AddressSanitizer + UndefinedBehaviorSanitizer: the C unit tests and short runs of both
+# engines, an interrupted run and its resume. Any report fails (halt_on_error, no recovery).
+SAN_FLAGS := -O1 -g -fno-omit-frame-pointer -fsanitize=address,undefined -fno-sanitize-recover=all
+SAN_OBJECTS := $(CORE:%=build/san/%.o)
+SAN_TESTS := $(patsubst tests/c/%.c,build/san/tests/%,$(wildcard tests/c/test_*.c))
+SAN_ENV := ASAN_OPTIONS=detect_leaks=1:halt_on_error=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
+	OMP_WAIT_POLICY=passive
+SAN_RUN := --set system.radius=15 --set run.frames=6 --threads 2 --quiet --force
+
+build/san/%.o: csrc/%.c $(HEADERS) $(BOX2D)/.stamp
+	@mkdir -p build/san
+	$(CC) $(SAN_FLAGS) $(RB_CFLAGS) -c $< -o $@
+
+build/san/raftbox: $(SAN_OBJECTS) build/san/main.o
+	$(CC) $(SAN_FLAGS) -o $@ $^ $(RB_LIBS)
+
+build/san/tests/%: tests/c/%.c $(SAN_OBJECTS)
+	@mkdir -p build/san/tests
+	$(CC) $(SAN_FLAGS) $(RB_CFLAGS) -Icsrc -o $@ $^ $(RB_LIBS) -lcmocka
+
+check-sanitize: build/san/raftbox $(SAN_TESTS)
+	@for t in $(SAN_TESTS); do echo "== sanitized $$t"; $(SAN_ENV) $$t || exit 1; done
+	@mkdir -p build/san/runs
+	$(SAN_ENV) build/san/raftbox params/quick.ini $(SAN_RUN) -o build/san/runs/box2d.h5
+	$(SAN_ENV) build/san/raftbox params/quick.ini $(SAN_RUN) --engine reference --set run.stop_time=3 \
+		-o build/san/runs/reference.h5
+	$(SAN_ENV) tests/sanitize/interrupt_and_resume.sh build/san/raftbox params/quick.ini build/san/runs/resumed.h5
+
+# libFuzzer on the INI parser and validation (tests/fuzz/fuzz_params.c), FUZZ_TIME seconds from
+# the seed corpus in tests/fuzz/corpus; new inputs go to build/fuzz/corpus (`make fuzz-merge`
+# adds the interesting ones to tests/fuzz/corpus). Only params.c and status.c are instrumented;
+# the engine registry they call is linked from the normal build.
+FUZZ_TIME ?= 60
+FUZZ_CC ?= clang
+FUZZ_FLAGS := -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all -std=c17 -D_DEFAULT_SOURCE \
+	-Icsrc $(shell pkg-config --cflags inih 2>/dev/null)
+FUZZ_LINKED := $(addprefix build/,$(addsuffix .o,engine engine_box2d engine_reference tasks cells flow forces particles))
+
+build/fuzz/fuzz_params: tests/fuzz/fuzz_params.c csrc/params.c csrc/status.c $(HEADERS) $(FUZZ_LINKED)
+	@mkdir -p build/fuzz/corpus
+	$(FUZZ_CC) $(FUZZ_FLAGS) -o $@ tests/fuzz/fuzz_params.c csrc/params.c csrc/status.c $(FUZZ_LINKED) \
+		$(BOX2D)/lib64/libbox2d.a $(shell pkg-config --libs inih 2>/dev/null) -lm -pthread $(shell $(CC) -print-file-name=libgomp.so)
+
+check-fuzz: build/fuzz/fuzz_params
+	build/fuzz/fuzz_params -max_total_time=$(FUZZ_TIME) -timeout=5 -rss_limit_mb=1024 -print_final_stats=1 \
+		-dict=tests/fuzz/params.dict -artifact_prefix=build/fuzz/ build/fuzz/corpus tests/fuzz/corpus
+
+fuzz: check-fuzz
+
+fuzz-merge: build/fuzz/fuzz_params
+	build/fuzz/fuzz_params -merge=1 -dict=tests/fuzz/params.dict tests/fuzz/corpus build/fuzz/corpus
+
+# valgrind memcheck on a tiny run (R_sys 15 d, a few steps): no leak, no invalid access.
+VALGRIND := valgrind --error-exitcode=1 --leak-check=full --errors-for-leak-kinds=definite,indirect \
+	--show-leak-kinds=definite,indirect --track-origins=yes --quiet
+
+check-valgrind: raftbox
+	@mkdir -p build/valgrind
+	OMP_WAIT_POLICY=passive $(VALGRIND) ./raftbox params/quick.ini --set system.radius=15 --set run.stop_time=2 \
+		--set run.stop_front_fraction=0 --set run.frames=3 --threads 2 --quiet --force -o build/valgrind/box2d.h5
+	OMP_WAIT_POLICY=passive $(VALGRIND) ./raftbox params/quick.ini --set system.radius=15 --set run.stop_time=0.7 \
+		--set run.stop_front_fraction=0 --set run.frames=3 --engine reference --threads 2 --quiet --force \
+		-o build/valgrind/reference.h5
 
 bench: raftbox
 	$(VENV_PY) tests/bench/bench.py

@@ -10,7 +10,7 @@ typedef struct rbEngine rbEngine; // each engine defines its own
 typedef struct rbEngineDef
 {
 	const rbParams* params;
-	const rbParticles* initial; // copied by create
+	const rbParticles* initial; // copied by create: positions, velocities, angles, flags
 	double dt;					// the largest time step, chosen by choose_dt [tau]
 	int thread_count;
 } rbEngineDef;
@@ -32,7 +32,8 @@ typedef struct rbEngineClass
 	// Advances the state from t to t + dt, with 0 < dt <= the engine's largest time step.
 	rbStatus ( *step )( rbEngine* engine, double t, double dt, rbError* error );
 
-	// Copies positions and velocities into state (same count and order as the initial state).
+	// Copies positions, velocities and, where the engine has them, angles, angular velocities
+	// and flags into state (same count and order as the initial state).
 	void ( *read_state )( rbEngine* engine, rbParticles* state );
 
 	void ( *destroy )( rbEngine* engine );

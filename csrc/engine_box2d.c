@@ -211,6 +211,11 @@ static rbStatus rb_box2d_create( const rbEngineDef* def, rbEngine** out, rbError
 		double radius = 0.5 * initial->diameter[i];
 		body_def.position = ( b2Vec2 ){ (float)initial->x[i], (float)initial->y[i] };
 		body_def.linearVelocity = ( b2Vec2 ){ (float)initial->vx[i], (float)initial->vy[i] };
+		body_def.rotation = b2MakeRot( (float)initial->angle[i] );
+		body_def.angularVelocity = (float)initial->angular_velocity[i];
+		// A resumed run goes on with the disks the front had already passed.
+		engine->swept[i] = initial->flags[i] & RB_PARTICLE_SWEPT;
+		body_def.enableSleep = engine->swept[i] == 0;
 		body_def.userData = (void*)(intptr_t)i;
 		engine->bodies[i] = b2CreateBody( engine->world, &body_def );
 		shape_def.density = (float)( initial->mass[i] / ( M_PI * radius * radius ) );
@@ -321,6 +326,9 @@ static void rb_box2d_read_state( rbEngine* engine, rbParticles* state )
 		state->y[i] = engine->state.y[i];
 		state->vx[i] = v.x;
 		state->vy[i] = v.y;
+		state->angle[i] = b2Rot_GetAngle( b2Body_GetRotation( engine->bodies[i] ) );
+		state->angular_velocity[i] = b2Body_GetAngularVelocity( engine->bodies[i] );
+		state->flags[i] = engine->swept[i] ? RB_PARTICLE_SWEPT : 0;
 	}
 }
 

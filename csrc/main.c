@@ -1,8 +1,11 @@
 // raftbox: command line. Parses options, resolves the parameters and runs the simulation.
-// Exit codes: 0 success, 1 runtime failure, 2 bad input (nothing run, no file written).
+// Exit codes: 0 success, 1 runtime failure, 2 bad input (nothing run, no file written),
+// 128 + N when signal N (SIGINT 130, SIGTERM 143) stopped the run cleanly.
 #include "engine.h"
+#include "output.h"
 #include "params.h"
 #include "run.h"
+#include "signals.h"
 
 #include <omp.h>
 
@@ -14,6 +17,7 @@
 
 static const char* rb_usage =
 	"Usage: raftbox [options] RUN.ini\n"
+	"       raftbox --resume FILE.h5 [--threads N] [--quiet]\n"
 	"Simulates the surfactant-driven compaction, jamming and fracture of a particulate raft\n"
 	"and writes an H5MD trajectory (natural units: d, k, tau; see README.md).\n"
 	"\n"
@@ -24,12 +28,14 @@ static const char* rb_usage =
 	"      --engine NAME         contact engine (overrides run.engine): %s\n"
 	"      --threads N           worker threads (default: all %d cores); results do not depend on N\n"
 	"      --force               replace the output file if it exists\n"
+	"      --resume FILE.h5      continue an interrupted run from its last complete frame\n"
 	"      --quiet               no progress or summary on stderr\n"
 	"      --print-defaults      print a complete, commented INI with every key, default and unit\n"
 	"      --version             print the versions of raftbox and the contact libraries\n"
 	"  -h, --help                show this help\n"
 	"\n"
-	"Exit status: 0 success, 1 runtime failure, 2 bad input.\n";
+	"Exit status: 0 success, 1 runtime failure, 2 bad input, 130 (SIGINT) or 143 (SIGTERM)\n"
+	"interrupted: the frames written are kept and --resume continues the run.\n";
 
 enum
 {
@@ -40,6 +46,7 @@ enum
 	RB_OPTION_QUIET,
 	RB_OPTION_DEFAULTS,
 	RB_OPTION_VERSION,
+	RB_OPTION_RESUME,
 };
 
 static int rb_fail( rbStatus status, const rbError* error )
@@ -83,12 +90,14 @@ int main( int argc, char** argv )
 		{ "quiet", no_argument, NULL, RB_OPTION_QUIET },
 		{ "print-defaults", no_argument, NULL, RB_OPTION_DEFAULTS },
 		{ "version", no_argument, NULL, RB_OPTION_VERSION },
+		{ "resume", required_argument, NULL, RB_OPTION_RESUME },
 		{ "help", no_argument, NULL, 'h' },
 		{ NULL, 0, NULL, 0 },
 	};
 
 	const char* output = NULL;
 	const char* engine = NULL;
+	const char* resume = NULL;
 	const char** overrides = calloc( (size_t)argc, sizeof( char* ) );
 	int override_count = 0;
 	rbRunDef def = rb_run_default();
@@ -129,6 +138,9 @@ int main( int argc, char** argv )
 			case RB_OPTION_QUIET:
 				def.quiet = true;
 				break;
+			case RB_OPTION_RESUME:
+				resume = optarg;
+				break;
 			case RB_OPTION_DEFAULTS:
 			{
 				rbParams defaults = rb_params_default();
@@ -168,31 +180,53 @@ int main( int argc, char** argv )
 			}
 		}
 	}
-	if ( optind != argc - 1 )
-	{
-		return rb_bad_usage( optind == argc ? "missing RUN.ini" : "expected exactly one RUN.ini" );
-	}
-
 	rbParams params = rb_params_default();
 	rbError error;
-	rbStatus status = rb_params_load( &params, argv[optind], &error );
+	rbStatus status;
+	if ( resume != NULL )
+	{
+		// The run goes on exactly as recorded: nothing that would change it is accepted.
+		if ( optind != argc || override_count > 0 || output != NULL || engine != NULL || def.overwrite )
+		{
+			free( overrides );
+			return rb_bad_usage( "--resume takes no RUN.ini, --set, -o, --engine or --force (the file holds the run)" );
+		}
+		char* config = NULL;
+		status = rb_output_read_config( resume, &config, &error );
+		if ( status == RB_OK )
+		{
+			char name[RB_PATH_CAPACITY];
+			snprintf( name, sizeof( name ), "%s:/parameters/config", resume );
+			FILE* stream = fmemopen( config, strlen( config ), "r" );
+			status = stream != NULL ? rb_params_load_stream( &params, stream, name, &error )
+									: rb_error_set( &error, RB_ERR_RUNTIME, "raftbox: error: out of memory" );
+			if ( stream != NULL )
+			{
+				fclose( stream );
+			}
+		}
+		free( config );
+	}
+	else if ( optind != argc - 1 )
+	{
+		free( overrides );
+		return rb_bad_usage( optind == argc ? "missing RUN.ini" : "expected exactly one RUN.ini" );
+	}
+	else
+	{
+		status = rb_params_load( &params, argv[optind], &error );
+	}
 	for ( int k = 0; status == RB_OK && k < override_count; ++k )
 	{
 		status = rb_params_set( &params, overrides[k], &error );
 	}
 	if ( status == RB_OK && engine != NULL )
 	{
-		char assignment[128];
-		snprintf( assignment, sizeof( assignment ), "run.engine=%s", engine );
-		status = rb_params_set( &params, assignment, &error );
+		status = rb_params_override( &params, "run", "engine", engine, "--engine", &error );
 	}
 	if ( status == RB_OK && output != NULL )
 	{
-		if ( output[0] == '\0' || strlen( output ) >= RB_PATH_CAPACITY )
-		{
-			return rb_bad_usage( "-o: expected a non-empty path" );
-		}
-		snprintf( params.output, sizeof( params.output ), "%s", output );
+		status = rb_params_override( &params, "run", "output", output, "-o", &error );
 	}
 	if ( status == RB_OK )
 	{
@@ -218,9 +252,15 @@ int main( int argc, char** argv )
 	}
 	def.params = &params;
 	def.command_line = command_line != NULL ? command_line : "";
+	def.resume_path = resume;
 	omp_set_dynamic( 0 );
 	omp_set_num_threads( def.thread_count );
 	status = rb_run_execute( &def, &error );
 	free( command_line );
+	if ( status == RB_INTERRUPTED )
+	{
+		fprintf( stderr, "%s\n", error.message );
+		return 128 + rb_signals_received();
+	}
 	return status == RB_OK ? 0 : rb_fail( status, &error );
 }

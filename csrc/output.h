@@ -1,4 +1,15 @@
-// The H5MD 1.1 trajectory: positions, velocities, observables and the resolved parameters.
+// The H5MD 1.1 trajectory: positions, velocities, observables, the resolved parameters and the
+// checkpoint that lets an interrupted run continue.
+//
+// Crash safety. The file is written in HDF5's single-writer/multiple-reader (SWMR) mode: HDF5
+// then orders its metadata writes so that the file on disk is a valid HDF5 file at every
+// moment, so a process killed at any instant (SIGKILL, a crash) leaves a file
+// that opens. Readers open it with SWMR read access (h5py: File(path, "r", swmr=True)) while
+// it is being written or after a crash; once closed it is an ordinary HDF5 file. Each frame is
+// appended, flushed, and only then counted in /checkpoint@frames_complete (flushed again), so
+// the first frames_complete frames of every time series are complete whatever the moment of
+// the kill; readers use that prefix. The file is created as PATH.part and renamed to PATH once
+// its layout is written and SWMR has started, so PATH never names a half-made file.
 #pragma once
 
 #include "params.h"
@@ -30,14 +41,38 @@ typedef struct rbObservables
 	double max_overlap;		 // deepest pair overlap [d]
 } rbObservables;
 
-// Creates (truncates) path and writes the static part: /h5md, the box, diameters, masses and
-// /parameters. The caller has checked that overwriting is allowed.
+// Where an interrupted run stands: its last complete frame and what /parameters says of it.
+typedef struct rbCheckpoint
+{
+	long long frame_count; // complete frames; the state is that of frame frame_count - 1
+	long long step;		   // step of that frame
+	double time;		   // [tau]
+	double t_start;		   // as recorded, to check against the recomputed schedule [tau]
+	double dt;			   // [tau]
+	long long step_count;
+} rbCheckpoint;
+
+// Creates path (replacing it when it exists; the caller has checked that this is allowed) and
+// writes the static part: /h5md, the box, diameters, masses, /parameters and /checkpoint with
+// completed = 0 and stop_reason = "running".
 rbStatus rb_output_create( rbOutput** output, const char* path, const rbParams* params, const rbRunInfo* info,
 						   const rbParticles* particles, rbError* error );
 
-// Appends one frame to every time series and flushes the file, so readers see it at once.
+// Appends one frame to every time series, stores the full state (float64 positions and
+// velocities, angles, flags) as the checkpoint, flushes and counts the frame as complete.
 rbStatus rb_output_write_frame( rbOutput* output, long long step, double time, const rbParticles* particles,
 								const rbObservables* observables, rbError* error );
 
-// Closes the file; returns the status of the final flush.
-rbStatus rb_output_close( rbOutput* output, rbError* error );
+// Records whether the run completed and why it stopped (e.g. "completed", "interrupted by
+// SIGINT", "failed: ...") and closes the file; returns the status of the final writes.
+rbStatus rb_output_close( rbOutput* output, bool completed, const char* stop_reason, rbError* error );
+
+// The resolved INI of the run recorded in path (/parameters@config); *config is malloc'ed.
+// Fails with RB_ERR_INPUT when path is not a raftbox trajectory that can be resumed.
+rbStatus rb_output_read_config( const char* path, char** config, rbError* error );
+
+// Reopens an interrupted run for writing: reads the checkpoint into state (created here, with
+// diameters and masses), cuts every time series back to the complete frames and resumes SWMR
+// writing. RB_ERR_INPUT when the run completed or has no complete frame.
+rbStatus rb_output_resume( rbOutput** output, const char* path, rbParticles* state, rbCheckpoint* checkpoint,
+						   rbError* error );

@@ -6,6 +6,7 @@
 #include <ini.h>
 
 #include <assert.h>
+#include <ctype.h>
 #include <errno.h>
 #include <math.h>
 #include <stddef.h>
@@ -110,6 +111,7 @@ static const rbParamInfo rb_param_table[] = {
 };
 
 #define RB_PARAM_COUNT ( (int)( sizeof( rb_param_table ) / sizeof( rb_param_table[0] ) ) )
+_Static_assert( RB_PARAM_COUNT <= RB_PARAM_CAPACITY, "rbParams.lines is too short for the key table" );
 
 const rbParamInfo* rb_params_table( int* count )
 {
@@ -162,6 +164,54 @@ static bool rb_choice_allowed( const char* choices, const char* value )
 	return false;
 }
 
+// User text quoted in a message: control characters as \xNN (the message stays one line),
+// cut with "..." past capacity.
+static const char* rb_printable( const char* text, char* buffer, size_t capacity )
+{
+	size_t used = 0;
+	for ( const char* c = text; *c != '\0'; ++c )
+	{
+		if ( used + 8 >= capacity )
+		{
+			snprintf( buffer + used, capacity - used, "..." );
+			return buffer;
+		}
+		used += (size_t)snprintf( buffer + used, capacity - used, iscntrl( (unsigned char)*c ) ? "\\x%02x" : "%c",
+								  (unsigned char)*c );
+	}
+	buffer[used] = '\0';
+	return buffer;
+}
+
+// The longest value "key = value" fits in one of inih's lines, so that the INI raftbox
+// records reads back.
+static size_t rb_path_max_length( const rbParamInfo* info )
+{
+	size_t limit = INI_MAX_LINE - 1 - strlen( info->key ) - strlen( " = " );
+	return limit < RB_PATH_CAPACITY - 1 ? limit : RB_PATH_CAPACITY - 1;
+}
+
+// The resolved INI is recorded in the trajectory and read back by --resume, so a value must
+// read back as written: no control characters (a line break would end the line), no
+// surrounding spaces (inih strips them) and no " ;" or leading ";" (written after "= ", inih
+// would read an inline comment).
+static bool rb_path_survives_ini( const char* value )
+{
+	size_t length = strlen( value );
+	if ( isspace( (unsigned char)value[0] ) || isspace( (unsigned char)value[length - 1] ) || value[0] == ';' )
+	{
+		return false;
+	}
+	for ( size_t i = 0; i < length; ++i )
+	{
+		if ( iscntrl( (unsigned char)value[i] ) || ( i > 0 && value[i] == ';' && isspace( (unsigned char)value[i - 1] ) ) )
+		{
+			return false;
+		}
+	}
+	return true;
+}
+
 static void rb_format_range( const rbParamInfo* info, char* buffer, int capacity )
 {
 	switch ( info->type )
@@ -183,7 +233,10 @@ static void rb_format_range( const rbParamInfo* info, char* buffer, int capacity
 			snprintf( buffer, capacity, "one of %s", rb_engine_names() );
 			break;
 		case RB_TYPE_PATH:
-			snprintf( buffer, capacity, "a non-empty path shorter than %d characters", RB_PATH_CAPACITY );
+			snprintf( buffer, capacity,
+					  "a non-empty path of at most %zu characters, without control characters, surrounding "
+					  "spaces, a leading \";\" or \" ;\"",
+					  rb_path_max_length( info ) );
 			break;
 	}
 }
@@ -273,7 +326,7 @@ static rbStatus rb_params_assign( rbParams* params, const rbParamInfo* info, con
 			bad = "unknown engine";
 			break;
 		case RB_TYPE_PATH:
-			if ( value[0] != '\0' && strlen( value ) < RB_PATH_CAPACITY )
+			if ( value[0] != '\0' && strlen( value ) <= rb_path_max_length( info ) && rb_path_survives_ini( value ) )
 			{
 				snprintf( field, RB_PATH_CAPACITY, "%s", value );
 				return RB_OK;
@@ -281,8 +334,9 @@ static rbStatus rb_params_assign( rbParams* params, const rbParamInfo* info, con
 			bad = "invalid path";
 			break;
 	}
+	char shown[256];
 	return rb_error_set( error, RB_ERR_INPUT, "%s.%s: %s (got \"%s\", expected %s)", info->section, info->key, bad,
-						 value, expected );
+						 rb_printable( value, shown, sizeof( shown ) ), expected );
 }
 
 typedef struct rbIniContext
@@ -295,14 +349,6 @@ typedef struct rbIniContext
 	int error_line;	 // line of the first error the handler found, 0 = none
 } rbIniContext;
 
-static char* rb_ini_reader( char* line, int capacity, void* stream )
-{
-	rbIniContext* context = stream;
-	char* result = fgets( line, capacity, context->file );
-	context->lines_read += result != NULL;
-	return result;
-}
-
 // Remembers where the first error is and stops accepting values (inih goes on parsing).
 static int rb_ini_report( rbIniContext* context )
 {
@@ -313,6 +359,39 @@ static int rb_ini_report( rbIniContext* context )
 	return 0;
 }
 
+// inih reads lines of at most capacity - 1 characters and would take the rest of a longer
+// line for a line of its own, which shifts every line number after it: a long line is an error.
+static char* rb_ini_reader( char* line, int capacity, void* stream )
+{
+	rbIniContext* context = stream;
+	char* result = fgets( line, capacity, context->file );
+	if ( result == NULL )
+	{
+		return NULL;
+	}
+	context->lines_read += 1;
+	size_t length = strlen( line );
+	if ( length == (size_t)capacity - 1 && line[length - 1] != '\n' )
+	{
+		int c = fgetc( context->file );
+		if ( c == '\n' || c == EOF )
+		{
+			return result; // exactly capacity - 1 characters
+		}
+		while ( ( c = fgetc( context->file ) ) != EOF && c != '\n' )
+		{
+		}
+		if ( context->error_line == 0 )
+		{
+			rb_error_set( context->error, RB_ERR_INPUT, "line too long (got more than %d characters, expected at most %d)",
+						  capacity - 1, capacity - 1 );
+			rb_ini_report( context );
+		}
+		snprintf( line, (size_t)capacity, "\n" );
+	}
+	return result;
+}
+
 static int rb_ini_handler( void* user, const char* section, const char* key, const char* value )
 {
 	rbIniContext* context = user;
@@ -321,6 +400,11 @@ static int rb_ini_handler( void* user, const char* section, const char* key, con
 		return 0; // keep the message of the first error
 	}
 	const rbParamInfo* info = rb_params_find( section, key );
+	char section_shown[128], key_shown[128];
+	rb_printable( section, section_shown, sizeof( section_shown ) );
+	rb_printable( key, key_shown, sizeof( key_shown ) );
+	section = section_shown;
+	key = key_shown;
 	if ( info == NULL )
 	{
 		if ( rb_section_exists( section ) == false )
@@ -344,6 +428,7 @@ static int rb_ini_handler( void* user, const char* section, const char* key, con
 		return rb_ini_report( context );
 	}
 	context->seen[index] = true;
+	context->params->lines[index] = context->lines_read;
 	if ( rb_params_assign( context->params, info, value, context->error ) != RB_OK )
 	{
 		return rb_ini_report( context );
@@ -359,82 +444,159 @@ rbStatus rb_params_load( rbParams* params, const char* path, rbError* error )
 		return rb_error_set( error, RB_ERR_INPUT, "%s: error: cannot open the parameter file (%s)", path,
 							 strerror( errno ) );
 	}
-	rbIniContext context = { .params = params, .error = error, .file = file };
-	int line = ini_parse_stream( rb_ini_reader, &context, rb_ini_handler, &context );
+	rbStatus status = rb_params_load_stream( params, file, path, error );
 	fclose( file );
-	if ( line == 0 )
+	return status;
+}
+
+rbStatus rb_params_load_stream( rbParams* params, FILE* stream, const char* name, rbError* error )
+{
+	snprintf( params->source, sizeof( params->source ), "%s", name );
+	rbIniContext context = { .params = params, .error = error, .file = stream };
+	errno = 0;
+	int line = ini_parse_stream( rb_ini_reader, &context, rb_ini_handler, &context );
+	if ( ferror( stream ) )
+	{
+		// fgets fails on a directory (EISDIR) or a read error; inih would take it for the end.
+		return rb_error_set( error, RB_ERR_INPUT, "%s: error: cannot read the parameter file (%s)", name,
+							 strerror( errno != 0 ? errno : EIO ) );
+	}
+	if ( line == 0 && context.error_line == 0 )
 	{
 		return RB_OK;
 	}
 	char detail[sizeof( error->message )];
-	if ( line != context.error_line )
+	if ( line != 0 && ( context.error_line == 0 || line < context.error_line ) )
 	{
 		// inih found a syntax error before any value error.
 		snprintf( detail, sizeof( detail ), "syntax error (expected \"[section]\" or \"key = value\", lines of at "
 											"most %d characters)",
-				  INI_MAX_LINE );
+				  INI_MAX_LINE - 1 );
 	}
 	else
 	{
+		line = context.error_line;
 		snprintf( detail, sizeof( detail ), "%s", error->message );
 	}
-	return rb_error_set( error, RB_ERR_INPUT, "%s:%d: error: %s", path, line, detail );
+	return rb_error_set( error, RB_ERR_INPUT, "%s:%d: error: %s", name, line, detail );
 }
 
 rbStatus rb_params_set( rbParams* params, const char* assignment, rbError* error )
 {
+	char shown[256];
 	const char* dot = strchr( assignment, '.' );
 	const char* equals = strchr( assignment, '=' );
 	if ( dot == NULL || equals == NULL || dot > equals )
 	{
 		return rb_error_set( error, RB_ERR_INPUT,
 							 "--set: error: %s: malformed override (expected section.key=value, e.g. system.seed=2)",
-							 assignment );
+							 rb_printable( assignment, shown, sizeof( shown ) ) );
 	}
 	char section[64], key[64];
 	int section_length = (int)( dot - assignment );
 	int key_length = (int)( equals - dot - 1 );
 	if ( section_length >= (int)sizeof( section ) || key_length >= (int)sizeof( key ) )
 	{
-		return rb_error_set( error, RB_ERR_INPUT, "--set: error: %s: name too long", assignment );
+		return rb_error_set( error, RB_ERR_INPUT, "--set: error: %s: name too long",
+							 rb_printable( assignment, shown, sizeof( shown ) ) );
 	}
 	snprintf( section, sizeof( section ), "%.*s", section_length, assignment );
 	snprintf( key, sizeof( key ), "%.*s", key_length, dot + 1 );
 	const rbParamInfo* info = rb_params_find( section, key );
 	if ( info == NULL )
 	{
+		char key_shown[128];
+		rb_printable( key, key_shown, sizeof( key_shown ) );
 		return rb_error_set( error, RB_ERR_INPUT, "--set: error: %s.%s: unknown key (see raftbox --print-defaults)",
-							 section, key );
+							 rb_printable( section, shown, sizeof( shown ) ), key_shown );
 	}
+	return rb_params_override( params, info->section, info->key, equals + 1, "--set", error );
+}
+
+rbStatus rb_params_override( rbParams* params, const char* section, const char* key, const char* value,
+							 const char* option, rbError* error )
+{
+	const rbParamInfo* info = rb_params_find( section, key );
+	assert( info != NULL );
 	rbError detail;
-	if ( rb_params_assign( params, info, equals + 1, &detail ) != RB_OK )
+	if ( rb_params_assign( params, info, value, &detail ) != RB_OK )
 	{
-		return rb_error_set( error, RB_ERR_INPUT, "--set: error: %s", detail.message );
+		return rb_error_set( error, RB_ERR_INPUT, "%s: error: %s", option, detail.message );
 	}
+	params->lines[info - rb_param_table] = -1;
 	return RB_OK;
+}
+
+void rb_params_where( const rbParams* params, const char* key, char* buffer, int capacity )
+{
+	const char* dot = strchr( key, '.' );
+	int line = 0;
+	for ( int i = 0; dot != NULL && i < RB_PARAM_COUNT; ++i )
+	{
+		const rbParamInfo* info = rb_param_table + i;
+		if ( strncmp( info->section, key, (size_t)( dot - key ) ) == 0 && info->section[dot - key] == '\0' &&
+			 strcmp( info->key, dot + 1 ) == 0 )
+		{
+			line = params->lines[i];
+		}
+	}
+	const char* source = params->source[0] != '\0' ? params->source : "parameters";
+	if ( line > 0 )
+	{
+		snprintf( buffer, capacity, "%s:%d", source, line );
+	}
+	else
+	{
+		snprintf( buffer, capacity, "%s", line < 0 ? "--set" : source );
+	}
+}
+
+void rb_params_blame( const rbParams* params, const char* key, rbError* error )
+{
+	const char* rest = strstr( error->message, ": error: " );
+	char where[RB_PATH_CAPACITY + 16];
+	rb_params_where( params, key, where, sizeof( where ) );
+	char message[sizeof( where ) + sizeof( error->message ) + 16];
+	if ( rest != NULL )
+	{
+		snprintf( message, sizeof( message ), "%s%s", where, rest );
+	}
+	else
+	{
+		snprintf( message, sizeof( message ), "%s: error: %s", where, error->message );
+	}
+	size_t length = strlen( message );
+	length = length < sizeof( error->message ) ? length : sizeof( error->message ) - 1;
+	memcpy( error->message, message, length );
+	error->message[length] = '\0';
 }
 
 rbStatus rb_params_validate( const rbParams* p, rbError* error )
 {
+	char where[RB_PATH_CAPACITY + 16];
 	if ( p->stop_time == 0.0 && p->stop_front_fraction == 0.0 )
 	{
+		rb_params_where( p, "run.stop_front_fraction", where, sizeof( where ) );
 		return rb_error_set( error, RB_ERR_INPUT,
-							 "parameters: error: run.stop_time, run.stop_front_fraction: no stop condition (got both 0, "
-							 "expected at least one positive)" );
+							 "%s: error: run.stop_time, run.stop_front_fraction: no stop condition (got both 0, "
+							 "expected at least one positive)",
+							 where );
 	}
 	if ( p->phi_init >= p->phi_rcp )
 	{
+		rb_params_where( p, "system.phi_init", where, sizeof( where ) );
 		return rb_error_set( error, RB_ERR_INPUT,
-							 "parameters: error: system.phi_init: at or above close packing (got %g, expected below "
+							 "%s: error: system.phi_init: at or above close packing (got %g, expected below "
 							 "surfactant.phi_rcp = %g)",
-							 p->phi_init, p->phi_rcp );
+							 where, p->phi_init, p->phi_rcp );
 	}
 	if ( ( p->unit_d > 0.0 ) != ( p->unit_dgamma > 0.0 ) )
 	{
+		rb_params_where( p, p->unit_d > 0.0 ? "units.d" : "units.dgamma", where, sizeof( where ) );
 		return rb_error_set( error, RB_ERR_INPUT,
-							 "parameters: error: units.d, units.dgamma: physical units need both (got d = %g m, dgamma "
+							 "%s: error: units.d, units.dgamma: physical units need both (got d = %g m, dgamma "
 							 "= %g N/m, expected both positive or both 0)",
-							 p->unit_d, p->unit_dgamma );
+							 where, p->unit_d, p->unit_dgamma );
 	}
 	return RB_OK;
 }

@@ -8,6 +8,7 @@
 
 #define RB_NAME_CAPACITY 32
 #define RB_PATH_CAPACITY 4096
+#define RB_PARAM_CAPACITY 32 // keys in the table, at most
 
 // Every physical field is in the natural units of MODEL.md: length d (mean diameter),
 // force k (attraction strength), time tau = (mu rho d^6 / k^2)^(1/3), mass k tau^2 / d.
@@ -54,6 +55,10 @@ typedef struct rbParams
 	double unit_dgamma; // surface-tension contrast [N / m]
 	double unit_mu;		// dynamic viscosity of the water [Pa s]
 	double unit_rho;	// density of the water [kg / m^3]
+
+	// Where each value came from, so that errors found later name the file, line and key.
+	char source[RB_PATH_CAPACITY]; // the INI file (or the trajectory whose config was read)
+	int lines[RB_PARAM_CAPACITY];  // line of each key (table order) in source; 0 default, -1 --set
 } rbParams;
 
 // Physical scales derived from [units], when given.
@@ -98,14 +103,31 @@ rbParams rb_params_default( void );
 const rbParamInfo* rb_params_table( int* count );
 
 // Reads an INI file over params. Unknown sections or keys, duplicates and values of the
-// wrong type or out of range are errors naming file, line and key.
+// wrong type or out of range are errors naming file, line and key; so are an unreadable file
+// and lines longer than inih's INI_MAX_LINE.
 rbStatus rb_params_load( rbParams* params, const char* path, rbError* error );
+
+// The same from an open stream; name stands for the file in messages and in params->source.
+rbStatus rb_params_load_stream( rbParams* params, FILE* stream, const char* name, rbError* error );
 
 // Applies "section.key=value" (the --set option).
 rbStatus rb_params_set( rbParams* params, const char* assignment, rbError* error );
 
+// Sets a key that exists to value on behalf of a command-line option (e.g. "-o"), which
+// messages name as the place of the error.
+rbStatus rb_params_override( rbParams* params, const char* section, const char* key, const char* value,
+							 const char* option, rbError* error );
+
 // Checks the relations between keys that no single range expresses.
 rbStatus rb_params_validate( const rbParams* params, rbError* error );
+
+// Where the value of key ("section.key") came from: "run.ini:3", "run.ini" for a default,
+// "--set" for an override.
+void rb_params_where( const rbParams* params, const char* key, char* buffer, int capacity );
+
+// Moves an input error found after loading (by init, an engine or the run schedule) onto the
+// key that caused it: "ANYWHERE: error: REST" becomes "WHERE(key): error: REST".
+void rb_params_blame( const rbParams* params, const char* key, rbError* error );
 
 // Writes a complete INI with every key, its value, unit and help as comments.
 void rb_params_write_ini( const rbParams* params, FILE* file, bool with_comments );

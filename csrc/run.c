@@ -9,6 +9,7 @@
 #include "init.h"
 #include "output.h"
 #include "particles.h"
+#include "signals.h"
 
 #include <assert.h>
 #include <math.h>
@@ -24,7 +25,9 @@
 
 rbRunDef rb_run_default( void )
 {
-	rbRunDef def = { .params = NULL, .thread_count = 1, .quiet = false, .overwrite = false, .command_line = "" };
+	rbRunDef def = {
+		.params = NULL, .thread_count = 1, .quiet = false, .overwrite = false, .command_line = "", .resume_path = NULL
+	};
 	return def;
 }
 
@@ -185,72 +188,133 @@ static rbStatus rb_run_check_state( const rbParams* params, const rbParticles* s
 	return RB_OK;
 }
 
+// Checks that the interrupted run's recorded schedule is the one recomputed from its config.
+static rbStatus rb_run_check_resume( const rbCheckpoint* checkpoint, double t_start, double dt,
+									 const rbSchedule* schedule, const char* path, rbError* error )
+{
+	long long frame = checkpoint->frame_count - 1;
+	bool frame_known = frame < schedule->frame_count;
+	long long step = frame_known ? schedule->frame_steps[frame] : -1;
+	if ( checkpoint->t_start != t_start || checkpoint->dt != dt || checkpoint->step_count != schedule->step_count ||
+		 frame_known == false || step != checkpoint->step || schedule->times[step] != checkpoint->time )
+	{
+		return rb_error_set( error, RB_ERR_INPUT,
+							 "%s: error: --resume: the recorded schedule does not match its config (got t_start = "
+							 "%.17g, dt = %.17g, %lld steps, frame %lld at step %lld; expected %.17g, %.17g, %lld, "
+							 "step %lld)",
+							 path, checkpoint->t_start, checkpoint->dt, checkpoint->step_count, frame,
+							 checkpoint->step, t_start, dt, schedule->step_count, step );
+	}
+	return RB_OK;
+}
+
 rbStatus rb_run_execute( const rbRunDef* def, rbError* error )
 {
 	const rbParams* params = def->params;
 	const rbEngineClass* engine_class = rb_engine_find( params->engine );
 	assert( engine_class != NULL ); // rb_params_* checked the name
+	rb_signals_install();
 	rbFlow flow = rb_flow_make( params );
 	double t_start = rb_flow_time_at_radius( &flow, 1.0 );
 	double t_end = rb_run_end_time( params, &flow );
 	if ( t_end <= t_start )
 	{
-		return rb_error_set( error, RB_ERR_INPUT,
-							 "parameters: error: run.stop_time: the run would end before it starts (got t_end = %g "
-							 "tau, expected above t_hat = %g tau)",
-							 t_end, t_start );
+		const char* key = t_end == params->stop_time ? "run.stop_time" : "run.stop_front_fraction";
+		rb_error_set( error, RB_ERR_INPUT,
+					  "parameters: error: %s: the run would end before it starts (got t_end = %g tau, R_s = %g d; "
+					  "expected above t_hat = %g tau, where R_s = 1 d)",
+					  key, t_end, rb_flow_front_radius( &flow, t_end ), t_start );
+		rb_params_blame( params, key, error );
+		return RB_ERR_INPUT;
 	}
-	if ( def->overwrite == false && access( params->output, F_OK ) == 0 )
+	bool resume = def->resume_path != NULL;
+	const char* path = resume ? def->resume_path : params->output;
+	if ( resume == false && def->overwrite == false && access( path, F_OK ) == 0 )
 	{
 		return rb_error_set( error, RB_ERR_INPUT,
 							 "%s: error: run.output: the file exists (use --force to replace it, or -o another path)",
-							 params->output );
+							 path );
 	}
 
-	rbInitDef init_def = rb_init_make( params );
 	rbParticles state;
-	rbInitReport init_report;
-	rbStatus status = rb_init_build( &init_def, &state, &init_report, error );
-	if ( status != RB_OK )
+	rbOutput* output = NULL;
+	rbCheckpoint checkpoint = { 0 };
+	rbInitReport init_report = { 0 };
+	rbStatus status;
+	if ( resume )
 	{
-		return status;
+		status = rb_output_resume( &output, path, &state, &checkpoint, error );
+		if ( status != RB_OK )
+		{
+			return status;
+		}
+		if ( def->quiet == false )
+		{
+			fprintf( stderr, "raftbox: resuming %s: %d particles from frame %lld (step %lld, t = %.4g tau)\n", path,
+					 state.count, checkpoint.frame_count - 1, checkpoint.step, checkpoint.time );
+		}
 	}
-	if ( def->quiet == false )
+	else
 	{
-		fprintf( stderr, "raftbox: %d particles, phi = %.4f, relaxed in %d sweeps (deepest overlap %.1e d)\n",
-				 state.count, init_report.phi, init_report.iterations, init_report.max_overlap );
+		rbInitDef init_def = rb_init_make( params );
+		status = rb_init_build( &init_def, &state, &init_report, error );
+		if ( status != RB_OK )
+		{
+			if ( status == RB_ERR_INPUT )
+			{
+				rb_params_blame( params, "system.phi_init", error );
+			}
+			return status;
+		}
 	}
 
 	double dt = 0.0;
 	char note[256] = "";
+	rbSchedule schedule = { 0 };
 	status = engine_class->choose_dt( params, &state, &dt, note, sizeof( note ), error );
-	if ( status != RB_OK )
+	if ( status == RB_ERR_INPUT )
 	{
-		rb_particles_destroy( &state );
-		return status;
+		rb_params_blame( params, "run.dt", error );
 	}
-	rbScheduleDef schedule_def = {
-		.t_start = t_start,
-		.t_end = t_end,
-		.frame_count = params->frames,
-		.log_spacing = strcmp( params->frame_spacing, "log" ) == 0,
-		.dt_max = dt,
-		.front_step = params->front_step,
-	};
-	rbSchedule schedule;
-	status = rb_run_schedule_build( &schedule_def, &flow, &schedule, error );
+	if ( status == RB_OK )
+	{
+		rbScheduleDef schedule_def = {
+			.t_start = t_start,
+			.t_end = t_end,
+			.frame_count = params->frames,
+			.log_spacing = strcmp( params->frame_spacing, "log" ) == 0,
+			.dt_max = dt,
+			.front_step = params->front_step,
+		};
+		status = rb_run_schedule_build( &schedule_def, &flow, &schedule, error );
+	}
+	if ( status == RB_OK && resume )
+	{
+		status = rb_run_check_resume( &checkpoint, t_start, dt, &schedule, path, error );
+	}
 	if ( status != RB_OK )
 	{
+		if ( output != NULL )
+		{
+			rbError ignored;
+			rb_output_close( output, false, "interrupted", &ignored );
+		}
+		rb_run_schedule_destroy( &schedule );
 		rb_particles_destroy( &state );
 		return status;
 	}
 	long long step_count = schedule.step_count;
+	// Reported once the whole input is known to be good, so that bad input gets one line only.
+	if ( def->quiet == false && resume == false )
+	{
+		fprintf( stderr, "raftbox: %d particles, phi = %.4f, relaxed in %d sweeps (deepest overlap %.1e d)\n",
+				 state.count, init_report.phi, init_report.iterations, init_report.max_overlap );
+	}
 	if ( def->quiet == false )
 	{
 		fprintf( stderr, "raftbox: engine %s, %s, front advance <= %g d per step, t = %.4g .. %.4g tau in %lld steps, "
 				 "%d frames -> %s\n",
-				 engine_class->name, note, params->front_step, t_start, t_end, step_count, params->frames,
-				 params->output );
+				 engine_class->name, note, params->front_step, t_start, t_end, step_count, params->frames, path );
 	}
 
 	char engine_version[64], box2d_version[64];
@@ -275,16 +339,15 @@ rbStatus rb_run_execute( const rbRunDef* def, rbError* error )
 	}
 	rbCells contact_cells;
 	rbEngine* engine = NULL;
-	rbOutput* output = NULL;
 	status = rb_cells_create( &contact_cells, params->radius, max_diameter, state.count, error );
 	if ( status == RB_OK )
 	{
 		rbEngineDef engine_def = { .params = params, .initial = &state, .dt = dt, .thread_count = def->thread_count };
 		status = engine_class->create( &engine_def, &engine, error );
 	}
-	if ( status == RB_OK )
+	if ( status == RB_OK && resume == false )
 	{
-		status = rb_output_create( &output, params->output, params, &info, &state, error );
+		status = rb_output_create( &output, path, params, &info, &state, error );
 	}
 
 	rbProgress progress = {
@@ -293,14 +356,17 @@ rbStatus rb_run_execute( const rbRunDef* def, rbError* error )
 		.started = rb_engine_clock(),
 		.reported = rb_engine_clock(),
 	};
-	int frame = 0;
-	double t = t_start;
+	// A resumed run starts from its last complete frame, which is already written.
+	int frame = resume ? (int)checkpoint.frame_count : 0;
+	long long first_step = resume ? checkpoint.step : 0;
+	double t = schedule.times[first_step];
 	double deepest = 0.0;
 	double step_seconds = 0.0, frame_seconds = 0.0;
-	for ( long long step = 0; status == RB_OK && step <= step_count; ++step )
+	long long step = first_step;
+	for ( ; status == RB_OK && step <= step_count; ++step )
 	{
 		t = schedule.times[step];
-		if ( step == schedule.frame_steps[frame] )
+		if ( frame < schedule.frame_count && step == schedule.frame_steps[frame] )
 		{
 			double frame_started = rb_engine_clock();
 			engine_class->read_state( engine, &state );
@@ -317,8 +383,14 @@ rbStatus rb_run_execute( const rbRunDef* def, rbError* error )
 			};
 			deepest = fmax( deepest, observables.max_overlap );
 			status = rb_output_write_frame( output, step, t, &state, &observables, error );
-			frame += 1;
+			frame += status == RB_OK;
 			frame_seconds += rb_engine_clock() - frame_started;
+		}
+		if ( status == RB_OK && step < step_count && rb_signals_received() != 0 )
+		{
+			status = rb_error_set( error, RB_INTERRUPTED, "run: interrupted by %s at t = %g tau (step %lld of %lld)",
+								   rb_signals_name( rb_signals_received() ), t, step, step_count );
+			break;
 		}
 		if ( status == RB_OK && step < step_count )
 		{
@@ -332,8 +404,22 @@ rbStatus rb_run_execute( const rbRunDef* def, rbError* error )
 
 	if ( output != NULL )
 	{
+		char reason[sizeof( error->message ) + 32];
+		if ( status == RB_OK )
+		{
+			snprintf( reason, sizeof( reason ), "completed" );
+		}
+		else if ( status == RB_INTERRUPTED )
+		{
+			snprintf( reason, sizeof( reason ), "interrupted by %s at step %lld", rb_signals_name( rb_signals_received() ),
+					  step );
+		}
+		else
+		{
+			snprintf( reason, sizeof( reason ), "failed: %s", error->message );
+		}
 		rbError close_error;
-		rbStatus close_status = rb_output_close( output, &close_error );
+		rbStatus close_status = rb_output_close( output, status == RB_OK, reason, &close_error );
 		if ( status == RB_OK && close_status != RB_OK )
 		{
 			status = close_status;
@@ -350,8 +436,8 @@ rbStatus rb_run_execute( const rbRunDef* def, rbError* error )
 			fprintf( stderr,
 					 "raftbox: wrote %s: %d frames of %d particles, R_s = %.4g d at t = %.4g tau, deepest overlap "
 					 "%.2e d, %.3g particle-steps/s\n",
-					 params->output, frame, state.count, rb_flow_front_radius( &flow, t ), t, deepest,
-					 (double)state.count * (double)step_count / fmax( elapsed, 1e-9 ) );
+					 path, frame, state.count, rb_flow_front_radius( &flow, t ), t, deepest,
+					 (double)state.count * (double)( step_count - first_step ) / fmax( elapsed, 1e-9 ) );
 			if ( engine_class->contact_seconds != NULL )
 			{
 				double contacts = engine_class->contact_seconds( engine );
@@ -366,10 +452,12 @@ rbStatus rb_run_execute( const rbRunDef* def, rbError* error )
 	}
 	else if ( output != NULL && frame > 0 )
 	{
-		// The frames written so far stay in the file: they show what went wrong.
+		// The frames written so far stay in the file: they show what went wrong, and an
+		// interrupted run goes on from the last of them.
 		size_t length = strlen( error->message );
-		snprintf( error->message + length, sizeof( error->message ) - length, "; %d frames kept in %s", frame,
-				  params->output );
+		snprintf( error->message + length, sizeof( error->message ) - length, "; %d frames kept in %s%s%s", frame,
+				  path, status == RB_INTERRUPTED ? "; continue with raftbox --resume " : "",
+				  status == RB_INTERRUPTED ? path : "" );
 	}
 	if ( engine != NULL )
 	{

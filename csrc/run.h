@@ -6,7 +6,7 @@
 
 #include <stdbool.h>
 
-#define RB_VERSION "0.1.0"
+#define RB_VERSION "0.2.0"
 
 typedef struct rbRunDef
 {
@@ -15,6 +15,7 @@ typedef struct rbRunDef
 	bool quiet;				  // no progress on stderr
 	bool overwrite;			  // replace an existing output file
 	const char* command_line; // recorded in the output
+	const char* resume_path;  // continue this interrupted run (params are its recorded config)
 } rbRunDef;
 
 rbRunDef rb_run_default( void );
@@ -44,4 +45,6 @@ typedef struct rbScheduleDef
 rbStatus rb_run_schedule_build( const rbScheduleDef* def, const rbFlow* flow, rbSchedule* schedule, rbError* error );
 void rb_run_schedule_destroy( rbSchedule* schedule );
 
+// Runs to the stop condition. SIGINT and SIGTERM stop it between steps with RB_INTERRUPTED and
+// the frames written so far; the file records whether the run completed (output.h).
 rbStatus rb_run_execute( const rbRunDef* def, rbError* error );

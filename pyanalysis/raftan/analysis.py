@@ -81,6 +81,8 @@ class Results:
     phi_init: float | None
     messages: list[str] = field(default_factory=list)
     saved_to: str | None = None
+    run: dict[str, Any] = field(default_factory=lambda: {"completed": None, "stop_reason": None})
+    warnings: list[str] = field(default_factory=list)
 
     # ----------------------------------------------------------------- derived
     @property
@@ -140,6 +142,8 @@ class Results:
             "raftan_version": __version__,
             "status": "ok" if j.jammed else "not_jammed",
             "messages": self.messages,
+            "warnings": self.warnings,
+            "run": self.run,
             "frames": {"stored": self.frames_stored, "complete": self.n_frames,
                        "skipped": self.frames_skipped},
             "particles": self.n_particles,
@@ -330,7 +334,8 @@ class Analysis:
             fits=fits, crack_frames=crack_frames, crack_results=crack_results,
             alpha_frame=alpha_frame, alpha_result=alpha_result, parameters=params,
             units=traj.units.as_dict(), phi_rcp=traj.phi_rcp, phi_init=phi_init,
-            messages=messages)
+            messages=messages, run=traj.run_status,
+            warnings=[w for w in (traj.incomplete_warning,) if w])
 
 
 def save_profiles(results: Results, path: str) -> None:

@@ -30,10 +30,22 @@ datasets carry no ``unit`` attributes.
     ``velocity_m_per_s``, the factors that turn natural-unit values into SI). The set
     of keys is open: this reader keeps whatever it finds.
 
+``/checkpoint`` (raftbox 0.2 on)
+    attrs ``frames_complete`` (frames known to be on disk), ``completed`` (1 once the run
+    reached its stop condition and closed the file, else 0), ``stop_reason``
+    ("running", "completed", "interrupted by SIGINT at step S", "failed: ..."),
+    ``resume_count``; subgroups ``slot0``, ``slot1`` hold the state ``raftbox --resume``
+    continues from.
+
 Frames are appended and flushed while the run goes, so a file may be read while it is
-being written or may have been cut short. The number of *complete* frames is the
-minimum length over position/value, position/time, velocity/value and the observables'
-values; frames beyond it are ignored and counted in :attr:`Trajectory.frames_skipped`.
+being written or may have been cut short. raftbox writes in HDF5's SWMR mode, so the file
+is opened with SWMR read access (a file being written, or whose writer was killed, opens
+only that way). The number of *complete* frames is the minimum of
+``/checkpoint@frames_complete`` (when present: raftbox counts a frame only after it is
+flushed) and the lengths of position/value, position/time, position/step, velocity/value
+and the observables' values; frames beyond it are ignored and counted in
+:attr:`Trajectory.frames_skipped`. :attr:`Trajectory.completed` says whether the run
+finished (None for files without ``/checkpoint``).
 
 Every problem with the input raises :class:`TrajectoryError` with a one-line message.
 """
@@ -136,6 +148,11 @@ class Trajectory:
     units : Units
     creator : dict
         ``name`` and ``version`` of the writing program.
+    completed : bool or None
+        True when raftbox finished the run, False for a run interrupted, failed or still
+        going, None when the file does not say (no ``/checkpoint``).
+    stop_reason : str or None
+        Why the run stopped (``/checkpoint@stop_reason``), None when the file does not say.
     """
 
     path: str
@@ -152,6 +169,8 @@ class Trajectory:
     sections: dict[str, dict[str, Any]]
     units: Units
     creator: dict[str, Any]
+    completed: bool | None = None
+    stop_reason: str | None = None
 
     # ------------------------------------------------------------------ opening
     @classmethod
@@ -169,10 +188,21 @@ class Trajectory:
         if not is_hdf5:
             raise TrajectoryError(f"{path}: not an HDF5 file")
         try:
-            # locking=False: raftbox may hold the file open for writing while we read it.
-            f = h5py.File(path, "r", locking=False)
+            # locking=False: raftbox may hold the file open for writing while we read it;
+            # swmr=True: a file raftbox is writing, or whose writer was killed, opens only so.
+            f = h5py.File(path, "r", locking=False, swmr=True)
+        except OSError:
+            f = None
+        try:
+            if f is None:
+                f = h5py.File(path, "r", locking=False)
         except OSError as exc:
             msg = _one_line(exc)
+            if "already open for write" in msg:
+                raise TrajectoryError(
+                    f"{path}: marked as open for writing by a process that is gone (run "
+                    f"`raftbox --resume {path}`, or `h5clear -s {path}`)"
+                ) from None
             if "truncated" in msg:
                 raise TrajectoryError(
                     f"{path}: HDF5 file truncated below its recorded end, cannot be opened ({msg})"
@@ -234,6 +264,15 @@ class Trajectory:
                     lengths.append(obs_ds[key].shape[0])
         stored = max(lengths)
         complete = min(lengths)
+        completed = stop_reason = None
+        if "checkpoint" in f:
+            status = {k: _plain(v) for k, v in f["checkpoint"].attrs.items()}
+            if "frames_complete" in status:
+                complete = min(complete, int(status["frames_complete"]))
+            if "completed" in status:
+                completed = bool(status["completed"])
+            if "stop_reason" in status:
+                stop_reason = str(status["stop_reason"])
 
         time = np.asarray(pos["time"][:complete], dtype=np.float64)
         step = np.asarray(pos["step"][:complete], dtype=np.int64)
@@ -277,9 +316,29 @@ class Trajectory:
             sections=sections,
             units=units,
             creator=creator,
+            completed=completed,
+            stop_reason=stop_reason,
         )
 
     # ------------------------------------------------------------------ access
+    @property
+    def run_status(self) -> dict[str, Any]:
+        """``completed`` (bool or None) and ``stop_reason`` (str or None), for JSON."""
+        return {"completed": self.completed, "stop_reason": self.stop_reason}
+
+    @property
+    def incomplete_warning(self) -> str | None:
+        """One line saying the run did not finish, or None when it did (or the file does
+        not say)."""
+        if self.completed is not False:
+            return None
+        reason = self.stop_reason or "unknown"
+        if reason == "running":
+            reason = "still running, or killed before it could close the file"
+        resumable = reason.startswith(("interrupted", "still running"))
+        hint = f"; raftbox --resume {self.path} continues it" if resumable else ""
+        return f"{self.path}: incomplete run ({reason}): {self.n_frames} complete frames{hint}"
+
     @property
     def frames_skipped(self) -> int:
         """Stored frames beyond the complete ones (incomplete, not analysed)."""

@@ -35,6 +35,8 @@ def summary(res: Results) -> str:
     row("file", res.path)
     row("frames", f"{res.n_frames} complete",
         f"{res.frames_skipped} incomplete skipped" if res.frames_skipped else "")
+    if res.run["completed"] is not None:
+        row("run", "completed" if res.run["completed"] else "INCOMPLETE", res.run["stop_reason"] or "")
     row("time", f"{t[0]:.4g} .. {t[-1]:.4g} tau",
         f"= {t[0] * si['time_s']:.4g} .. {t[-1] * si['time_s']:.4g} s" if si else "")
     row("particles", f"{res.n_particles}")
@@ -103,6 +105,8 @@ def info_dict(traj: Trajectory) -> dict[str, Any]:
         "units": traj.units.as_dict(),
         "parameters": {k: v for k, v in traj.parameters.items() if k != "config"},
         "sections": traj.sections,
+        "run": traj.run_status,
+        "warnings": [w for w in (traj.incomplete_warning,) if w],
     }
 
 
@@ -115,6 +119,10 @@ def info_text(info: dict[str, Any]) -> str:
         f"frames       {fr['complete']} complete of {fr['stored']} stored"
         + (f" ({fr['skipped']} incomplete, ignored)" if fr["skipped"] else ""),
     ]
+    run = info["run"]
+    if run["completed"] is not None:
+        lines.append("run          " + ("completed" if run["completed"] else
+                                        f"INCOMPLETE ({run['stop_reason']})"))
     if info["time"]:
         lines.append(f"time         {info['time'][0]:.6g} .. {info['time'][1]:.6g} tau "
                      f"(steps {info['step'][0]} .. {info['step'][1]})")

@@ -184,6 +184,85 @@ static void printed_defaults_parse_back_to_the_defaults( void** state )
 	}
 }
 
+
+static void long_lines_and_unreadable_files_are_rejected( void** state )
+{
+	(void)state;
+	rbParams params;
+	rbError error;
+	char text[512];
+	// "output = " and 190 characters make the longest line inih reads whole (199).
+	snprintf( text, sizeof( text ), "[run]\n\noutput = %0190d\n", 0 );
+	assert_int_equal( load_text( text, &params, &error ), RB_OK );
+	snprintf( text, sizeof( text ), "[run]\n\noutput = %0250d\nframes = 3\n", 0 );
+	assert_int_equal( load_text( text, &params, &error ), RB_ERR_INPUT );
+	assert_contains( error.message, ":3: error: line too long" );
+	// A directory opens but cannot be read: not an empty file of defaults.
+	params = rb_params_default();
+	assert_int_equal( rb_params_load( &params, "/tmp", &error ), RB_ERR_INPUT );
+	assert_contains( error.message, "/tmp: error: cannot read the parameter file" );
+}
+
+static void paths_must_read_back_from_the_recorded_ini( void** state )
+{
+	(void)state;
+	rbParams params = rb_params_default();
+	rbError error;
+	assert_int_equal( rb_params_set( &params, "run.output=runs/a;b.h5", &error ), RB_OK );
+	const char* bad[] = { "run.output= a.h5", "run.output=a.h5 ", "run.output=a ;b.h5", "run.output=;a.h5",
+						  "run.output=a\nb.h5" };
+	for ( size_t k = 0; k < sizeof( bad ) / sizeof( bad[0] ); ++k )
+	{
+		assert_int_equal( rb_params_set( &params, bad[k], &error ), RB_ERR_INPUT );
+		assert_contains( error.message, "run.output: invalid path" );
+		assert_null( strchr( error.message, '\n' ) );
+	}
+	assert_contains( error.message, "got \"a\\x0ab.h5\"" );
+	char long_path[256];
+	snprintf( long_path, sizeof( long_path ), "%0191d", 0 );
+	assert_int_equal( rb_params_override( &params, "run", "output", long_path, "-o", &error ), RB_ERR_INPUT );
+	assert_contains( error.message, "-o: error: run.output: invalid path" );
+	assert_contains( error.message, "at most 190 characters" );
+}
+
+static void later_errors_name_the_line_of_their_key( void** state )
+{
+	(void)state;
+	rbParams params;
+	rbError error;
+	char where[128], expected[128];
+	assert_int_equal( load_text( "[system]\n\nphi_init = 0.5\n[surfactant]\nphi_rcp = 0.45\n", &params, &error ),
+					  RB_OK );
+	assert_int_equal( rb_params_validate( &params, &error ), RB_ERR_INPUT );
+	snprintf( expected, sizeof( expected ), "%s:3: error: system.phi_init: at or above close packing", ini_path );
+	assert_contains( error.message, expected );
+	rb_params_where( &params, "system.radius", where, sizeof( where ) );
+	assert_string_equal( where, ini_path ); // a default: the file, no line
+	assert_int_equal( rb_params_set( &params, "system.phi_init=0.3", &error ), RB_OK );
+	rb_params_where( &params, "system.phi_init", where, sizeof( where ) );
+	assert_string_equal( where, "--set" );
+	rb_params_where( &params, "surfactant.phi_rcp", where, sizeof( where ) );
+	snprintf( expected, sizeof( expected ), "%s:5", ini_path );
+	assert_string_equal( where, expected );
+	rb_error_set( &error, RB_ERR_INPUT, "init: error: surfactant.phi_rcp: something found later" );
+	rb_params_blame( &params, "surfactant.phi_rcp", &error );
+	snprintf( expected, sizeof( expected ), "%s:5: error: surfactant.phi_rcp: something found later", ini_path );
+	assert_string_equal( error.message, expected );
+}
+
+static void a_stream_loads_under_its_name( void** state )
+{
+	(void)state;
+	const char text[] = "[run]\nengine = reference\nframes = 0\n";
+	FILE* stream = fmemopen( (void*)text, strlen( text ), "r" );
+	rbParams params = rb_params_default();
+	rbError error;
+	assert_int_equal( rb_params_load_stream( &params, stream, "run.h5:/parameters/config", &error ), RB_ERR_INPUT );
+	fclose( stream );
+	assert_contains( error.message, "run.h5:/parameters/config:3: error: run.frames: out of range" );
+	assert_string_equal( params.engine, "reference" );
+}
+
 int main( void )
 {
 	const struct CMUnitTest tests[] = {
@@ -197,6 +276,10 @@ int main( void )
 		cmocka_unit_test( set_overrides_and_validates ),
 		cmocka_unit_test( cross_key_rules_are_checked ),
 		cmocka_unit_test( printed_defaults_parse_back_to_the_defaults ),
+		cmocka_unit_test( long_lines_and_unreadable_files_are_rejected ),
+		cmocka_unit_test( paths_must_read_back_from_the_recorded_ini ),
+		cmocka_unit_test( later_errors_name_the_line_of_their_key ),
+		cmocka_unit_test( a_stream_loads_under_its_name ),
 	};
 	return cmocka_run_group_tests( tests, make_path, remove_path );
 }

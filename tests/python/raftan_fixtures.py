@@ -1,7 +1,7 @@
 """Synthetic trajectories for the raftan tests, built once per session (pytest fixtures).
 
-Test modules import the fixtures they use from here (no conftest.py: the folder is shared
-with the raftbox tests).
+Test modules import the fixtures they use from here (not from conftest.py, which holds the
+raftbox tests' shared run).
 
 Every file is written by raftan.synthetic in raftbox's layout; the expected answers are the
 construction parameters (returned as ground-truth objects), never outputs of the analysis.

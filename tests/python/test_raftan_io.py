@@ -78,3 +78,30 @@ def test_missing_and_cut_files(tmp_path, cut_file):
     with pytest.raises(TrajectoryError) as e:
         open_trajectory(cut_file)
     assert "\n" not in str(e.value)
+
+
+def test_run_status_and_frames_complete_from_the_checkpoint(power_run, tmp_path):
+    """raftbox's /checkpoint: frames beyond frames_complete are not complete, whatever the
+    datasets' lengths, and completed = 0 is reported as an incomplete run."""
+    path = tmp_path / "interrupted.h5"
+    path.write_bytes(open(power_run.path, "rb").read())
+    stored = len(power_run.times)
+    with h5py.File(path, "r+") as f:
+        group = f.create_group("checkpoint")
+        group.attrs["frames_complete"] = stored - 3
+        group.attrs["completed"] = 0
+        group.attrs["stop_reason"] = np.bytes_("interrupted by SIGTERM at step 40")
+    with open_trajectory(path) as tr:
+        assert tr.n_frames == stored - 3 and tr.frames_skipped == 3
+        assert tr.completed is False and tr.stop_reason == "interrupted by SIGTERM at step 40"
+        assert tr.run_status == {"completed": False, "stop_reason": "interrupted by SIGTERM at step 40"}
+        assert tr.incomplete_warning == (f"{path}: incomplete run (interrupted by SIGTERM at step 40): "
+                                         f"{stored - 3} complete frames; raftbox --resume {path} continues it")
+    with h5py.File(path, "r+") as f:
+        f["checkpoint"].attrs["frames_complete"] = stored
+        f["checkpoint"].attrs["completed"] = 1
+        f["checkpoint"].attrs["stop_reason"] = np.bytes_("completed")
+    with open_trajectory(path) as tr:
+        assert tr.n_frames == stored and tr.completed is True and tr.incomplete_warning is None
+    with open_trajectory(power_run.path) as tr:
+        assert tr.completed is None and tr.stop_reason is None and tr.incomplete_warning is None

@@ -1,5 +1,6 @@
 """Integration tests of raftbox: a quick run end to end, the H5MD layout, the MDAnalysis read,
-the physical checks of MODEL.md, --set overrides and bad input."""
+the physical checks of MODEL.md, --set overrides and bad input (more of it, with signals,
+resume and reproducibility, in test_reliability.py)."""
 from __future__ import annotations
 
 import configparser
@@ -37,14 +38,6 @@ def write_ini(path: Path, text: str) -> Path:
 
 # A short, small run for tests that need a trajectory but no physics.
 TINY = "[system]\nradius = 25\nseed = 3\n[run]\nstop_time = 6\nstop_front_fraction = 0\nframes = 8\n"
-
-
-@pytest.fixture(scope="session")
-def quick(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("quick") / "quick.h5"
-    result = run(str(QUICK), "-o", str(out), "--threads", "2")
-    assert result.returncode == 0, result.stderr
-    return out
 
 
 @pytest.fixture(scope="session")
@@ -185,22 +178,6 @@ def test_set_overrides_any_key(tmp_path):
         np.testing.assert_allclose(f["observables/front_radius/value"][:], 0.94 * math.sqrt(6) * time ** 0.75)
 
 
-def test_same_seed_same_run_for_any_thread_count(tmp_path):
-    ini = write_ini(tmp_path / "tiny.ini", TINY)
-    outputs = []
-    for k, threads in enumerate(("1", "2", "2")):
-        out = tmp_path / f"run{k}.h5"
-        assert run(str(ini), "-o", str(out), "--quiet", "--threads", threads).returncode == 0
-        with h5py.File(out, "r") as f:
-            outputs.append(f["particles/trajectory/position/value"][-1])
-    np.testing.assert_array_equal(outputs[0], outputs[1])
-    np.testing.assert_array_equal(outputs[1], outputs[2])
-    other = tmp_path / "seed.h5"
-    assert run(str(ini), "-o", str(other), "--quiet", "--set", "system.seed=4").returncode == 0
-    with h5py.File(other, "r") as f:
-        assert not np.array_equal(f["particles/trajectory/position/value"][0], outputs[0])
-
-
 def test_physical_units_are_recorded(tmp_path):
     ini = write_ini(tmp_path / "units.ini", TINY + "[units]\nd = 50e-6\ndgamma = 23.58e-3\n")
     out = tmp_path / "u.h5"
@@ -272,12 +249,6 @@ def test_existing_output_is_never_destroyed(tmp_path):
     assert out.read_bytes() == b"precious"
     assert run(str(ini), "-o", str(out), "--force", "--quiet").returncode == 0
     assert h5py.is_hdf5(out)
-
-
-def test_unwritable_output_is_an_input_error(tmp_path):
-    ini = write_ini(tmp_path / "tiny.ini", TINY)
-    result = run(str(ini), "-o", str(tmp_path / "no" / "such" / "dir.h5"))
-    assert result.returncode == 2 and "cannot create the HDF5 file" in result.stderr
 
 
 def test_print_defaults_is_a_complete_valid_ini(tmp_path):

@@ -31,10 +31,14 @@ def analyze(trajectory: str, json_out: str | None, save: str | None, **kwargs) -
 
     Exits 2 with a one-line message on bad input; for a truncated file or one too short to
     reach jamming it still reports (and writes to --json/--save) what could be measured.
+    An incomplete run (interrupted, failed or killed) is analysed with a warning line on
+    stderr and "run": {"completed": false, ...} in the JSON.
     """
     settings = settings_from(kwargs)
     with open_trajectory(trajectory) as traj:
         res = Analysis(settings).compute(traj)
+    for line in res.warnings:
+        click.echo(f"raftan: warning: {line}", err=True)
     if save:
         try:
             save_profiles(res, save)

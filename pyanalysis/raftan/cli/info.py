@@ -17,10 +17,13 @@ from ..report import info_dict, info_text
               help="Print the information as JSON on stdout.")
 def info(trajectory: str, as_json: bool) -> None:
     """Show what TRAJECTORY holds: frames (complete and stored), particles, time range,
-    front radius, units and every run parameter. A truncated file is described (its
-    incomplete frames are counted), not refused."""
+    front radius, units, every run parameter and whether the run completed. A truncated
+    file is described (its incomplete frames are counted), not refused; an incomplete run
+    (interrupted, failed or killed) gets a warning line on stderr."""
     with open_trajectory(trajectory) as traj:
         d = info_dict(traj)
+    for line in d["warnings"]:
+        click.echo(f"raftan: warning: {line}", err=True)
     if as_json:
         json.dump(d, sys.stdout, indent=1)
         sys.stdout.write("\n")

@@ -1,0 +1,266 @@
+// Unit tests of the trajectory writer's checkpoint: what a frame stores, what --resume reads
+// back, how a file cut in the middle of a frame is repaired, and what is refused.
+#include "output.h"
+
+#include <hdf5.h>
+
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include <cmocka.h>
+
+#define COUNT 7
+
+static char path[96];
+
+static int make_path( void** state )
+{
+	(void)state;
+	snprintf( path, sizeof( path ), "/tmp/raftbox-test-output-%d.h5", (int)getpid() );
+	return 0;
+}
+
+static int remove_path( void** state )
+{
+	(void)state;
+	unlink( path );
+	return 0;
+}
+
+static void assert_contains( const char* haystack, const char* needle )
+{
+	if ( strstr( haystack, needle ) == NULL )
+	{
+		fail_msg( "\"%s\" does not contain \"%s\"", haystack, needle );
+	}
+}
+
+// A state that differs in every array and from frame to frame, with values float32 cannot hold.
+static void fill_state( rbParticles* particles, int frame )
+{
+	for ( int i = 0; i < particles->count; ++i )
+	{
+		double base = frame + 0.1 * i + 1.0 / 3.0;
+		particles->x[i] = base;
+		particles->y[i] = -base;
+		particles->vx[i] = base * 1e-3;
+		particles->vy[i] = -base * 1e-3 + 1e-12;
+		particles->angle[i] = 0.5 * base;
+		particles->angular_velocity[i] = -0.25 * base;
+		particles->flags[i] = (uint8_t)( ( i + frame ) % 2 ? RB_PARTICLE_SWEPT : 0 );
+		particles->diameter[i] = 0.8 + 0.05 * i;
+		particles->mass[i] = particles->diameter[i] * particles->diameter[i];
+	}
+}
+
+static rbRunInfo run_info( void )
+{
+	rbRunInfo info = {
+		.raftbox_version = "test",
+		.engine_version = "none",
+		.box2d_version = "none",
+		.t_start = 0.5,
+		.t_end = 1.5,
+		.dt = 0.1,
+		.step_count = 10,
+		.thread_count = 1,
+		.command_line = "test_output",
+	};
+	return info;
+}
+
+// Creates the file and writes frames 0 .. frame_count - 1 at steps 0, 2, 4, ...
+static void write_run( int frame_count, rbParticles* particles )
+{
+	rbParams params = rb_params_default();
+	params.radius = 12.0;
+	rbRunInfo info = run_info();
+	rbError error;
+	rbOutput* output = NULL;
+	assert_int_equal( rb_particles_create( particles, COUNT, &error ), RB_OK );
+	fill_state( particles, 0 );
+	assert_int_equal( rb_output_create( &output, path, &params, &info, particles, &error ), RB_OK );
+	for ( int frame = 0; frame < frame_count; ++frame )
+	{
+		fill_state( particles, frame );
+		rbObservables observables = { .front_radius = frame, .drag_coefficient = 1.0, .max_overlap = 0.0 };
+		assert_int_equal( rb_output_write_frame( output, 2 * frame, 0.5 + 0.2 * frame, particles, &observables, &error ),
+						  RB_OK );
+	}
+	assert_int_equal( rb_output_close( output, false, "interrupted by test", &error ), RB_OK );
+}
+
+static long long read_long( hid_t file, const char* object, const char* name )
+{
+	long long value = -99;
+	hid_t attribute = H5Aopen_by_name( file, object, name, H5P_DEFAULT, H5P_DEFAULT );
+	assert_true( attribute >= 0 );
+	assert_true( H5Aread( attribute, H5T_NATIVE_LLONG, &value ) >= 0 );
+	H5Aclose( attribute );
+	return value;
+}
+
+static hsize_t frames_of( hid_t file, const char* dataset_path )
+{
+	hid_t dataset = H5Dopen2( file, dataset_path, H5P_DEFAULT );
+	hid_t space = H5Dget_space( dataset );
+	hsize_t dims[3] = { 0 };
+	H5Sget_simple_extent_dims( space, dims, NULL );
+	H5Sclose( space );
+	H5Dclose( dataset );
+	return dims[0];
+}
+
+static void resume_restores_the_last_frame_exactly( void** state )
+{
+	(void)state;
+	rbParticles written;
+	write_run( 3, &written );
+	assert_int_equal( access( path, F_OK ), 0 );
+	char part[128];
+	snprintf( part, sizeof( part ), "%s.part", path );
+	assert_int_not_equal( access( part, F_OK ), 0 );
+
+	rbError error;
+	char* config = NULL;
+	assert_int_equal( rb_output_read_config( path, &config, &error ), RB_OK );
+	assert_non_null( config );
+	assert_contains( config, "radius = 12\n" );
+	free( config );
+
+	rbOutput* output = NULL;
+	rbParticles resumed;
+	rbCheckpoint checkpoint;
+	assert_int_equal( rb_output_resume( &output, path, &resumed, &checkpoint, &error ), RB_OK );
+	assert_int_equal( checkpoint.frame_count, 3 );
+	assert_int_equal( checkpoint.step, 4 );
+	assert_float_equal( checkpoint.time, 0.5 + 0.2 * 2, 0.0 );
+	assert_float_equal( checkpoint.dt, 0.1, 0.0 );
+	assert_int_equal( checkpoint.step_count, 10 );
+	assert_int_equal( resumed.count, COUNT );
+	fill_state( &written, 2 );
+	for ( int i = 0; i < COUNT; ++i )
+	{
+		// Bit for bit: the checkpoint is float64, unlike the float32 trajectory.
+		assert_memory_equal( &resumed.x[i], &written.x[i], sizeof( double ) );
+		assert_memory_equal( &resumed.y[i], &written.y[i], sizeof( double ) );
+		assert_memory_equal( &resumed.vx[i], &written.vx[i], sizeof( double ) );
+		assert_memory_equal( &resumed.vy[i], &written.vy[i], sizeof( double ) );
+		assert_memory_equal( &resumed.angle[i], &written.angle[i], sizeof( double ) );
+		assert_memory_equal( &resumed.angular_velocity[i], &written.angular_velocity[i], sizeof( double ) );
+		assert_int_equal( resumed.flags[i], written.flags[i] );
+		assert_float_equal( resumed.diameter[i], written.diameter[i], 0.0 );
+		assert_float_equal( resumed.mass[i], written.mass[i], 0.0 );
+	}
+	rbObservables observables = { 0 };
+	fill_state( &resumed, 3 );
+	assert_int_equal( rb_output_write_frame( output, 6, 1.1, &resumed, &observables, &error ), RB_OK );
+	assert_int_equal( rb_output_close( output, true, "completed", &error ), RB_OK );
+
+	hid_t file = H5Fopen( path, H5F_ACC_RDONLY, H5P_DEFAULT );
+	assert_true( file >= 0 );
+	assert_int_equal( read_long( file, "checkpoint", "frames_complete" ), 4 );
+	assert_int_equal( read_long( file, "checkpoint", "completed" ), 1 );
+	assert_int_equal( read_long( file, "checkpoint", "resume_count" ), 1 );
+	assert_int_equal( frames_of( file, "particles/trajectory/position/value" ), 4 );
+	assert_int_equal( frames_of( file, "observables/max_overlap/time" ), 4 );
+	H5Fclose( file );
+
+	assert_int_equal( rb_output_read_config( path, &config, &error ), RB_ERR_INPUT );
+	assert_contains( error.message, "the run completed" );
+	rb_particles_destroy( &resumed );
+	rb_particles_destroy( &written );
+}
+
+// A writer killed between extending the datasets and counting the frame leaves frames beyond
+// frames_complete: resume cuts every series back.
+static void resume_cuts_partial_frames( void** state )
+{
+	(void)state;
+	rbParticles written;
+	write_run( 2, &written );
+	hid_t file = H5Fopen( path, H5F_ACC_RDWR, H5P_DEFAULT );
+	assert_true( file >= 0 );
+	hid_t dataset = H5Dopen2( file, "particles/trajectory/position/value", H5P_DEFAULT );
+	hsize_t dims[3] = { 3, COUNT, 3 };
+	assert_true( H5Dset_extent( dataset, dims ) >= 0 );
+	H5Dclose( dataset );
+	H5Fclose( file );
+
+	rbError error;
+	rbOutput* output = NULL;
+	rbParticles resumed;
+	rbCheckpoint checkpoint;
+	assert_int_equal( rb_output_resume( &output, path, &resumed, &checkpoint, &error ), RB_OK );
+	assert_int_equal( checkpoint.frame_count, 2 );
+	assert_int_equal( rb_output_close( output, false, "interrupted by test", &error ), RB_OK );
+	file = H5Fopen( path, H5F_ACC_RDONLY, H5P_DEFAULT );
+	assert_int_equal( frames_of( file, "particles/trajectory/position/value" ), 2 );
+	H5Fclose( file );
+	rb_particles_destroy( &resumed );
+	rb_particles_destroy( &written );
+}
+
+static void resume_refuses_what_it_cannot_continue( void** state )
+{
+	(void)state;
+	rbParticles written;
+	rbError error;
+	rbOutput* output = NULL;
+	rbParticles resumed;
+	rbCheckpoint checkpoint;
+	char* config = NULL;
+
+	write_run( 0, &written );
+	assert_int_equal( rb_output_resume( &output, path, &resumed, &checkpoint, &error ), RB_ERR_INPUT );
+	assert_contains( error.message, "no complete frame" );
+	rb_particles_destroy( &written );
+
+	hid_t file = H5Fcreate( path, H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT );
+	H5Fclose( file );
+	assert_int_equal( rb_output_read_config( path, &config, &error ), RB_ERR_INPUT );
+	assert_contains( error.message, "no /checkpoint" );
+
+	FILE* text = fopen( path, "w" );
+	fputs( "[system]\nradius = 3\n", text );
+	fclose( text );
+	assert_int_equal( rb_output_read_config( path, &config, &error ), RB_ERR_INPUT );
+	assert_contains( error.message, "not an HDF5 file" );
+	assert_int_equal( rb_output_read_config( "/nonexistent/run.h5", &config, &error ), RB_ERR_INPUT );
+	assert_contains( error.message, "cannot open" );
+	assert_null( config );
+}
+
+static void unwritable_path_is_a_runtime_error( void** state )
+{
+	(void)state;
+	rbParams params = rb_params_default();
+	rbRunInfo info = run_info();
+	rbParticles particles;
+	rbError error;
+	rbOutput* output = NULL;
+	assert_int_equal( rb_particles_create( &particles, COUNT, &error ), RB_OK );
+	assert_int_equal( rb_output_create( &output, "/nonexistent/dir/run.h5", &params, &info, &particles, &error ),
+					  RB_ERR_RUNTIME );
+	assert_contains( error.message, "/nonexistent/dir/run.h5: error: run.output: cannot create the HDF5 file" );
+	assert_null( output );
+	rb_particles_destroy( &particles );
+}
+
+int main( void )
+{
+	const struct CMUnitTest tests[] = {
+		cmocka_unit_test_teardown( resume_restores_the_last_frame_exactly, remove_path ),
+		cmocka_unit_test_teardown( resume_cuts_partial_frames, remove_path ),
+		cmocka_unit_test_teardown( resume_refuses_what_it_cannot_continue, remove_path ),
+		cmocka_unit_test( unwritable_path_is_a_runtime_error ),
+	};
+	return cmocka_run_group_tests( tests, make_path, remove_path );
+}
