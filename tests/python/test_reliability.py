@@ -95,7 +95,7 @@ BAD_INPUT = {
     "double_type": ("[system]\nradius = big\n", [], ":2: error: system.radius: not a number"),
     "double_range": ("[forces]\n\nattraction = -1\n", [], ":3: error: forces.attraction: out of range"),
     "int_type": ("[run]\nframes = 2.5\n", [], ":2: error: run.frames: not an integer"),
-    "int_range": ("[run]\nsubsteps = 0\n", [], ":2: error: run.substeps: out of range"),
+    "int_range": ("[run]\nframes = 1\n", [], ":2: error: run.frames: out of range"),
     "seed_range": ("[system]\nseed = 4294967296\n", [], ":2: error: system.seed: out of range"),
     "bool": ("[box2d]\nsleep = sometimes\n", [], ":2: error: box2d.sleep: not a boolean"),
     "choice": ("[run]\nframe_spacing = cubic\n", [], ":2: error: run.frame_spacing: unknown choice"),
@@ -171,9 +171,10 @@ def test_signal_finishes_the_frame_closes_and_exits_128_plus_n(tmp_path, signum,
         position = f["particles/trajectory/position/value"][()]
         step = f["particles/trajectory/position/step"][()]
         time_ = f["particles/trajectory/position/time"][()]
-        t_start, dt = f["parameters"].attrs["t_start"], f["parameters"].attrs["dt"]
-    # Every frame written is there and whole: its time is its step's, no fill values.
-    np.testing.assert_allclose(time_, t_start + dt * step, rtol=1e-12)
+        t_start, t_end = f["parameters"].attrs["t_start"], f["parameters"].attrs["t_end"]
+    # Every frame written is there and whole: at its scheduled time (linear spacing over the
+    # 200 frames of BUSY), no fill values.
+    np.testing.assert_allclose(time_, t_start + (t_end - t_start) * np.arange(frames) / 199, rtol=1e-12)
     assert np.all(np.diff(step) > 0)
     assert np.all(np.abs(position[:, :, :2]).max(axis=(1, 2)) > 1.0)
 
