@@ -28,7 +28,12 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define RB_BOX2D_DEFAULT_DT 0.5	 // the largest step [tau]; run.front_step sets it below that (see run.h)
+// The largest step [tau]; run.front_step shortens the early ones (see run.h). Box2D finds new
+// contacts once per step, so two disks may close by at most its speculative distance (0.08 d,
+// below) in a step. Late in a run the drag is weak and an attracted pair snaps together at up to
+// sqrt(2 k range / m_red) = 0.63 d/tau, 0.063 d in 0.1 tau. Measured on default.ini with steps
+// up to 0.3 tau: overlaps of 0.02 to 0.047 d in six late frames (median 0.0015 d).
+#define RB_BOX2D_DEFAULT_DT 0.1
 // Box2D's tolerances scale with its length unit: speculative contact distance 4 x 0.005,
 // broad-phase margin 0.1, overlap push-out speed 3 per second. Counting 4 length units per
 // "metre" (a disk is 0.25 m to Box2D) gives a speculative distance of 0.08 d, so pairs closing

@@ -77,7 +77,7 @@ static const rbParamInfo rb_param_table[] = {
 	{ "run", "engine", RB_TYPE_ENGINE, RB_FIELD( engine ), 0, 0, false, NULL, "-",
 	  "contact engine: box2d (Box2D v3 solver) or reference (spring-dashpot disks)" },
 	{ "run", "dt", RB_TYPE_DOUBLE, RB_FIELD( dt ), 0.0, 1.0, false, NULL, "tau",
-	  "largest time step; 0 = engine default (box2d 0.5, reference from stiffness and mass)" },
+	  "largest time step; 0 = engine default (box2d 0.1, reference from stiffness and mass)" },
 	{ "run", "front_step", RB_TYPE_DOUBLE, RB_FIELD( front_step ), 0.0, 10.0, false, NULL, "d",
 	  "largest advance of the front R_s per step: dt(t) = min(run.dt, front_step / U(t)); 0 = steps of run.dt" },
 	{ "run", "substep", RB_TYPE_DOUBLE, RB_FIELD( substep ), 1e-4, 1.0, false, NULL, "tau",
