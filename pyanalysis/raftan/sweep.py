@@ -91,8 +91,9 @@ def trajectory_problem(path: Path, expected: dict[str, str], keys: RaftboxKeys
     """None when ``path`` is a complete trajectory run with ``expected``; else (kind, why),
     kind "incomplete" (rerun it) or "mismatch" (it belongs to other parameters).
 
-    Complete means every stored frame is whole, there are run.frames of them and the last
-    is raftbox's final step (/parameters step_count, written when the run starts).
+    Complete means raftbox marked the run completed (``/checkpoint@completed``; files of
+    raftbox before 0.2 have no such mark), every stored frame is whole, there are run.frames
+    of them and the last is raftbox's final step (/parameters step_count).
     """
     try:
         traj = open_trajectory(path)
@@ -110,6 +111,8 @@ def trajectory_problem(path: Path, expected: dict[str, str], keys: RaftboxKeys
         if diffs:
             more = f" and {len(diffs) - 3} more" if len(diffs) > 3 else ""
             return "mismatch", "; ".join(diffs[:3]) + more
+        if traj.completed is False:
+            return "incomplete", f"run not completed ({traj.stop_reason or 'no reason given'})"
         frames = int(traj.param("run", "frames", 0))
         last = traj.parameters.get("step_count")
         if traj.frames_skipped or traj.n_frames != frames:
@@ -430,8 +433,10 @@ def _remove_partials(todo: list[State]) -> None:
     """Remove what runs cut short left (a killed worker's raftbox dies with it): called
     before and after the points run, when no task of this sweep is writing them."""
     for _, folder, _ in todo:
-        for stale in folder.glob("run.*.partial.h5"):
-            stale.unlink(missing_ok=True)
+        # raftbox itself writes OUT.h5.part until the file's layout is in place.
+        for pattern in ("run.*.partial.h5", "run.*.partial.h5.part"):
+            for stale in folder.glob(pattern):
+                stale.unlink(missing_ok=True)
 
 
 def _run_locked(sweep: Sweep, outdir: Path, raftbox: str, states: list[State],

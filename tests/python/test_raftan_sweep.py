@@ -415,6 +415,13 @@ def test_trajectory_problems(local_run, keys, tiny_file, tmp_path):
         f["particles/trajectory/position/value"].resize(20, axis=0)
     kind, why = trajectory_problem(cut, sweep.expected(point), keys)
     assert kind == "incomplete" and "20 of 30 frames" in why
+    unfinished = tmp_path / "unfinished.h5"
+    shutil.copy(src, unfinished)
+    with h5py.File(unfinished, "r+") as f:
+        f["checkpoint"].attrs["completed"] = 0
+        f["checkpoint"].attrs["stop_reason"] = "interrupted by SIGINT at step 9"
+    kind, why = trajectory_problem(unfinished, sweep.expected(point), keys)
+    assert kind == "incomplete" and "interrupted by SIGINT at step 9" in why
     other = tmp_path / "other.h5"
     shutil.copy(src, other)
     with h5py.File(other, "r+") as f:
