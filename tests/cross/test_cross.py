@@ -10,11 +10,15 @@ must change the results by no more than the same tolerances.
 Two choices of measurement are explained in cross_runs.py: the fronts are compared from t* on,
 and the crack angle is the mean over the frames from t* on.
 
-Strict and noise-limited quantities. The profiles, the fronts, phi* and the crack angle are
-judged strictly. t* and N are judged by the same tolerances, but on one seed of a raft this
+Strict and noise-limited quantities. The profiles, the fronts and phi* are judged strictly.
+t*, N and the crack angle are judged by the same tolerances, but on one seed of a raft this
 small (7600 disks, about 10 cracks) they scatter beyond them between runs that differ by no
 physics, so a miss is reported as an expected failure (XFAIL, with the differences) rather
 than an error. Measured on quick.ini, with raftan's defaults:
+- alpha (the mean over the frames from t* on): box2d runs whose steps differed only in length
+  (0.1 against up to 0.26 tau, same sub-steps) gave 35.5 and 27.9 deg; box2d and reference
+  30.4 and 30.6 deg on quick.ini, 35.5 and 31.0 deg at phi_init = 0.4 (R_sys = 100 d), against
+  a tolerance of 4 deg; the faces of one frame spread by about 20 deg.
 - t*: the jamming time of one engine and one seed moves with dt (box2d 32.3 -> 27.9 tau at
   half dt) and with the seed (reference 32.9 and 53.6 tau, box2d 32.3 and 46.9 tau for seeds 1
   and 2); raftan finds no plateau at all in 3 of 6 box2d runs (seeds 1..3, phi_init 0.3, 0.4).
@@ -32,7 +36,7 @@ import pytest
 from cross_runs import BETA, BETA_TOLERANCE, compare, report, table
 
 ENGINES = ("box2d", "reference")
-NOISE_LIMITED = ("t_star", "N")
+NOISE_LIMITED = ("t_star", "N", "alpha_pooled")
 
 
 def judge(title: str, rows: list[dict], message: str) -> None:
