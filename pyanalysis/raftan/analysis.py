@@ -255,28 +255,34 @@ class Analysis:
                             f"{traj.frames_skipped} incomplete")
         diam = traj.diameter
         R_sys = traj.system_radius
-        first = traj.positions(0)
-        extent = float(np.max(np.hypot(first[:, 0], first[:, 1]) + diam / 2)) if len(first) else 1.0
-        profile = PackingProfile(max(extent, R_sys or 0.0) + 2.0, s.dr)
-
-        phi = np.empty((F, profile.n_bins))
-        with self._bar(F, "profiles") as bar:
-            phi[0] = profile.compute(first, diam)
-            bar.update()
-            for i in range(1, F):
-                phi[i] = profile.compute(traj.positions(i), diam)
+        if traj.has_positions:
+            first = traj.positions(0)
+            extent = (float(np.max(np.hypot(first[:, 0], first[:, 1]) + diam / 2))
+                      if len(first) else 1.0)
+            profile = PackingProfile(max(extent, R_sys or 0.0) + 2.0, s.dr)
+            r = profile.r
+            phi = np.empty((F, profile.n_bins))
+            with self._bar(F, "profiles") as bar:
+                phi[0] = profile.compute(first, diam)
                 bar.update()
+                for i in range(1, F):
+                    phi[i] = profile.compute(traj.positions(i), diam)
+                    bar.update()
+        else:
+            # Packing-fraction maps from images (raftan.imaging): the profiles are stored.
+            r, phi = traj.profiles(s.dr)
+            extent = float(R_sys)
 
         phi_init = traj.phi_init
         if phi_init is not None:
             phi_0 = phi_init
         else:
-            rr = profile.r
+            rr = r
             hi = (R_sys or extent) - s.wall_margin
             sel = (rr >= 0.5 * hi) & (rr <= hi)
             phi_0 = float(np.median(phi[0][sel])) if sel.any() else float(np.median(phi[0]))
         front = traj.observables.get("front_radius")
-        edges = band_edges(profile.r, phi, phi_0, smooth=s.smooth, front_radius=front,
+        edges = band_edges(r, phi, phi_0, smooth=s.smooth, front_radius=front,
                            r_wall=R_sys, min_radius=s.min_radius, wall_margin=s.wall_margin,
                            min_contrast=s.min_contrast)
         jam = find_jamming(traj.time, edges.peak, phi_0, tol=s.sat_tol,
@@ -306,8 +312,13 @@ class Analysis:
             det = s.detector()
             found: dict[int, CrackResult] = {}
             with self._bar(len(todo), "cracks") as bar:
-                for i, pos in traj.iter_positions(todo):
-                    found[i] = det.compute(pos, diam, edges.R_T[i], edges.R_L[i])
+                for i in todo:
+                    if traj.has_positions:
+                        found[i] = det.compute(traj.positions(i), diam, edges.R_T[i],
+                                               edges.R_L[i])
+                    else:
+                        found[i] = det.compute_map(traj.polar_map(i), traj.map_r_edges,
+                                                   edges.R_T[i], edges.R_L[i])
                     bar.update()
             crack_results = [found[i] for i in crack_frames]
             alpha_result = found[alpha_frame]
@@ -329,7 +340,7 @@ class Analysis:
         return Results(
             path=traj.path, settings=s, n_particles=traj.n_particles,
             frames_stored=traj.frames_stored, frames_skipped=traj.frames_skipped,
-            time=traj.time, step=traj.step, front_radius=front, r=profile.r, phi=phi,
+            time=traj.time, step=traj.step, front_radius=front, r=r, phi=phi,
             phi_0=float(phi_0), edges=edges, jamming=jam, R_star=R_star, W_star=W_star,
             fits=fits, crack_frames=crack_frames, crack_results=crack_results,
             alpha_frame=alpha_frame, alpha_result=alpha_result, parameters=params,

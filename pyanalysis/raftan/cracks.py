@@ -177,7 +177,48 @@ class CrackDetector:
         r_out = R_L + 1.0
         n_theta = max(16, int(np.ceil(2.0 * np.pi * max(R_T, 1.0) / self.cell)))
         occ = self.rasterise(positions, diameters, r_in, r_out, n_theta)
-        n_r = occ.shape[0]
+        return self._detect(occ, r_in, R_T, W)
+
+    def compute_map(self, phi_map: np.ndarray, r_edges: np.ndarray, R_T: float,
+                    R_L: float) -> CrackResult:
+        """Cracks of one frame from a polar packing-fraction map (camera images,
+        :mod:`raftan.imaging`) instead of disks.
+
+        phi_map : (M, n) phi(r, theta) in [0, 1], row i on [r_edges[i], r_edges[i+1]) d,
+        column j on [j, j+1) * 2 pi / n. The map is sampled bilinearly at the centres of the
+        detector's grid (step 1); a cell is occupied where phi >= 1/2, and the occupied
+        set is dilated by ``dilate`` (rounded to whole cells, at least one cell when
+        ``dilate`` > 0), as the disks are in :meth:`compute`. Steps 2-4 are the same.
+        """
+        W = R_L - R_T
+        if not (np.isfinite(R_T) and np.isfinite(R_L) and W > 0):
+            return CrackResult(0, [], float("nan"), (0, 0))
+        r_in = max(R_T - self.margin, 0.5 * R_T)
+        r_out = min(R_L + 1.0, float(r_edges[-1]))
+        n_theta = max(16, int(np.ceil(2.0 * np.pi * max(R_T, 1.0) / self.cell)))
+        n_r = max(1, int(np.ceil((r_out - r_in) / self.cell)))
+        m_dr = float(r_edges[1] - r_edges[0])
+        m_n = phi_map.shape[1]
+        rc = r_in + (np.arange(n_r) + 0.5) * self.cell
+        tc = (np.arange(n_theta) + 0.5) / n_theta * m_n          # map columns (continuous)
+        # One wrapped column on each side makes the bilinear sampling periodic in theta.
+        padded = np.concatenate([phi_map[:, -1:], phi_map, phi_map[:, :1]], axis=1)
+        rows = np.broadcast_to(((rc - r_edges[0]) / m_dr - 0.5)[:, None], (n_r, n_theta))
+        cols = np.broadcast_to((tc - 0.5 + 1.0)[None, :], (n_r, n_theta))
+        sample = ndimage.map_coordinates(padded, [rows.ravel(), cols.ravel()], order=1,
+                                         mode="nearest").reshape(n_r, n_theta)
+        occ = sample >= 0.5
+        grow = max(1, int(round(self.dilate / self.cell))) if self.dilate > 0 else 0
+        if grow:
+            wrap = np.concatenate([occ[:, -grow:], occ, occ[:, :grow]], axis=1)
+            wrap = ndimage.binary_dilation(wrap, iterations=grow)
+            occ = wrap[:, grow:-grow]
+        return self._detect(occ, r_in, R_T, W)
+
+    def _detect(self, occ: np.ndarray, r_in: float, R_T: float, W: float) -> CrackResult:
+        """Steps 2-4 of the module docstring on the occupancy grid ``occ`` (rows of
+        ``cell`` from ``r_in``, columns over 2 pi)."""
+        n_r, n_theta = occ.shape
         dr, dth = self.cell, 2.0 * np.pi / n_theta
         r_rows = r_in + (np.arange(n_r) + 0.5) * dr
 

@@ -171,6 +171,7 @@ class Trajectory:
     creator: dict[str, Any]
     completed: bool | None = None
     stop_reason: str | None = None
+    has_positions = True
 
     # ------------------------------------------------------------------ opening
     @classmethod
@@ -402,7 +403,24 @@ class Trajectory:
 
 
 def open_trajectory(path: str | os.PathLike) -> Trajectory:
-    """Open a raftbox trajectory; see the module docstring for the contract."""
+    """Open a raftbox trajectory (see the module docstring for the contract), or a
+    ``raftan image`` result file (:class:`raftan.imaging.ImageRecord`: the same attributes,
+    with stored packing-fraction maps instead of positions, ``has_positions`` False)."""
+    p = os.fspath(path)
+    if os.path.isfile(p) and h5py.is_hdf5(p):
+        try:
+            f = h5py.File(p, "r", locking=False)
+        except OSError:
+            return Trajectory.open(path)        # reports the problem in its own words
+        if f.attrs.get("format") in ("raftan-image", b"raftan-image"):
+            from .imaging import ImageRecord
+
+            try:
+                return ImageRecord.open(p, f)
+            except TrajectoryError:
+                f.close()
+                raise
+        f.close()
     return Trajectory.open(path)
 
 

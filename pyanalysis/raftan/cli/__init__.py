@@ -40,10 +40,11 @@ def main() -> None:
     """Analyse raftbox trajectories: compaction band, jamming, wedge cracks."""
 
 
-from . import analyze, compare, info, plot, render, sweep  # noqa: E402  (register the subcommands)
+from . import analyze, compare, image, info, plot, render, sweep  # noqa: E402  (register the subcommands)
 
 main.add_command(analyze.analyze)
 main.add_command(compare.compare)
+main.add_command(image.image)
 main.add_command(info.info)
 main.add_command(plot.plot)
 main.add_command(render.render_cmd)

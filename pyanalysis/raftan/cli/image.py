@@ -1,0 +1,83 @@
+"""``raftan image``: camera frames to packing-fraction maps (a file ``analyze`` reads)."""
+
+from __future__ import annotations
+
+import sys
+
+import click
+
+from ..imaging import ImageSettings, process
+from ..io import TrajectoryError
+
+
+def _centre(value: str | None) -> tuple[float, float] | None:
+    if value is None:
+        return None
+    try:
+        x, y = (float(v) for v in value.split(","))
+    except ValueError:
+        raise TrajectoryError(f"--centre must be COLUMN,ROW in pixels (got {value!r})") \
+            from None
+    return x, y
+
+
+@click.command("image")
+@click.argument("frames", type=click.Path())
+@click.option("-o", "--output", required=True, type=click.Path(dir_okay=False),
+              help="Result file (HDF5) for raftan analyze / plot / compare.")
+@click.option("--background", type=click.Path(dir_okay=False), default=None,
+              show_default="none (raw grey levels)",
+              help="Image of the dish before the particles were added; frames are divided "
+                   "by it.")
+@click.option("--fps", type=float, required=True, help="Frames per second of the recording.")
+@click.option("--pixel-size", type=float, default=None, help="Pixel size, m.")
+@click.option("--dish-diameter-px", type=float, default=None,
+              help="Dish diameter in pixels (with --dish-diameter instead of --pixel-size).")
+@click.option("--dish-diameter", type=float, default=None, help="Dish diameter, m.")
+@click.option("--particle-diameter", type=float, required=True,
+              help="Mean particle diameter d, m (the length unit of the results).")
+@click.option("--threshold", type=float, default=None, show_default="Otsu of the first frame",
+              help="Transmission (grey level without --background) below which a pixel is "
+                   "particle.")
+@click.option("--estimate", type=click.Choice(["linear", "binary"]), default="linear",
+              help="Per-pixel packing fraction: linear in the grey level between the "
+                   "background and particle levels, or 1 below the threshold and 0 above.")
+@click.option("--particle-level", type=float, default=None,
+              show_default="median of the eroded dark class of the first frame",
+              help="Transmission (grey level) of a particle's interior, e.g. 0 for opaque "
+                   "particles; the background level is the median of the bright class.")
+@click.option("--centre", default=None, show_default="centre of the particle-free hole",
+              help="Surfactant origin as COLUMN,ROW in pixels.")
+@click.option("--t0", type=click.IntRange(min=0), default=None,
+              show_default="first frame with a hole",
+              help="Frame index of t = 0 (earlier frames are dropped).")
+@click.option("--dr", type=click.FloatRange(min=0, min_open=True), default=0.5,
+              help="Radial bin width of phi_theta(r, t), d (analyze must use the same).")
+@click.option("--map-cell", type=click.FloatRange(min=0, min_open=True), default=0.25,
+              help="Resolution of the polar map phi(r, theta), d (at least one pixel).")
+@click.option("-q", "--quiet", is_flag=True, default=False, help="No progress bar.")
+def image(frames: str, output: str, background: str | None, fps: float,
+          pixel_size: float | None, dish_diameter_px: float | None,
+          dish_diameter: float | None, particle_diameter: float, threshold: float | None,
+          estimate: str, particle_level: float | None, centre: str | None, t0: int | None, dr: float, map_cell: float,
+          quiet: bool) -> None:
+    """Turn FRAMES (a folder of PNG/TIFF frames, a multi-page TIFF or a video file) of a
+    raft filmed from above in transmitted light into phi_theta(r, t) and polar
+    packing-fraction maps phi(r, theta, t), written to OUTPUT. Lengths in d, times in s
+    from t0. Exits 2 with a one-line message on bad input."""
+    pixel, dish_radius = ImageSettings.calibrated(particle_diameter, pixel_size,
+                                                  dish_diameter_px, dish_diameter)
+    s = ImageSettings(fps=fps, pixel=pixel, particle_diameter_m=particle_diameter,
+                      background=background, threshold=threshold, centre=_centre(centre),
+                      t0=t0, dr=dr, cell=map_cell, dish_radius=dish_radius,
+                      estimate=estimate, particle_level=particle_level,
+                      progress=(not quiet) and sys.stderr.isatty())
+    try:
+        a = process(frames, output, s)
+    except OSError as exc:
+        raise TrajectoryError(f"{output}: cannot write ({exc.strerror or exc})") from None
+    cx, cy = a["centre_px"]
+    click.echo(f"{output}: {a['frames_written']} frames from frame {a['t0_frame']} "
+               f"(of {a['frames_read']}), centre ({cx:.1f}, {cy:.1f}) px, threshold "
+               f"{a['threshold']:.3f} ({a['threshold_method']}), pixel {a['pixel_d']:.4g} d, "
+               f"R_obs {a['R_obs_d']:.4g} d")

@@ -1,0 +1,539 @@
+"""Camera frames of a raft (dark particles on a bright background) to packing-fraction maps.
+
+Pipeline (``raftan image``), lengths in d (the particle diameter) unless said otherwise
+--------------------------------------------------------------------------------------
+1. Frames are read one at a time (imageio; a folder of PNG/TIFF files in name order, a
+   multi-page TIFF, or a video file) and turned into grey levels in [0, 1] (integer
+   images divided by their type's full scale, colour averaged over channels).
+2. Background: with ``background`` (a frame of the dish before the particles went in) each
+   frame is divided by it, giving the transmission (1 on the bare dish, whatever the
+   illumination gradient); without one the grey levels are used as they are.
+3. Threshold: pixels darker than the threshold are particle. The threshold is Otsu's
+   (skimage.filters.threshold_otsu) of the first frame, fixed for the whole sequence, or
+   given. A pixel's packing fraction is 0 or 1; a blurred disk thresholded at half its
+   contrast keeps its area, so the area fractions below are unbiased for blur well below d.
+4. Centre: given (pixels), or the centroid of the particle-free hole of the last frame: the
+   largest connected region of empty pixels (after an opening by a disk of radius d/2,
+   scipy.ndimage, which removes the interstices of the packing) that touches no image edge.
+5. Time origin: the first frame with a hole of area at least ``HOLE_MIN_AREA`` d^2 about the
+   centre, or the given frame; frames before it are dropped and t = (k - k0) / fps in s.
+6. Per frame, about the centre: phi_theta(r) averaged over the pixels of each annulus
+   [k dr, (k + 1) dr) (one ``np.bincount``), out to R_obs, the distance from the centre to
+   the nearest image edge (or the dish radius when smaller); and the polar map
+   phi(r, theta) on rows of ``cell`` d and columns of ``cell / R_obs`` rad, bilinearly
+   sampled (scipy.ndimage.map_coordinates), stored as uint8 (phi * 255).
+
+The result file (HDF5) is described in :class:`ImageRecord`; :func:`raftan.io.open_trajectory`
+opens it, and :class:`raftan.analysis.Analysis` runs on its stored profiles and polar maps.
+Every problem with the input raises :class:`raftan.io.TrajectoryError` (one line).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from dataclasses import dataclass
+from typing import Iterator
+
+import h5py
+import numpy as np
+from scipy import ndimage
+from tqdm import tqdm
+
+from . import __version__
+from .io import TrajectoryError, Units
+
+__all__ = ["ImageSettings", "FrameSource", "process", "ImageRecord", "FORMAT_NAME",
+           "HOLE_MIN_AREA"]
+
+FORMAT_NAME = "raftan-image"
+FORMAT_VERSION = 1
+IMAGE_EXTENSIONS = (".png", ".tif", ".tiff", ".jpg", ".jpeg", ".bmp")
+HOLE_MIN_AREA = 4.0          # d^2: smallest particle-free region counted as the hole
+MAX_MAP_COLUMNS = 8192
+
+
+@dataclass
+class ImageSettings:
+    """How frames become maps.
+
+    fps : frames per second of the recording.
+    pixel : pixel size, d per pixel (from the pixel size or dish calibration in metres and
+        the particle diameter; see :meth:`calibrated`).
+    particle_diameter_m : d in metres (the length unit of the results).
+    background : path of the background frame, or None.
+    threshold : transmission (or grey level) below which a pixel is particle; None: Otsu.
+    centre : (column, row) of the surfactant origin in pixels, or None (found).
+    t0 : frame index of t = 0, or None (the first frame with a hole).
+    dr : radial bin width of phi_theta, d.
+    cell : polar-map resolution, d (raised to the pixel size when pixels are larger).
+    dish_radius : radius of the dish, d, or None.
+    progress : show a progress bar.
+    """
+
+    fps: float
+    pixel: float
+    particle_diameter_m: float
+    background: str | None = None
+    threshold: float | None = None
+    centre: tuple[float, float] | None = None
+    t0: int | None = None
+    dr: float = 0.5
+    cell: float = 0.25
+    dish_radius: float | None = None
+    estimate: str = "linear"      # "linear" (grey level) or "binary" (threshold)
+    particle_level: float | None = None
+    progress: bool = False
+
+    @staticmethod
+    def calibrated(particle_diameter_m: float, pixel_size_m: float | None = None,
+                   dish_diameter_px: float | None = None,
+                   dish_diameter_m: float | None = None) -> tuple[float, float | None]:
+        """(pixel size in d, dish radius in d or None) from either the pixel size or the dish
+        diameter in pixels and in metres."""
+        if not particle_diameter_m > 0:
+            raise TrajectoryError("--particle-diameter must be positive")
+        if pixel_size_m is not None:
+            if dish_diameter_px is not None or dish_diameter_m is not None:
+                raise TrajectoryError("give --pixel-size or --dish-diameter-px with "
+                                      "--dish-diameter, not both")
+            if not pixel_size_m > 0:
+                raise TrajectoryError("--pixel-size must be positive")
+            return pixel_size_m / particle_diameter_m, None
+        if dish_diameter_px is None or dish_diameter_m is None:
+            raise TrajectoryError("give --pixel-size, or --dish-diameter-px and --dish-diameter")
+        if not (dish_diameter_px > 0 and dish_diameter_m > 0):
+            raise TrajectoryError("--dish-diameter-px and --dish-diameter must be positive")
+        pixel = dish_diameter_m / dish_diameter_px / particle_diameter_m
+        return pixel, 0.5 * dish_diameter_m / particle_diameter_m
+
+
+def _grey(img: np.ndarray, where: str) -> np.ndarray:
+    """An image as float32 grey levels in [0, 1], shape (rows, columns)."""
+    a = np.asarray(img)
+    if a.ndim == 3 and a.shape[2] in (3, 4):
+        a = a[:, :, :3].mean(axis=2) if a.dtype.kind == "f" else a[:, :, :3].mean(axis=2) \
+            / np.iinfo(a.dtype).max
+        return a.astype(np.float32)
+    if a.ndim != 2 or a.size == 0:
+        raise TrajectoryError(f"{where}: not a 2-D grey or colour image (shape {a.shape})")
+    if a.dtype.kind in "ui":
+        return a.astype(np.float32) / np.float32(np.iinfo(a.dtype).max)
+    if a.dtype.kind == "b":
+        return a.astype(np.float32)
+    return a.astype(np.float32)
+
+
+def read_image(path: str) -> np.ndarray:
+    """One image file as float32 grey levels (raises TrajectoryError)."""
+    import imageio.v3 as iio
+
+    try:
+        return _grey(iio.imread(path), path)
+    except TrajectoryError:
+        raise
+    except Exception as exc:  # imageio raises many types for unreadable files
+        raise TrajectoryError(f"{path}: cannot read image ({_one_line(exc)})") from None
+
+
+class FrameSource:
+    """The frames of ``path``: a folder of images, a multi-page TIFF or a video file.
+
+    ``count`` is the number of frames (None when a video does not say); iterating yields
+    (index, float32 grey image) one frame at a time.
+    """
+
+    def __init__(self, path: str | os.PathLike) -> None:
+        self.path = os.fspath(path)
+        if not os.path.exists(self.path):
+            raise TrajectoryError(f"{self.path}: no such file or folder")
+        self.files: list[str] | None = None
+        if os.path.isdir(self.path):
+            names = sorted(n for n in os.listdir(self.path)
+                           if n.lower().endswith(IMAGE_EXTENSIONS) and not n.startswith("."))
+            if not names:
+                raise TrajectoryError(f"{self.path}: folder holds no PNG/TIFF/JPEG/BMP frame")
+            self.files = [os.path.join(self.path, n) for n in names]
+            self.count: int | None = len(self.files)
+        elif os.path.getsize(self.path) == 0:
+            raise TrajectoryError(f"{self.path}: empty file")
+        elif self.path.lower().endswith((".tif", ".tiff")):
+            import tifffile
+
+            try:
+                with tifffile.TiffFile(self.path) as tf:
+                    self.count = len(tf.pages)
+            except Exception as exc:
+                raise TrajectoryError(f"{self.path}: cannot read TIFF ({_one_line(exc)})") \
+                    from None
+        else:
+            import imageio.v3 as iio
+
+            try:
+                n = iio.improps(self.path).n_images
+            except Exception as exc:
+                raise TrajectoryError(f"{self.path}: cannot read frames ({_one_line(exc)})") \
+                    from None
+            self.count = int(n) if n else None
+        if self.count == 0:
+            raise TrajectoryError(f"{self.path}: no frame")
+
+    def __iter__(self) -> Iterator[tuple[int, np.ndarray]]:
+        if self.files is not None:
+            for k, f in enumerate(self.files):
+                yield k, read_image(f)
+            return
+        if self.path.lower().endswith((".tif", ".tiff")):
+            import tifffile
+
+            with tifffile.TiffFile(self.path) as tf:
+                for k, page in enumerate(tf.pages):
+                    try:
+                        a = page.asarray()
+                    except Exception as exc:
+                        raise TrajectoryError(f"{self.path}: cannot read page {k} "
+                                              f"({_one_line(exc)})") from None
+                    yield k, _grey(a, f"{self.path} page {k}")
+            return
+        import imageio.v3 as iio
+
+        try:
+            for k, a in enumerate(iio.imiter(self.path)):
+                yield k, _grey(a, f"{self.path} frame {k}")
+        except TrajectoryError:
+            raise
+        except Exception as exc:
+            raise TrajectoryError(f"{self.path}: cannot read frames ({_one_line(exc)})") \
+                from None
+
+
+def _checked(frames: Iterator[tuple[int, np.ndarray]], shape: tuple[int, int] | None,
+             where: str) -> Iterator[tuple[int, np.ndarray]]:
+    for k, img in frames:
+        if shape is None:
+            shape = img.shape
+        elif img.shape != shape:
+            raise TrajectoryError(f"{where}: frame {k} is {img.shape[1]} x {img.shape[0]} "
+                                  f"pixels, frame 0 is {shape[1]} x {shape[0]}")
+        yield k, img
+
+
+def class_levels(T: np.ndarray, threshold: float) -> tuple[float, float]:
+    """(particle, background) levels: the medians of the pixels below and above the
+    threshold, after an erosion by one pixel (dropping the blurred edges of the particles)."""
+    dark = ndimage.binary_erosion(T < threshold)
+    bright = ndimage.binary_erosion(T >= threshold)
+    if not dark.any() or not bright.any():
+        dark, bright = T < threshold, T >= threshold
+    if not dark.any() or not bright.any():
+        raise TrajectoryError("the threshold leaves no particle or no background pixel")
+    return float(np.median(T[dark])), float(np.median(T[bright]))
+
+
+def pixel_phi(T: np.ndarray, dark: float, bright: float) -> np.ndarray:
+    """Covered fraction per pixel, linear in the grey level between the background level
+    ``bright`` (0) and the particle level ``dark`` (1), clipped to [0, 1]: float32."""
+    phi = (np.float32(bright) - T) * np.float32(1.0 / (bright - dark))
+    return np.clip(phi, 0.0, 1.0, out=phi)
+
+
+def _hole(mask: np.ndarray, open_px: float) -> np.ndarray | None:
+    """The particle-free hole: largest empty region after an opening by a disk of radius
+    ``open_px`` pixels that touches no image edge; bool like ``mask`` or None."""
+    r = max(1, int(round(open_px)))
+    y, x = np.ogrid[-r:r + 1, -r:r + 1]
+    disk = x * x + y * y <= r * r
+    empty = ndimage.binary_opening(~mask, structure=disk)
+    lab, n = ndimage.label(empty)
+    if n == 0:
+        return None
+    edge = np.unique(np.concatenate([lab[0], lab[-1], lab[:, 0], lab[:, -1]]))
+    sizes = np.bincount(lab.ravel(), minlength=n + 1)
+    sizes[0] = 0
+    sizes[edge] = 0
+    best = int(np.argmax(sizes))
+    return (lab == best) if sizes[best] > 0 else None
+
+
+class _Geometry:
+    """Pixel radii/bins and polar sampling coordinates about a centre."""
+
+    def __init__(self, shape: tuple[int, int], centre: tuple[float, float], pixel: float,
+                 dr: float, cell: float, dish_radius: float | None) -> None:
+        self.shape = shape
+        H, W = shape
+        cx, cy = centre
+        # Pixel (row i, column j) has its centre at (j + 0.5, i + 0.5).
+        edge_px = min(cx, W - cx, cy, H - cy)
+        self.R_obs = edge_px * pixel
+        if dish_radius:
+            self.R_obs = min(self.R_obs, dish_radius)
+        self.n_bins = int(np.floor(self.R_obs / dr + 1e-9))
+        if self.n_bins < 4:
+            raise TrajectoryError(f"centre ({cx:g}, {cy:g}) px leaves less than 4 radial bins "
+                                  "inside the image")
+        self.r_edges = np.arange(self.n_bins + 1) * dr
+        yy = (np.arange(H, dtype=np.float32) + 0.5 - np.float32(cy))[:, None]
+        xx = (np.arange(W, dtype=np.float32) + 0.5 - np.float32(cx))[None, :]
+        rpx = np.hypot(xx, yy) * np.float32(pixel)
+        idx = np.floor(rpx / np.float32(dr)).astype(np.int64).ravel()
+        idx[idx >= self.n_bins] = self.n_bins
+        self.bin_index = idx
+        self.bin_count = np.bincount(idx, minlength=self.n_bins + 1)[: self.n_bins]
+        cell = max(cell, pixel)
+        self.cell = cell
+        n_r = int(np.floor(self.R_obs / cell))
+        self.map_r_edges = np.arange(n_r + 1) * cell
+        self.n_theta = int(min(MAX_MAP_COLUMNS, np.ceil(2 * np.pi * self.R_obs / cell)))
+        rc = (np.arange(n_r) + 0.5) * cell / pixel
+        th = (np.arange(self.n_theta) + 0.5) * 2 * np.pi / self.n_theta
+        # theta counterclockwise from +x with y up: rows grow downwards.
+        self.map_coords = np.stack([
+            (cy - rc[:, None] * np.sin(th)[None, :] - 0.5).ravel(),
+            (cx + rc[:, None] * np.cos(th)[None, :] - 0.5).ravel()]).astype(np.float32)
+        self.map_shape = (n_r, self.n_theta)
+
+    def profile(self, phi_px: np.ndarray) -> np.ndarray:
+        s = np.bincount(self.bin_index, weights=phi_px.ravel(), minlength=self.n_bins + 1)
+        return s[: self.n_bins] / np.maximum(self.bin_count, 1)
+
+    def polar(self, phi_px: np.ndarray) -> np.ndarray:
+        m = ndimage.map_coordinates(phi_px, self.map_coords, order=1, mode="nearest")
+        return np.rint(m * 255.0).astype(np.uint8).reshape(self.map_shape)
+
+
+def process(frames: str | os.PathLike, out: str | os.PathLike, s: ImageSettings) -> dict:
+    """Run the pipeline of the module docstring on ``frames`` and write ``out`` (HDF5,
+    :class:`ImageRecord` layout) under a temporary name renamed when complete. Returns the
+    file's top-level attributes."""
+    if not s.fps > 0:
+        raise TrajectoryError("--fps must be positive")
+    src = FrameSource(frames)
+    where = src.path
+    bg = None
+    if s.background:
+        if not os.path.isfile(s.background):
+            raise TrajectoryError(f"{s.background}: no such background file")
+        bg = read_image(s.background)
+    shape = bg.shape if bg is not None else None
+
+    def transmissions() -> Iterator[tuple[int, np.ndarray]]:
+        for k, img in _checked(iter(src), shape, where):
+            if bg is not None and img.shape != bg.shape:
+                raise TrajectoryError(f"{s.background}: background is {bg.shape[1]} x "
+                                      f"{bg.shape[0]} pixels, the frames {img.shape[1]} x "
+                                      f"{img.shape[0]}")
+            yield k, (img / np.maximum(bg, 1e-3)) if bg is not None else img
+
+    def bar(desc: str) -> tqdm:
+        return tqdm(total=src.count, desc=desc, unit="frame", file=sys.stderr, leave=False,
+                    disable=not s.progress)
+
+    threshold = s.threshold
+    if threshold is None:
+        from skimage.filters import threshold_otsu
+
+        _, first = next(transmissions())
+        if float(first.max() - first.min()) < 1e-3:
+            raise TrajectoryError(f"{where}: first frame is uniform, no threshold can be "
+                                  "found (give --threshold)")
+        threshold = float(threshold_otsu(first))
+    _, first = next(transmissions())
+    dark, bright = class_levels(first, threshold)
+    if bg is not None:
+        bright = 1.0          # the bare dish, by definition of the transmission
+    if s.particle_level is not None:
+        dark = s.particle_level
+    if not bright - dark > 1e-3:
+        raise TrajectoryError(f"{where}: no contrast between particles ({dark:.3g}) and "
+                              f"background ({bright:.3g})")
+    open_px = 0.5 / s.pixel
+    hole_min_px = HOLE_MIN_AREA / s.pixel ** 2
+
+    centre, t0 = s.centre, s.t0
+    if centre is None or t0 is None:
+        areas: list[float] = []
+        last_hole = None
+        with bar("holes") as b:
+            for k, T in transmissions():
+                h = _hole(T < threshold, open_px)
+                if centre is not None and h is not None:
+                    ci, cj = int(centre[1]), int(centre[0])
+                    if not (0 <= ci < h.shape[0] and 0 <= cj < h.shape[1] and h[ci, cj]):
+                        h = None
+                areas.append(float(h.sum()) if h is not None else 0.0)
+                if h is not None:
+                    last_hole = h
+                b.update()
+        big = [k for k, a in enumerate(areas) if a >= hole_min_px]
+        if not big or last_hole is None:
+            raise TrajectoryError(f"{where}: no particle-free hole appears in any frame "
+                                  "(give --centre and --t0)")
+        if t0 is None:
+            t0 = big[0]
+        if centre is None:
+            rows, cols = np.nonzero(last_hole)
+            centre = (float(cols.mean()) + 0.5, float(rows.mean()) + 0.5)
+
+    geo = None
+    out = os.fspath(out)
+    tmp = os.path.join(os.path.dirname(os.path.abspath(out)),
+                       f".{os.path.basename(out)}.{os.getpid()}.part")
+    n_written = 0
+    try:
+        with h5py.File(tmp, "w") as f, bar("maps") as b:
+            for k, T in transmissions():
+                if geo is None:
+                    H, W = T.shape
+                    if not (0 <= centre[0] <= W and 0 <= centre[1] <= H):
+                        raise TrajectoryError(f"centre ({centre[0]:g}, {centre[1]:g}) px is "
+                                              f"outside the {W} x {H} image")
+                    if t0 is not None and src.count is not None and not 0 <= t0 < src.count:
+                        raise TrajectoryError(f"--t0 {t0} is not a frame (0..{src.count - 1})")
+                    geo = _Geometry(T.shape, centre, s.pixel, s.dr, s.cell, s.dish_radius)
+                    f.create_dataset("profile/r_edges", data=geo.r_edges)
+                    prof = f.create_dataset("profile/phi", shape=(0, geo.n_bins),
+                                            maxshape=(None, geo.n_bins), dtype="f8",
+                                            chunks=(64, geo.n_bins))
+                    f.create_dataset("map/r_edges", data=geo.map_r_edges)
+                    pmap = f.create_dataset("map/phi", shape=(0, *geo.map_shape),
+                                            maxshape=(None, *geo.map_shape), dtype="u1",
+                                            chunks=(1, *geo.map_shape), compression="gzip",
+                                            compression_opts=1, shuffle=True)
+                    tim = f.create_dataset("time", shape=(0,), maxshape=(None,), dtype="f8")
+                    idx = f.create_dataset("frame_index", shape=(0,), maxshape=(None,),
+                                           dtype="i8")
+                if k >= t0:
+                    phi_px = pixel_phi(T, dark, bright) if s.estimate == "linear" \
+                        else (T < threshold).astype(np.float32)
+                    n = n_written + 1
+                    for ds in (prof, pmap, tim, idx):
+                        ds.resize(n, axis=0)
+                    prof[n_written] = geo.profile(phi_px)
+                    pmap[n_written] = geo.polar(phi_px)
+                    tim[n_written] = (k - t0) / s.fps
+                    idx[n_written] = k
+                    n_written = n
+                b.update()
+            if n_written == 0:
+                raise TrajectoryError(f"{where}: no frame at or after t0 = frame {t0}")
+            attrs = {
+                "format": FORMAT_NAME, "format_version": FORMAT_VERSION,
+                "raftan_version": __version__, "source": os.path.abspath(where),
+                "background": os.path.abspath(s.background) if s.background else "",
+                "fps": s.fps, "pixel_d": s.pixel,
+                "particle_diameter_m": s.particle_diameter_m,
+                "pixel_m": s.pixel * s.particle_diameter_m,
+                "estimate": s.estimate, "level_particle": dark, "level_background": bright,
+                "threshold": threshold, "threshold_method": "given" if s.threshold is not None
+                else "otsu", "centre_px": np.array(centre, dtype=float), "t0_frame": int(t0),
+                "R_obs_d": geo.R_obs, "dish_radius_d": s.dish_radius or 0.0,
+                "dr_d": s.dr, "map_cell_d": geo.cell, "map_n_theta": geo.n_theta,
+                "frames_read": int(k + 1), "frames_written": n_written,
+                "image_width": int(geo.shape[1]), "image_height": int(geo.shape[0]),
+            }
+            f.attrs.update(attrs)
+        os.replace(tmp, out)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+        raise
+    return attrs
+
+
+class ImageRecord:
+    """A ``raftan image`` result file, readable where a raftbox trajectory is.
+
+    Layout (HDF5)
+    -------------
+    root attrs : ``format`` = "raftan-image", ``format_version`` = 1, ``raftan_version``,
+        ``source``, ``background``, ``fps``, ``pixel_d`` (d per pixel), ``pixel_m``,
+        ``particle_diameter_m`` (d in m), ``threshold`` and ``threshold_method``
+        ("otsu"/"given"), ``centre_px`` (column, row; pixel (i, j) spans [j, j+1) x [i, i+1)),
+        ``t0_frame``, ``R_obs_d`` (observed radius), ``dish_radius_d`` (0: not given),
+        ``dr_d``, ``map_cell_d``, ``map_n_theta``, ``frames_read``, ``frames_written``.
+    ``time`` (F,) s since t0; ``frame_index`` (F,) index in the source.
+    ``profile/r_edges`` (K+1,) d; ``profile/phi`` (F, K) phi_theta.
+    ``map/r_edges`` (M+1,) d; ``map/phi`` (F, M, n_theta) uint8, phi * 255; column j covers
+        theta in [j, j+1) * 2 pi / n_theta, counterclockwise from +x (image right), y up.
+
+    Lengths are in d and times in s: :attr:`units` says 1 d = ``particle_diameter_m`` m and
+    the time unit is 1 s.
+    """
+
+    has_positions = False
+
+    def __init__(self, path: str, f: h5py.File) -> None:
+        self.path = path
+        self._file = f
+        a = {k: (v.item() if isinstance(v, np.generic) else v) for k, v in f.attrs.items()}
+        a = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in a.items()}
+        self.attrs = a
+        try:
+            self.time = np.asarray(f["time"][...], dtype=float)
+            self.step = np.asarray(f["frame_index"][...], dtype=np.int64)
+            self.r_edges = np.asarray(f["profile/r_edges"][...], dtype=float)
+            self.map_r_edges = np.asarray(f["map/r_edges"][...], dtype=float)
+            self._phi = f["profile/phi"]
+            self._map = f["map/phi"]
+        except KeyError as exc:
+            raise TrajectoryError(f"{path}: incomplete raftan image file ({_one_line(exc)})") \
+                from None
+        self.n_frames = self.frames_stored = int(self.time.size)
+        self.n_particles = 0
+        self.diameter = np.zeros(0)
+        self.mass = None
+        self.observables: dict[str, np.ndarray] = {}
+        self.parameters = {"engine": "image", "source": a.get("source")}
+        self.sections = {"system": {"radius": float(a.get("R_obs_d", 0.0))}}
+        d_m = float(a.get("particle_diameter_m", 0.0))
+        self.units = Units(d=d_m, length_m=d_m or None, time_s=1.0)
+        self.creator = {"name": "raftan image", "version": a.get("raftan_version")}
+
+    @classmethod
+    def open(cls, path: str, f: h5py.File) -> "ImageRecord":
+        return cls(path, f)
+
+    frames_skipped = 0
+    phi_init = None
+    phi_rcp = 0.84
+
+    @property
+    def system_radius(self) -> float:
+        """The observed radius R_obs, d (the analysis' wall)."""
+        return float(self.attrs.get("R_obs_d", 0.0))
+
+    def param(self, section: str, key: str, default=None):
+        return self.sections.get(section, {}).get(key, default)
+
+    def positions(self, frame: int) -> np.ndarray:
+        raise TrajectoryError(f"{self.path}: a raftan image file holds packing-fraction maps, "
+                              "not particle positions")
+
+    def profiles(self, dr: float) -> tuple[np.ndarray, np.ndarray]:
+        """(r bin centres (K,) d, phi_theta (F, K)) at bin width ``dr`` (must be the stored one)."""
+        stored = float(self.r_edges[1] - self.r_edges[0])
+        if abs(stored - dr) > 1e-9 * max(dr, 1.0):
+            raise TrajectoryError(f"{self.path}: profiles were measured with --dr {stored:g}; "
+                                  f"rerun raftan image with --dr {dr:g} or analyse with "
+                                  f"--dr {stored:g}")
+        r = 0.5 * (self.r_edges[1:] + self.r_edges[:-1])
+        return r, np.asarray(self._phi[...], dtype=float)
+
+    def polar_map(self, frame: int) -> np.ndarray:
+        """phi(r, theta) of ``frame``: float (M, n_theta) in [0, 1] on :attr:`map_r_edges`."""
+        return np.asarray(self._map[frame], dtype=np.float32) / np.float32(255.0)
+
+    def close(self) -> None:
+        if self._file.id.valid:
+            self._file.close()
+
+    def __enter__(self) -> "ImageRecord":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__
