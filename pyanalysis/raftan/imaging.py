@@ -12,11 +12,14 @@ Pipeline (``raftan image``), lengths in d (the particle diameter) unless said ot
    (skimage.filters.threshold_otsu) of the first frame, fixed for the whole sequence, or
    given. A pixel's packing fraction is 0 or 1; a blurred disk thresholded at half its
    contrast keeps its area, so the area fractions below are unbiased for blur well below d.
-4. Centre: given (pixels), or the centroid of the particle-free hole of the last frame: the
+4. Centre: given (pixels), or found from the particle-free hole of the last frame: the
    largest connected region of empty pixels (after an opening by a disk of radius d/2,
-   scipy.ndimage, which removes the interstices of the packing) that touches no image edge.
-5. Time origin: the first frame with a hole of area at least ``HOLE_MIN_AREA`` d^2 about the
-   centre, or the given frame; frames before it are dropped and t = (k - k0) / fps in s.
+   scipy.ndimage, which removes the interstices of the packing) that touches no image
+   edge; its centroid after a second opening by a disk of half its inscribed radius, which
+   cuts off the cracks (:func:`hole_centre`).
+5. Time origin: the first frame whose hole (found as in 4) has an area of at least
+   ``HOLE_MIN_AREA`` d^2 and holds the centre within the radius of a disk of that area
+   about its centroid, or the given frame; frames before it are dropped and t = (k - k0) / fps in s.
 6. Per frame, about the centre: phi_theta(r) averaged over the pixels of each annulus
    [k dr, (k + 1) dr) (one ``np.bincount``), out to R_obs, the distance from the centre to
    the nearest image edge (or the dish radius when smaller); and the polar map
@@ -30,6 +33,7 @@ Every problem with the input raises :class:`raftan.io.TrajectoryError` (one line
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 from dataclasses import dataclass
@@ -232,9 +236,9 @@ def class_levels(T: np.ndarray, threshold: float) -> tuple[float, float]:
 
 def pixel_phi(T: np.ndarray, dark: float, bright: float) -> np.ndarray:
     """Covered fraction per pixel, linear in the grey level between the background level
-    ``bright`` (0) and the particle level ``dark`` (1), clipped to [0, 1]: float32."""
-    phi = (np.float32(bright) - T) * np.float32(1.0 / (bright - dark))
-    return np.clip(phi, 0.0, 1.0, out=phi)
+    ``bright`` (0) and the particle level ``dark`` (1): float32. Not clipped, so that the
+    sensor noise averages out of the annulus means instead of biasing them upwards."""
+    return (np.float32(bright) - T) * np.float32(1.0 / (bright - dark))
 
 
 def _hole(mask: np.ndarray, open_px: float) -> np.ndarray | None:
@@ -253,6 +257,19 @@ def _hole(mask: np.ndarray, open_px: float) -> np.ndarray | None:
     sizes[edge] = 0
     best = int(np.argmax(sizes))
     return (lab == best) if sizes[best] > 0 else None
+
+
+def hole_centre(hole: np.ndarray) -> tuple[float, float]:
+    """(column, row) in pixels of the centroid of ``hole`` after an opening by a disk of half
+    its inscribed radius, which cuts off the wedge cracks that open from it (their width
+    at the hole is smaller than that disk). The opening is done with two Euclidean
+    distance transforms (scipy.ndimage)."""
+    inside = ndimage.distance_transform_edt(hole)
+    rho = 0.5 * float(inside.max())
+    core = inside >= rho
+    opened = ndimage.distance_transform_edt(~core) <= rho
+    rows, cols = np.nonzero(opened & hole)
+    return float(cols.mean()) + 0.5, float(rows.mean()) + 0.5
 
 
 class _Geometry:
@@ -299,7 +316,7 @@ class _Geometry:
 
     def polar(self, phi_px: np.ndarray) -> np.ndarray:
         m = ndimage.map_coordinates(phi_px, self.map_coords, order=1, mode="nearest")
-        return np.rint(m * 255.0).astype(np.uint8).reshape(self.map_shape)
+        return np.rint(np.clip(m, 0.0, 1.0) * 255.0).astype(np.uint8).reshape(self.map_shape)
 
 
 def process(frames: str | os.PathLike, out: str | os.PathLike, s: ImageSettings) -> dict:
@@ -315,10 +332,9 @@ def process(frames: str | os.PathLike, out: str | os.PathLike, s: ImageSettings)
         if not os.path.isfile(s.background):
             raise TrajectoryError(f"{s.background}: no such background file")
         bg = read_image(s.background)
-    shape = bg.shape if bg is not None else None
 
     def transmissions() -> Iterator[tuple[int, np.ndarray]]:
-        for k, img in _checked(iter(src), shape, where):
+        for k, img in _checked(iter(src), None, where):
             if bg is not None and img.shape != bg.shape:
                 raise TrajectoryError(f"{s.background}: background is {bg.shape[1]} x "
                                       f"{bg.shape[0]} pixels, the frames {img.shape[1]} x "
@@ -352,28 +368,33 @@ def process(frames: str | os.PathLike, out: str | os.PathLike, s: ImageSettings)
 
     centre, t0 = s.centre, s.t0
     if centre is None or t0 is None:
-        areas: list[float] = []
+        # Per frame: area (px) and centroid of the hole, then the centre from the last hole
+        # and t0 as the first frame whose hole is big enough and holds that centre.
+        holes: list[tuple[float, float, float]] = []
         last_hole = None
         with bar("holes") as b:
             for k, T in transmissions():
                 h = _hole(T < threshold, open_px)
-                if centre is not None and h is not None:
-                    ci, cj = int(centre[1]), int(centre[0])
-                    if not (0 <= ci < h.shape[0] and 0 <= cj < h.shape[1] and h[ci, cj]):
-                        h = None
-                areas.append(float(h.sum()) if h is not None else 0.0)
-                if h is not None:
+                if h is None:
+                    holes.append((0.0, np.nan, np.nan))
+                else:
+                    rows, cols = np.nonzero(h)
+                    holes.append((float(rows.size), cols.mean() + 0.5, rows.mean() + 0.5))
                     last_hole = h
                 b.update()
-        big = [k for k, a in enumerate(areas) if a >= hole_min_px]
-        if not big or last_hole is None:
+        if last_hole is None:
             raise TrajectoryError(f"{where}: no particle-free hole appears in any frame "
                                   "(give --centre and --t0)")
-        if t0 is None:
-            t0 = big[0]
         if centre is None:
-            rows, cols = np.nonzero(last_hole)
-            centre = (float(cols.mean()) + 0.5, float(rows.mean()) + 0.5)
+            centre = hole_centre(last_hole)
+        if t0 is None:
+            ok = [k for k, (area, hx, hy) in enumerate(holes)
+                  if area >= hole_min_px and math.hypot(hx - centre[0], hy - centre[1])
+                  < math.sqrt(area / math.pi)]
+            if not ok:
+                raise TrajectoryError(f"{where}: no particle-free hole of {HOLE_MIN_AREA:g} "
+                                      "d^2 about the centre appears in any frame (give --t0)")
+            t0 = ok[0]
 
     geo = None
     out = os.fspath(out)

@@ -398,11 +398,16 @@ def _title(res: Results) -> str:
 def plot_run(res: Results, traj: Trajectory, outdir: str, fmt: str = "png",
              figures: tuple[str, ...] = FIGURES) -> dict[str, str]:
     """Write the figures of ``res`` (analysis of ``traj``) as ``outdir/NAME.fmt``; returns
-    {name: path}. ``fmt``: png (300 dpi), pdf or svg (vector, snapshots embedded as images)."""
+    {name: path}. For a ``raftan image`` result (no positions) there is no snapshots figure
+    and the summary has no snapshot panels. ``fmt``: png (300 dpi), pdf or svg (vector, snapshots embedded as images)."""
     if fmt not in FORMATS:
         raise ValueError(f"format must be one of {FORMATS} (got {fmt!r})")
     out: dict[str, str] = {}
-    snaps = snapshots_of(res, traj) if {"snapshots", "summary"} & set(figures) else []
+    if not traj.has_positions:
+        # Image results (raftan.imaging) hold maps, not disks: no snapshot panels.
+        figures = tuple(f for f in figures if f != "snapshots")
+    snaps = (snapshots_of(res, traj) if traj.has_positions
+             and {"snapshots", "summary"} & set(figures) else [])
     rasters: dict[int, tuple[np.ndarray, View]] = {}
     with matplotlib.rc_context(STYLE):
         if "profiles" in figures:
