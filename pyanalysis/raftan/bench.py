@@ -1,6 +1,6 @@
 """Benchmark ``raftan analyze``, ``plot`` and ``render`` on a paper-size trajectory.
 
-    python -m raftan.bench [FILE] [--repeat N] [--keep PATH] [--parts analyze,plot,render]
+    python -m raftan.bench [FILE] [--repeat N] [--keep PATH] [--parts analyze,plot,render,image]
 
 Without FILE, writes a synthetic trajectory of the paper's size (R_sys = 410 d,
 phi_init = 0.3: about 190 k particles; 200 frames; the front growing as
@@ -16,6 +16,13 @@ seconds: 5 s), ``raftan plot FILE -o DIR`` once (the analysis included), and ``r
 FILE -o movie.mp4`` over ``--movie-frames`` frames (default all; with fewer, the time of all
 frames is extrapolated per frame and printed as such; target 300 s for 200 frames). Without
 ffmpeg the movie is timed as a .gif and the output says so.
+
+``image``: ``raftan image`` on a multi-page 8-bit TIFF of ``--image-frames`` frames (default
+300) of ``--image-size`` pixels square (default 1024), with a background frame and the
+centre and t0 found (two passes over the frames), in a fresh process; median of
+``--repeat`` runs; target under 60 s for 300 frames of 1024 x 1024. The frames are one
+rendered raft (a synthetic band of R_sys = 100 d, d = 5 px, 7 wedge cracks) under blur,
+noise and an illumination gradient, with fresh noise in every frame.
 """
 
 from __future__ import annotations
@@ -36,7 +43,60 @@ TARGET_S = 60.0
 TARGET_MB = 2048.0
 TARGET_SNAPSHOT_S = 5.0
 TARGET_MOVIE_200_S = 300.0
-PARTS = ("analyze", "plot", "render")
+TARGET_IMAGE_S = 60.0
+PARTS = ("analyze", "plot", "render", "image")
+
+
+def write_image_stack(folder: str, frames: int = 300, size: int = 1024) -> tuple[str, str]:
+    """The ``image`` benchmark's input: (multi-page TIFF path, background PNG path)."""
+    import tifffile
+    from PIL import Image
+
+    from . import synthetic as S
+    from .io import open_trajectory
+    from .raster import Camera, View, coverage, quantize
+
+    traj_path = os.path.join(folder, "band.h5")
+    R = 100.0
+    S.band_run(traj_path, R_sys=R, phi_0=0.3, R_T0=40.0, times=np.array([100.0]),
+               n_cracks=7, disorder="random", seed=1)
+    view = View.disk(R * 1.02, size=size)
+    with open_trajectory(traj_path) as t:
+        cover = coverage(t.positions(0), t.diameter, view)
+    cam = Camera(contrast=0.8, background=0.9, blur=1.0, noise=0.02, gradient=0.2)
+    bg = os.path.join(folder, "background.png")
+    Image.fromarray(quantize(Camera(**{**cam.__dict__, "seed": 99}).image(
+        np.zeros_like(cover), 0))).save(bg)
+    tif = os.path.join(folder, "movie.tif")
+    with tifffile.TiffWriter(tif, bigtiff=True) as w:
+        for k in range(frames):
+            w.write(quantize(cam.image(cover, k)), contiguous=True)
+    return tif, bg
+
+
+def bench_image(repeat: int, frames: int, size: int, folder: str) -> bool:
+    t = time.perf_counter()
+    tif, bg = write_image_stack(folder, frames, size)
+    print(f"image stack: {frames} frames of {size} x {size} px, "
+          f"{os.path.getsize(tif) / 2**20:.0f} MiB, written in {time.perf_counter() - t:.0f} s",
+          flush=True)
+    walls, rss = [], 0.0
+    pixel_m = 2 * 100.0 * 1.02 / size * 1e-4
+    for _ in range(repeat):
+        cmd = [sys.executable, "-m", "raftan.cli", "image", tif, "-o",
+               os.path.join(folder, "image.h5"), "--background", bg, "--fps", "600",
+               "--pixel-size", f"{pixel_m:.6g}", "--particle-diameter", "1e-4", "--quiet"]
+        t = time.perf_counter()
+        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+        walls.append(time.perf_counter() - t)
+        rss = max(rss, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0)
+    med = statistics.median(walls)
+    print(f"raftan image ({frames} frames of {size} x {size} px)")
+    print(f"  wall time: median {med:.1f} s over {len(walls)} runs "
+          f"({', '.join(f'{w:.1f}' for w in walls)}), target < {TARGET_IMAGE_S:.0f} s "
+          f"for 300 frames of 1024 x 1024")
+    print(f"  peak memory (maxrss): {rss:.0f} MB")
+    return med < TARGET_IMAGE_S * frames * size * size / (300 * 1024 * 1024)
 
 
 def write_paper_size(path: str, frames: int = 200, radius: float = 410.0, seed: int = 0) -> int:
@@ -157,6 +217,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--parts", default=",".join(PARTS),
                     help="what to time, comma-separated from analyze, plot, render "
                          "(default all)")
+    ap.add_argument("--image-frames", type=int, default=300,
+                    help="frames of the image benchmark (default 300)")
+    ap.add_argument("--image-size", type=int, default=1024,
+                    help="pixels along each side of the image benchmark's frames (default 1024)")
     ap.add_argument("--movie-frames", type=int, default=None,
                     help="frames of the timed movie (default all; fewer: extrapolated)")
     args = ap.parse_args(argv)
@@ -166,6 +230,14 @@ def main(argv: list[str] | None = None) -> int:
 
     tmpdir = None
     path = args.file
+    ok = True
+    if "image" in parts:
+        with tempfile.TemporaryDirectory() as folder:
+            ok &= bench_image(max(1, args.repeat), args.image_frames, args.image_size, folder)
+        parts.discard("image")
+        if not parts:
+            print("within targets" if ok else "OUTSIDE TARGETS")
+            return 0 if ok else 1
     if path is None:
         if args.keep:
             path = args.keep
@@ -177,7 +249,6 @@ def main(argv: list[str] | None = None) -> int:
         print(f"synthetic trajectory: {n} particles, {args.frames} frames, "
               f"{os.path.getsize(path) / 2**20:.0f} MiB, written in "
               f"{time.perf_counter() - t:.0f} s", flush=True)
-    ok = True
     try:
         if "analyze" in parts:
             walls, rss_mb = time_analyze(path, max(1, args.repeat))
@@ -186,7 +257,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"  wall time: median {med:.1f} s over {len(walls)} runs "
                   f"({', '.join(f'{w:.1f}' for w in walls)}), target < {TARGET_S:.0f} s")
             print(f"  peak memory (maxrss): {rss_mb:.0f} MB, target < {TARGET_MB:.0f} MB")
-            ok = med < TARGET_S and rss_mb < TARGET_MB
+            ok &= med < TARGET_S and rss_mb < TARGET_MB
         if parts & {"plot", "render"}:
             ok &= bench_render(path, max(1, args.repeat), args.movie_frames, parts)
     finally:

@@ -15,7 +15,8 @@ Pipeline (``raftan image``), lengths in d (the particle diameter) unless said ot
 4. Centre: given (pixels), or found from the particle-free hole of the last frame: the
    largest connected region of empty pixels (after an opening by a disk of radius d/2,
    scipy.ndimage, which removes the interstices of the packing) that touches no image
-   edge; its centroid after a second opening by a disk of half its inscribed radius, which
+   edge (found on blocks of pixels at most 0.4 d wide, for speed); its centroid after a
+   second opening by a disk of half its inscribed radius, which
    cuts off the cracks (:func:`hole_centre`).
 5. Time origin: the first frame whose hole (found as in 4) has an area of at least
    ``HOLE_MIN_AREA`` d^2 and holds the centre within the radius of a disk of that area
@@ -241,6 +242,16 @@ def pixel_phi(T: np.ndarray, dark: float, bright: float) -> np.ndarray:
     return (np.float32(bright) - T) * np.float32(1.0 / (bright - dark))
 
 
+def _coarse(mask: np.ndarray, f: int) -> np.ndarray:
+    """``mask`` on blocks of f x f pixels (a block is set when most of it is); the last
+    partial rows and columns are dropped."""
+    if f == 1:
+        return mask
+    H, W = (mask.shape[0] // f) * f, (mask.shape[1] // f) * f
+    blocks = mask[:H, :W].reshape(H // f, f, W // f, f)
+    return blocks.mean(axis=(1, 3), dtype=np.float32) >= 0.5
+
+
 def _hole(mask: np.ndarray, open_px: float) -> np.ndarray | None:
     """The particle-free hole: largest empty region after an opening by a disk of radius
     ``open_px`` pixels that touches no image edge; bool like ``mask`` or None."""
@@ -371,22 +382,26 @@ def process(frames: str | os.PathLike, out: str | os.PathLike, s: ImageSettings)
         # Per frame: area (px) and centroid of the hole, then the centre from the last hole
         # and t0 as the first frame whose hole is big enough and holds that centre.
         holes: list[tuple[float, float, float]] = []
+        # The hole is looked for on blocks of f x f pixels, f the largest that keeps a
+        # block at most 0.4 d wide (the opening only needs the disks resolved).
+        f = max(1, int(0.4 / s.pixel))
         last_hole = None
         with bar("holes") as b:
             for k, T in transmissions():
-                h = _hole(T < threshold, open_px)
+                h = _hole(_coarse(T < threshold, f), open_px / f)
                 if h is None:
                     holes.append((0.0, np.nan, np.nan))
                 else:
                     rows, cols = np.nonzero(h)
-                    holes.append((float(rows.size), cols.mean() + 0.5, rows.mean() + 0.5))
+                    holes.append((float(rows.size) * f * f, (cols.mean() + 0.5) * f,
+                                  (rows.mean() + 0.5) * f))
                     last_hole = h
                 b.update()
         if last_hole is None:
             raise TrajectoryError(f"{where}: no particle-free hole appears in any frame "
                                   "(give --centre and --t0)")
         if centre is None:
-            centre = hole_centre(last_hole)
+            centre = tuple(f * c for c in hole_centre(last_hole))
         if t0 is None:
             ok = [k for k, (area, hx, hy) in enumerate(holes)
                   if area >= hole_min_px and math.hypot(hx - centre[0], hy - centre[1])
@@ -420,7 +435,7 @@ def process(frames: str | os.PathLike, out: str | os.PathLike, s: ImageSettings)
                     pmap = f.create_dataset("map/phi", shape=(0, *geo.map_shape),
                                             maxshape=(None, *geo.map_shape), dtype="u1",
                                             chunks=(1, *geo.map_shape), compression="gzip",
-                                            compression_opts=1, shuffle=True)
+                                            compression_opts=1)
                     tim = f.create_dataset("time", shape=(0,), maxshape=(None,), dtype="f8")
                     idx = f.create_dataset("frame_index", shape=(0,), maxshape=(None,),
                                            dtype="i8")
