@@ -8,10 +8,16 @@ Pipeline (``raftan image``), lengths in d (the particle diameter) unless said ot
 2. Background: with ``background`` (a frame of the dish before the particles went in) each
    frame is divided by it, giving the transmission (1 on the bare dish, whatever the
    illumination gradient); without one the grey levels are used as they are.
-3. Threshold: pixels darker than the threshold are particle. The threshold is Otsu's
-   (skimage.filters.threshold_otsu) of the first frame, fixed for the whole sequence, or
-   given. A pixel's packing fraction is 0 or 1; a blurred disk thresholded at half its
-   contrast keeps its area, so the area fractions below are unbiased for blur well below d.
+3. Threshold and levels: pixels darker than the threshold are particle. The threshold is
+   Otsu's (skimage.filters.threshold_otsu) of the first frame, fixed for the whole
+   sequence, or given. The background level is 1 with a background frame (the bare dish,
+   by definition of the transmission), else the median of the pixels above the threshold
+   after a one-pixel erosion; the particle level is given (``particle_level``: 0 for
+   opaque particles, 1 - contrast otherwise), else the median of the eroded pixels below
+   the threshold (biased upwards when blur is not small against d: give it then).
+   Per-pixel packing fraction: ``estimate`` "linear" (default) is (background - T) /
+   (background - particle), not clipped, so that the blur (which keeps the mean) and the
+   noise average out of annulus means; "binary" is 1 below the threshold and 0 above.
 4. Centre: given (pixels), or found from the particle-free hole of the last frame: the
    largest connected region of empty pixels (after an opening by a disk of radius d/2,
    scipy.ndimage, which removes the interstices of the packing) that touches no image

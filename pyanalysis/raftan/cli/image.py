@@ -45,7 +45,8 @@ def _centre(value: str | None) -> tuple[float, float] | None:
 @click.option("--particle-level", type=float, default=None,
               show_default="median of the eroded dark class of the first frame",
               help="Transmission (grey level) of a particle's interior, e.g. 0 for opaque "
-                   "particles; the background level is the median of the bright class.")
+                   "particles; the background level is 1 with --background, else the median "
+                   "of the bright class.")
 @click.option("--centre", default=None, show_default="centre of the particle-free hole",
               help="Surfactant origin as COLUMN,ROW in pixels.")
 @click.option("--t0", type=click.IntRange(min=0), default=None,
