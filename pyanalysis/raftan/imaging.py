@@ -362,16 +362,21 @@ def process(frames: str | os.PathLike, out: str | os.PathLike, s: ImageSettings)
         return tqdm(total=src.count, desc=desc, unit="frame", file=sys.stderr, leave=False,
                     disable=not s.progress)
 
+    first = next(transmissions(), (0, None))[1]
+    if first is None:
+        raise TrajectoryError(f"{where}: no frame")
+    H, W = first.shape
+    if s.centre is not None and not (0 <= s.centre[0] <= W and 0 <= s.centre[1] <= H):
+        raise TrajectoryError(f"centre ({s.centre[0]:g}, {s.centre[1]:g}) px is outside the "
+                              f"{W} x {H} image")
     threshold = s.threshold
     if threshold is None:
         from skimage.filters import threshold_otsu
 
-        _, first = next(transmissions())
         if float(first.max() - first.min()) < 1e-3:
             raise TrajectoryError(f"{where}: first frame is uniform, no threshold can be "
                                   "found (give --threshold)")
         threshold = float(threshold_otsu(first))
-    _, first = next(transmissions())
     dark, bright = class_levels(first, threshold)
     if bg is not None:
         bright = 1.0          # the bare dish, by definition of the transmission
@@ -426,10 +431,6 @@ def process(frames: str | os.PathLike, out: str | os.PathLike, s: ImageSettings)
         with h5py.File(tmp, "w") as f, bar("maps") as b:
             for k, T in transmissions():
                 if geo is None:
-                    H, W = T.shape
-                    if not (0 <= centre[0] <= W and 0 <= centre[1] <= H):
-                        raise TrajectoryError(f"centre ({centre[0]:g}, {centre[1]:g}) px is "
-                                              f"outside the {W} x {H} image")
                     if t0 is not None and src.count is not None and not 0 <= t0 < src.count:
                         raise TrajectoryError(f"--t0 {t0} is not a frame (0..{src.count - 1})")
                     geo = _Geometry(T.shape, centre, s.pixel, s.dr, s.cell, s.dish_radius)
