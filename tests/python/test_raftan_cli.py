@@ -47,7 +47,7 @@ def test_help_shows_every_option_with_help_and_default():
         assert opt in r.output
     assert re.search(r"--dr FLOAT RANGE\s+Radial bin width.*\[default: 0\.5", r.output, re.S)
     # Every option but --help shows its default, in every command.
-    for cmd in ("analyze", "compare", "info"):
+    for cmd in ("analyze", "compare", "info", "image"):
         out = run(cmd, "--help").output
         opts = re.findall(r"^  (?:-\w, )?(--[\w-]+)", out, flags=re.M)
         assert out.count("[default:") == len(opts) - 1, cmd

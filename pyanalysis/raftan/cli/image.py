@@ -24,17 +24,19 @@ def _centre(value: str | None) -> tuple[float, float] | None:
 @click.command("image")
 @click.argument("frames", type=click.Path())
 @click.option("-o", "--output", required=True, type=click.Path(dir_okay=False),
+              show_default="required",
               help="Result file (HDF5) for raftan analyze / plot / compare.")
 @click.option("--background", type=click.Path(dir_okay=False), default=None,
               show_default="none (raw grey levels)",
               help="Image of the dish before the particles were added; frames are divided "
                    "by it.")
-@click.option("--fps", type=float, required=True, help="Frames per second of the recording.")
-@click.option("--pixel-size", type=float, default=None, help="Pixel size, m.")
-@click.option("--dish-diameter-px", type=float, default=None,
+@click.option("--fps", type=float, required=True, show_default="required", help="Frames per second of the recording.")
+@click.option("--pixel-size", type=float, default=None,
+              show_default="none: from the dish", help="Pixel size, m.")
+@click.option("--dish-diameter-px", type=float, default=None, show_default="none",
               help="Dish diameter in pixels (with --dish-diameter instead of --pixel-size).")
-@click.option("--dish-diameter", type=float, default=None, help="Dish diameter, m.")
-@click.option("--particle-diameter", type=float, required=True,
+@click.option("--dish-diameter", type=float, default=None, show_default="none", help="Dish diameter, m.")
+@click.option("--particle-diameter", type=float, required=True, show_default="required",
               help="Mean particle diameter d, m (the length unit of the results).")
 @click.option("--threshold", type=float, default=None, show_default="Otsu of the first frame",
               help="Transmission (grey level without --background) below which a pixel is "
@@ -56,7 +58,8 @@ def _centre(value: str | None) -> tuple[float, float] | None:
               help="Radial bin width of phi_theta(r, t), d (analyze must use the same).")
 @click.option("--map-cell", type=click.FloatRange(min=0, min_open=True), default=0.25,
               help="Resolution of the polar map phi(r, theta), d (at least one pixel).")
-@click.option("-q", "--quiet", is_flag=True, default=False, help="No progress bar.")
+@click.option("-q", "--quiet", is_flag=True, default=False, show_default="off",
+              help="No progress bar (there is none either when stderr is not a terminal).")
 def image(frames: str, output: str, background: str | None, fps: float,
           pixel_size: float | None, dish_diameter_px: float | None,
           dish_diameter: float | None, particle_diameter: float, threshold: float | None,
