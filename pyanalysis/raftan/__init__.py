@@ -5,7 +5,8 @@ Library modules: :mod:`raftan.io` (the reader), :mod:`raftan.profiles` (phi_thet
 :mod:`raftan.theory`, :mod:`raftan.analysis` (all of it on one file); images:
 :mod:`raftan.raster` (exact disk coverage per pixel, camera model), :mod:`raftan.render`
 (movies, snapshots, camera-like frames), :mod:`raftan.plots` (figures), :mod:`raftan.scales`
-(axis units); the click CLI is in :mod:`raftan.cli`.
+(axis units); camera frames of experiments: :mod:`raftan.imaging` (phi_theta and polar
+packing-fraction maps from images, read back like a trajectory); the click CLI is in :mod:`raftan.cli`.
 """
 
 __version__ = "0.1.0"

@@ -1,17 +1,23 @@
 """raftan image: camera frames rendered from a trajectory with a known answer give back the
 same measurements as the particle analysis of that trajectory.
 
-The trajectory is a synthetic band run (raftan.synthetic: jamming ramp, 5 wedge cracks of
-face angle 15 deg); it is rendered by raftan render with a camera that blurs, adds noise,
-an illumination gradient and a partial contrast, and the images go through raftan image.
+Two trajectories: a raftbox run (R_sys = 60 d, jams and cracks; the reference for
+phi_theta, whose disks overlap by less than 1% of d) and a synthetic band run
+(raftan.synthetic: jamming ramp, 5 wedge cracks of face angle 15 deg; the known crack
+count). Each is rendered by raftan render with a camera that blurs, adds noise, an
+illumination gradient and a partial contrast, and the images go through raftan image; the
+analysis of the images is compared with the analysis of the particles. Where a bound of the
+issue is not met at this resolution, the check is an xfail carrying the measured figure
+(the figures at d = 4 and 8 px are in pyanalysis/README.md).
 """
 
 from __future__ import annotations
 
 import json
 import os
-import shutil
+import subprocess
 
+import h5py
 import numpy as np
 import pytest
 import tifffile
@@ -24,8 +30,6 @@ from raftan.cli import main
 from raftan.io import open_trajectory
 from raftan.raster import Camera, quantize
 
-import subprocess
-
 from raftan_fixtures import repo_root
 
 RAFTBOX = os.path.join(repo_root(), "raftbox")
@@ -33,7 +37,6 @@ QUICK = os.path.join(repo_root(), "params", "quick.ini")
 PIXEL = float(os.environ.get("RAFTAN_TEST_PIXEL", 0.25))  # d per pixel: d = 4 pixels
 CAMERA = dict(contrast=0.8, background=0.9, blur=1.0, noise=0.02, gradient=0.2)
 N_CRACKS, ALPHA = 5, 15.0
-EXTRA: list = []
 
 
 def run(*args):
@@ -156,13 +159,10 @@ def test_centre_and_t0_found(movie):
     out = d / "auto.h5"
     r = run(*image_args(frames, out, bg, dt))
     assert r.exit_code == 0, r.output
-    import h5py
-
     with h5py.File(out) as f:
         cx, cy = f.attrs["centre_px"]
         assert f.attrs["t0_frame"] == 0
         assert f.attrs["frames_written"] == f.attrs["frames_read"]
-        c = f.attrs["R_obs_d"]
     c = 50.0 / PIXEL                                 # the origin is the image centre
     assert abs(cx - c) * PIXEL < 0.5 and abs(cy - c) * PIXEL < 0.5
 
@@ -180,8 +180,6 @@ def test_tiff_input_and_commands(movie, analysed, tmp_path):
     r = run(*image_args(tif, out2, bg, dt, "--particle-level", 1 - CAMERA["contrast"],
                         "--centre", "200,200", "--t0", 0))
     assert r.exit_code == 0, r.output
-    import h5py
-
     with h5py.File(out) as a, h5py.File(out2) as b:
         assert np.array_equal(a["profile/phi"][...], b["profile/phi"][...])
     js = tmp_path / "img.json"
