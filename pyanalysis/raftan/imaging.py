@@ -393,26 +393,26 @@ def process(frames: str | os.PathLike, out: str | os.PathLike, s: ImageSettings)
         # Per frame: area (px) and centroid of the hole, then the centre from the last hole
         # and t0 as the first frame whose hole is big enough and holds that centre.
         holes: list[tuple[float, float, float]] = []
-        # The hole is looked for on blocks of f x f pixels, f the largest that keeps a
+        # The hole is looked for on blocks of block x block pixels, the largest that keep a
         # block at most 0.4 d wide (the opening only needs the disks resolved).
-        f = max(1, int(0.4 / s.pixel))
+        block = max(1, int(0.4 / s.pixel))
         last_hole = None
         with bar("holes") as b:
             for k, T in transmissions():
-                h = _hole(_coarse(T < threshold, f), open_px / f)
+                h = _hole(_coarse(T < threshold, block), open_px / block)
                 if h is None:
                     holes.append((0.0, np.nan, np.nan))
                 else:
                     rows, cols = np.nonzero(h)
-                    holes.append((float(rows.size) * f * f, (cols.mean() + 0.5) * f,
-                                  (rows.mean() + 0.5) * f))
+                    holes.append((float(rows.size) * block ** 2, (cols.mean() + 0.5) * block,
+                                  (rows.mean() + 0.5) * block))
                     last_hole = h
                 b.update()
         if last_hole is None:
             raise TrajectoryError(f"{where}: no particle-free hole appears in any frame "
                                   "(give --centre and --t0)")
         if centre is None:
-            centre = tuple(f * c for c in hole_centre(last_hole))
+            centre = tuple(block * c for c in hole_centre(last_hole))
         if t0 is None:
             ok = [k for k, (area, hx, hy) in enumerate(holes)
                   if area >= hole_min_px and math.hypot(hx - centre[0], hy - centre[1])
