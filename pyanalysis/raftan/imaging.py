@@ -26,7 +26,8 @@ Pipeline (``raftan image``), lengths in d (the particle diameter) unless said ot
    cuts off the cracks (:func:`hole_centre`).
 5. Time origin: the first frame whose hole (found as in 4) has an area of at least
    ``HOLE_MIN_AREA`` d^2 and holds the centre within the radius of a disk of that area
-   about its centroid, or the given frame; frames before it are dropped and t = (k - k0) / fps in s.
+   about its centroid, or the given frame; frames before it are dropped and
+   t = t_start + (k - k0) / fps in s.
 6. Per frame, about the centre: phi_theta(r) averaged over the pixels of each annulus
    [k dr, (k + 1) dr) (one ``np.bincount``), out to R_obs, the distance from the centre to
    the nearest image edge (or the dish radius when smaller); and the polar map
@@ -75,7 +76,8 @@ class ImageSettings:
     background : path of the background frame, or None.
     threshold : transmission (or grey level) below which a pixel is particle; None: Otsu.
     centre : (column, row) of the surfactant origin in pixels, or None (found).
-    t0 : frame index of t = 0, or None (the first frame with a hole).
+    t0 : frame index of t = t_start, or None (the first frame with a hole).
+    t_start : time given to frame t0, s (e.g. to share a simulation's clock).
     dr : radial bin width of phi_theta, d.
     cell : polar-map resolution, d (raised to the pixel size when pixels are larger).
     dish_radius : radius of the dish, d, or None.
@@ -92,6 +94,7 @@ class ImageSettings:
     dr: float = 0.5
     cell: float = 0.25
     dish_radius: float | None = None
+    t_start: float = 0.0
     estimate: str = "linear"      # "linear" (grey level) or "binary" (threshold)
     particle_level: float | None = None
     progress: bool = False
@@ -454,7 +457,7 @@ def process(frames: str | os.PathLike, out: str | os.PathLike, s: ImageSettings)
                         ds.resize(n, axis=0)
                     prof[n_written] = geo.profile(phi_px)
                     pmap[n_written] = geo.polar(phi_px)
-                    tim[n_written] = (k - t0) / s.fps
+                    tim[n_written] = s.t_start + (k - t0) / s.fps
                     idx[n_written] = k
                     n_written = n
                 b.update()
@@ -470,6 +473,7 @@ def process(frames: str | os.PathLike, out: str | os.PathLike, s: ImageSettings)
                 "estimate": s.estimate, "level_particle": dark, "level_background": bright,
                 "threshold": threshold, "threshold_method": "given" if s.threshold is not None
                 else "otsu", "centre_px": np.array(centre, dtype=float), "t0_frame": int(t0),
+                "t_start": s.t_start,
                 "R_obs_d": geo.R_obs, "dish_radius_d": s.dish_radius or 0.0,
                 "dr_d": s.dr, "map_cell_d": geo.cell, "map_n_theta": geo.n_theta,
                 "frames_read": int(k + 1), "frames_written": n_written,
@@ -495,7 +499,7 @@ class ImageRecord:
         ("otsu"/"given"), ``centre_px`` (column, row; pixel (i, j) spans [j, j+1) x [i, i+1)),
         ``t0_frame``, ``R_obs_d`` (observed radius), ``dish_radius_d`` (0: not given),
         ``dr_d``, ``map_cell_d``, ``map_n_theta``, ``frames_read``, ``frames_written``.
-    ``time`` (F,) s since t0; ``frame_index`` (F,) index in the source.
+    ``t_start``; ``time`` (F,) s, t_start at t0; ``frame_index`` (F,) index in the source.
     ``profile/r_edges`` (K+1,) d; ``profile/phi`` (F, K) phi_theta.
     ``map/r_edges`` (M+1,) d; ``map/phi`` (F, M, n_theta) uint8, phi * 255; column j covers
         theta in [j, j+1) * 2 pi / n_theta, counterclockwise from +x (image right), y up.

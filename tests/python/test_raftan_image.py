@@ -168,7 +168,9 @@ def test_centre_and_t0_found(movie):
 
 
 def test_tiff_input_and_commands(movie, analysed, tmp_path):
-    """A multi-page TIFF gives the folder's maps; analyze, compare and plot take the file."""
+    """A multi-page TIFF gives the folder's maps; analyze, compare and plot take the file;
+    with --t-start on the simulation's clock, compare finds the image and particle results
+    within its tolerances."""
     kind, traj, frames, bg, d, dt = movie
     if kind != "synthetic":
         pytest.skip("once is enough")
@@ -177,18 +179,23 @@ def test_tiff_input_and_commands(movie, analysed, tmp_path):
     tif = tmp_path / "movie.tif"
     tifffile.imwrite(tif, np.stack([np.asarray(Image.open(frames / p)) for p in pages]))
     out2 = tmp_path / "tif.h5"
+    with open_trajectory(traj) as t:
+        t_first = float(t.time[0])
     r = run(*image_args(tif, out2, bg, dt, "--particle-level", 1 - CAMERA["contrast"],
-                        "--centre", "200,200", "--t0", 0))
+                        "--centre", "200,200", "--t0", 0, "--t-start", t_first))
     assert r.exit_code == 0, r.output
     with h5py.File(out) as a, h5py.File(out2) as b:
         assert np.array_equal(a["profile/phi"][...], b["profile/phi"][...])
+        assert np.allclose(b["time"][...], a["time"][...] + t_first)
     js = tmp_path / "img.json"
     r = run("analyze", out2, "--json", js)
     assert r.exit_code == 0, r.output
     doc = json.loads(js.read_text())
     assert doc["cracks"]["N"] == N_CRACKS and doc["si"]["length_m"] == 1e-4
+    # On the simulation's clock (--t-start), one command compares the two within the
+    # default tolerances.
     r = run("compare", traj, out2)
-    assert r.exit_code in (0, 1), r.output
+    assert r.exit_code == 0, r.output
     r = run("plot", out2, "-o", tmp_path / "fig")
     assert r.exit_code == 0, r.output
     assert sorted(os.listdir(tmp_path / "fig")) == ["alpha.png", "fronts.png", "profiles.png",

@@ -30,12 +30,14 @@ def _centre(value: str | None) -> tuple[float, float] | None:
               show_default="none (raw grey levels)",
               help="Image of the dish before the particles were added; frames are divided "
                    "by it.")
-@click.option("--fps", type=float, required=True, show_default="required", help="Frames per second of the recording.")
+@click.option("--fps", type=float, required=True, show_default="required",
+              help="Frames per second of the recording.")
 @click.option("--pixel-size", type=float, default=None,
               show_default="none: from the dish", help="Pixel size, m.")
 @click.option("--dish-diameter-px", type=float, default=None, show_default="none",
               help="Dish diameter in pixels (with --dish-diameter instead of --pixel-size).")
-@click.option("--dish-diameter", type=float, default=None, show_default="none", help="Dish diameter, m.")
+@click.option("--dish-diameter", type=float, default=None, show_default="none",
+              help="Dish diameter, m.")
 @click.option("--particle-diameter", type=float, required=True, show_default="required",
               help="Mean particle diameter d, m (the length unit of the results).")
 @click.option("--threshold", type=float, default=None, show_default="Otsu of the first frame",
@@ -54,6 +56,8 @@ def _centre(value: str | None) -> tuple[float, float] | None:
 @click.option("--t0", type=click.IntRange(min=0), default=None,
               show_default="first frame with a hole",
               help="Frame index of t = 0 (earlier frames are dropped).")
+@click.option("--t-start", type=float, default=0.0,
+              help="Time of frame t0, s (to put the images on another run's clock).")
 @click.option("--dr", type=click.FloatRange(min=0, min_open=True), default=0.5,
               help="Radial bin width of phi_theta(r, t), d (analyze must use the same).")
 @click.option("--map-cell", type=click.FloatRange(min=0, min_open=True), default=0.25,
@@ -63,7 +67,8 @@ def _centre(value: str | None) -> tuple[float, float] | None:
 def image(frames: str, output: str, background: str | None, fps: float,
           pixel_size: float | None, dish_diameter_px: float | None,
           dish_diameter: float | None, particle_diameter: float, threshold: float | None,
-          estimate: str, particle_level: float | None, centre: str | None, t0: int | None, dr: float, map_cell: float,
+          estimate: str, particle_level: float | None, centre: str | None, t0: int | None,
+          t_start: float, dr: float, map_cell: float,
           quiet: bool) -> None:
     """Turn FRAMES (a folder of PNG/TIFF frames, a multi-page TIFF or a video file) of a
     raft filmed from above in transmitted light into phi_theta(r, t) and polar
@@ -73,7 +78,8 @@ def image(frames: str, output: str, background: str | None, fps: float,
                                                   dish_diameter_px, dish_diameter)
     s = ImageSettings(fps=fps, pixel=pixel, particle_diameter_m=particle_diameter,
                       background=background, threshold=threshold, centre=_centre(centre),
-                      t0=t0, dr=dr, cell=map_cell, dish_radius=dish_radius,
+                      t0=t0, t_start=t_start, dr=dr, cell=map_cell,
+                      dish_radius=dish_radius,
                       estimate=estimate, particle_level=particle_level,
                       progress=(not quiet) and sys.stderr.isatty())
     try:
