@@ -544,6 +544,15 @@ class ImageRecord:
     frames_skipped = 0
     phi_init = None
     phi_rcp = 0.84
+    completed = True
+    stop_reason = "images"
+
+    @property
+    def run_status(self) -> dict:
+        """As :attr:`raftan.io.Trajectory.run_status`: a complete file of image results."""
+        return {"completed": self.completed, "stop_reason": self.stop_reason}
+
+    incomplete_warning = None       # written whole (temporary name, then renamed)
 
     @property
     def system_radius(self) -> float:
