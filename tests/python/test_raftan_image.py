@@ -44,11 +44,12 @@ def run(*args):
 
 
 def make_raftbox(d):
-    """A real run: R_sys = 60 d, 40 frames, jams and cracks (about 2 s)."""
+    """A real run: quick.ini's R_sys = 80 d, 40 frames, jams and cracks (about 5 s). At 60 d
+    the band still creeps by 0.05 in peak phi at the end, too much to call it jammed."""
     if not os.access(RAFTBOX, os.X_OK):
         pytest.skip("./raftbox not built (run make)")
     out = d / "raftbox.h5"
-    subprocess.run([RAFTBOX, QUICK, "--set", "system.radius=60", "--set", "run.frames=40",
+    subprocess.run([RAFTBOX, QUICK, "--set", "run.frames=40",
                     "--threads", "1", "-o", str(out), "--quiet"], check=True, timeout=300,
                    cwd=repo_root())
     return out
