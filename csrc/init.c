@@ -7,10 +7,12 @@
 
 #include <gsl/gsl_randist.h>
 #include <gsl/gsl_rng.h>
+#include <gsl/gsl_sort.h>
 
 #include <assert.h>
 #include <math.h>
 #include <stdlib.h>
+#include <string.h>
 
 rbInitDef rb_init_default( void )
 {
@@ -90,6 +92,75 @@ static void rb_init_confine( double radius, double diameter, double* x, double* 
 		*x *= limit / r;
 		*y *= limit / r;
 	}
+}
+
+// Position along a Hilbert curve on a 2^order x 2^order grid (cells x, y in [0, 2^order)).
+static double rb_init_hilbert_key( unsigned order, unsigned x, unsigned y )
+{
+	unsigned long long key = 0;
+	for ( unsigned s = 1u << ( order - 1 ); s > 0; s >>= 1 )
+	{
+		unsigned rx = ( x & s ) > 0, ry = ( y & s ) > 0;
+		key += (unsigned long long)s * s * ( ( 3 * rx ) ^ ry );
+		if ( ry == 0 )
+		{
+			if ( rx == 1 )
+			{
+				x = s - 1 - ( x & ( s - 1 ) ) + ( x & ~( s - 1 ) );
+				y = s - 1 - ( y & ( s - 1 ) ) + ( y & ~( s - 1 ) );
+			}
+			unsigned swap = x;
+			x = y;
+			y = swap;
+		}
+	}
+	return (double)key;
+}
+
+// Numbers the disks along a Hilbert curve of cells about one diameter wide. Neighbours in space
+// are then near in every per-disk array (ours and Box2D's, which keeps creation order), which
+// keeps the contact solver and the cell-list loops in cache. A relabelling: no physics changes.
+static rbStatus rb_init_order( double radius, rbParticles* particles, rbError* error )
+{
+	int count = particles->count;
+	unsigned order = 1;
+	while ( ( 1u << order ) < 2.0 * radius && order < 20 )
+	{
+		++order;
+	}
+	double cell = 2.0 * radius / (double)( 1u << order );
+	double* key = malloc( (size_t)count * sizeof( double ) );
+	size_t* permutation = malloc( (size_t)count * sizeof( size_t ) );
+	double* scratch = malloc( (size_t)count * sizeof( double ) );
+	if ( key == NULL || permutation == NULL || scratch == NULL )
+	{
+		free( key );
+		free( permutation );
+		free( scratch );
+		return rb_error_set( error, RB_ERR_RUNTIME, "init: error: out of memory for the spatial ordering" );
+	}
+	unsigned last = ( 1u << order ) - 1;
+	for ( int i = 0; i < count; ++i )
+	{
+		double cx = floor( ( particles->x[i] + radius ) / cell ), cy = floor( ( particles->y[i] + radius ) / cell );
+		unsigned ux = cx < 0.0 ? 0 : cx > last ? last : (unsigned)cx;
+		unsigned uy = cy < 0.0 ? 0 : cy > last ? last : (unsigned)cy;
+		key[i] = rb_init_hilbert_key( order, ux, uy );
+	}
+	gsl_sort_index( permutation, key, 1, (size_t)count );
+	double* arrays[] = { particles->x, particles->y, particles->diameter, particles->mass };
+	for ( size_t a = 0; a < sizeof( arrays ) / sizeof( arrays[0] ); ++a )
+	{
+		for ( int i = 0; i < count; ++i )
+		{
+			scratch[i] = arrays[a][permutation[i]];
+		}
+		memcpy( arrays[a], scratch, (size_t)count * sizeof( double ) );
+	}
+	free( key );
+	free( permutation );
+	free( scratch );
+	return RB_OK;
 }
 
 rbStatus rb_init_build( const rbInitDef* def, rbParticles* particles, rbInitReport* report, rbError* error )
@@ -216,6 +287,12 @@ rbStatus rb_init_build( const rbInitDef* def, rbParticles* particles, rbInitRepo
 							 "init: error: system.phi_init: overlaps remain after %d relaxation sweeps (got deepest "
 							 "%.3g d at phi_init = %g, expected below %g d; lower phi_init)",
 							 def->max_iterations, deepest, def->phi_init, def->tolerance );
+	}
+	status = rb_init_order( def->radius, particles, error );
+	if ( status != RB_OK )
+	{
+		rb_particles_destroy( particles );
+		return status;
 	}
 	report->iterations = iteration;
 	report->max_overlap = deepest;

@@ -211,7 +211,9 @@ def test_sigkill_at_20_random_moments_leaves_readable_files(tmp_path):
         np.testing.assert_array_equal(got["time"], expected["time"][:n])
         assert np.all(np.abs(got["value"][:, :, :2]).max(axis=(1, 2)) > 1.0) if n else True
         with open_trajectory(out) as trajectory:
-            assert trajectory.n_frames == n and trajectory.completed is finished
+            assert trajectory.n_frames == n
+            # A kill that lands between the last flush and the exit leaves a complete file.
+            assert trajectory.completed is finished or (trajectory.completed and n == expected["step"].size)
         killed.append((n, out))
     # The kills spread over the run.
     counts = sorted(n for n, _ in killed)
