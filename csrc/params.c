@@ -607,8 +607,19 @@ void rb_params_format_value( const rbParams* params, const rbParamInfo* info, ch
 	switch ( info->type )
 	{
 		case RB_TYPE_DOUBLE:
-			snprintf( buffer, capacity, "%.17g", *(const double*)field );
+		{
+			// The shortest form that reads back to the same double: 0.3, not 0.29999999999999999.
+			double value = *(const double*)field;
+			for ( int digits = 15; digits <= 17; ++digits )
+			{
+				snprintf( buffer, capacity, "%.*g", digits, value );
+				if ( strtod( buffer, NULL ) == value )
+				{
+					break;
+				}
+			}
 			break;
+		}
 		case RB_TYPE_INT:
 			snprintf( buffer, capacity, "%d", *(const int*)field );
 			break;

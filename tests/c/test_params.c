@@ -185,6 +185,33 @@ static void printed_defaults_parse_back_to_the_defaults( void** state )
 }
 
 
+static void doubles_print_in_their_shortest_exact_form( void** state )
+{
+	(void)state;
+	int count = 0;
+	const rbParamInfo* table = rb_params_table( &count );
+	const rbParamInfo* phi = NULL;
+	for ( int i = 0; i < count; ++i )
+	{
+		if ( strcmp( table[i].key, "phi_init" ) == 0 )
+		{
+			phi = table + i;
+		}
+	}
+	assert_non_null( phi );
+	rbParams params = rb_params_default();
+	char text[64];
+	params.phi_init = 0.3;
+	rb_params_format_value( &params, phi, text, sizeof( text ) );
+	assert_string_equal( text, "0.3" );
+	// 0.1 + 0.2 is not 0.3: it needs all 17 digits to read back.
+	params.phi_init = 0.1 + 0.2;
+	rb_params_format_value( &params, phi, text, sizeof( text ) );
+	assert_string_equal( text, "0.30000000000000004" );
+	assert_true( strtod( text, NULL ) == 0.1 + 0.2 );
+}
+
+
 static void long_lines_and_unreadable_files_are_rejected( void** state )
 {
 	(void)state;
@@ -280,6 +307,7 @@ int main( void )
 		cmocka_unit_test( paths_must_read_back_from_the_recorded_ini ),
 		cmocka_unit_test( later_errors_name_the_line_of_their_key ),
 		cmocka_unit_test( a_stream_loads_under_its_name ),
+		cmocka_unit_test( doubles_print_in_their_shortest_exact_form ),
 	};
 	return cmocka_run_group_tests( tests, make_path, remove_path );
 }
