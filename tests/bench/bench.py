@@ -9,7 +9,8 @@
 2. Scaling with N: box2d at R_sys = 100, 200, 400 and 800 d (phi_init 0.3) to R_s = 0.1 R_sys;
    the wall time per particle-step should not grow with N.
 3. raftan analyze on a paper-size trajectory (python -m raftan.bench).
-With --default, also a full params/default.ini run (the paper's 190 000 disks; 5 min target).
+With --default, also both engines on params/default.ini (the paper's 190 000 disks) to
+R_s = 0.1 R_sys, and a full default.ini box2d run (5 min target).
 """
 from __future__ import annotations
 
@@ -61,15 +62,16 @@ def engine_run(ini: Path, engine: str, out: Path, threads: int, extra: tuple[str
     return result
 
 
-def bench_engines(ini: Path, repeats: int, threads: int, workdir: Path) -> None:
+def bench_engines(ini: Path, repeats: int, threads: int, workdir: Path, extra: tuple[str, ...] = ()) -> None:
     engines = ["box2d", "reference"]
     results: dict[str, list[dict]] = {e: [] for e in engines}
     for k in range(repeats):
         for engine in engines:
-            results[engine].append(engine_run(ini, engine, workdir / f"{engine}.h5", threads))
+            results[engine].append(engine_run(ini, engine, workdir / f"{engine}.h5", threads, extra))
             r = results[engine][-1]
             print(f"  run {k + 1}/{repeats} {engine:9s} {r['wall']:7.2f} s", file=sys.stderr)
-    print(f"\nEngines on {ini.relative_to(ROOT)} ({threads} threads, median of {repeats} alternating runs):")
+    settings = f" {' '.join(extra)}" if extra else ""
+    print(f"\nEngines on {ini.relative_to(ROOT)}{settings} ({threads} threads, median of {repeats} alternating runs):")
     print(f"{'engine':10s} {'particles':>9s} {'dt [tau]':>9s} {'steps':>7s} {'t_end':>7s} {'wall [s]':>9s} "
           f"{'particle-steps/s':>17s} {'peak RSS [MiB]':>15s}")
     medians = {}
@@ -107,6 +109,9 @@ def bench_scaling(threads: int, workdir: Path) -> None:
 
 
 def bench_default(threads: int, workdir: Path) -> None:
+    # The reference engine integrates every disk at its 0.0025 tau step: the whole default.ini
+    # run would take it about an hour, so the engines are compared on its first R_s = 0.1 R_sys.
+    bench_engines(ROOT / "params" / "default.ini", 1, threads, workdir, ("--set", "run.stop_front_fraction=0.1"))
     r = engine_run(ROOT / "params" / "default.ini", "box2d", workdir / "default.h5", threads)
     print(f"\ndefault.ini (box2d, {threads} threads): {r['n']} particles, {r['steps']} steps to t = "
           f"{r['t_end']:.0f} tau in {r['wall'] / 60:.1f} min, {r['rate']:.3e} particle-steps/s, "
