@@ -1,5 +1,6 @@
 // Initial state: GSL draws diameters and uniform positions in the disk; a Jacobi relaxation
-// then pushes overlapping pairs apart until no overlap exceeds the tolerance.
+// then pushes overlapping pairs apart until no overlap exceeds the tolerance, and the disks are
+// renumbered along a Hilbert curve.
 #include "init.h"
 
 #include "cells.h"

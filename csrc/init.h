@@ -25,6 +25,7 @@ typedef struct rbInitReport
 rbInitDef rb_init_default( void );
 rbInitDef rb_init_make( const rbParams* params );
 
-// Creates the particles (rb_particles_destroy frees them). Same def, same result, for any
-// thread count. Fails with RB_ERR_INPUT when the relaxation cannot remove the overlaps.
+// Creates the particles (rb_particles_destroy frees them), numbered along a Hilbert curve so
+// that neighbours in space are near in memory. Same def, same result, for any thread count.
+// Fails with RB_ERR_INPUT when the relaxation cannot remove the overlaps.
 rbStatus rb_init_build( const rbInitDef* def, rbParticles* particles, rbInitReport* report, rbError* error );
