@@ -215,9 +215,10 @@ def test_sigkill_at_20_random_moments_leaves_readable_files(tmp_path):
             # A kill that lands between the last flush and the exit leaves a complete file.
             assert trajectory.completed is finished or (trajectory.completed and n == expected["step"].size)
         killed.append((n, out))
-    # The kills spread over the run.
+    # The kills spread over the run: on a loaded machine the start-up takes a larger share of the
+    # time and more kills land before the first frame, but several must land between frames.
     counts = sorted(n for n, _ in killed)
-    assert len(set(counts)) >= 10, counts
+    assert len({n for n in counts if 0 < n < 200}) >= 5, counts
 
     # A killed file resumes (its writer's mark cleared) to the uninterrupted run's frames and times.
     n, out = next((n, path) for n, path in killed if 0 < n < 200)
