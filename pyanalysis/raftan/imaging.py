@@ -49,11 +49,12 @@ from typing import Iterator
 
 import h5py
 import numpy as np
-from scipy import ndimage
+from scipy import ndimage, sparse, special
 from tqdm import tqdm
 
 from . import __version__
 from .io import TrajectoryError, Units
+from .raster import _corner_area
 
 __all__ = ["ImageSettings", "FrameSource", "process", "ImageRecord", "FORMAT_NAME",
            "HOLE_MIN_AREA"]
@@ -63,6 +64,9 @@ FORMAT_VERSION = 1
 IMAGE_EXTENSIONS = (".png", ".tif", ".tiff", ".jpg", ".jpeg", ".bmp")
 HOLE_MIN_AREA = 4.0          # d^2: smallest particle-free region counted as the hole
 MAX_MAP_COLUMNS = 8192
+# Weight of the smoothness term of the deblurring (phi_theta is O(1), M near the identity).
+DEBLUR_LAMBDA = 1e-2
+_RICE_NORMAL = 30.0
 
 
 @dataclass
@@ -81,6 +85,10 @@ class ImageSettings:
     dr : radial bin width of phi_theta, d.
     cell : polar-map resolution, d (raised to the pixel size when pixels are larger).
     dish_radius : radius of the dish, d, or None.
+    estimate : per-pixel packing fraction, "linear" (grey level) or "binary" (threshold).
+    particle_level : transmission of a particle's interior, or None (measured).
+    blur : standard deviation of the optics' Gaussian blur, pixels (from a calibration);
+        phi_theta is deblurred radially when > 0 (step 6).
     progress : show a progress bar.
     """
 
@@ -95,8 +103,9 @@ class ImageSettings:
     cell: float = 0.25
     dish_radius: float | None = None
     t_start: float = 0.0
-    estimate: str = "linear"      # "linear" (grey level) or "binary" (threshold)
+    estimate: str = "linear"
     particle_level: float | None = None
+    blur: float = 0.0
     progress: bool = False
 
     @staticmethod
@@ -292,15 +301,94 @@ def hole_centre(hole: np.ndarray) -> tuple[float, float]:
     return float(cols.mean()) + 0.5, float(rows.mean()) + 0.5
 
 
+def annulus_weights(shape: tuple[int, int], centre: tuple[float, float], width: float,
+                    n: int) -> sparse.csr_matrix:
+    """Exact pixel areas in annuli: (n, H*W) sparse, entry (k, p) the area (px^2) of pixel p
+    inside the annulus [k width, (k + 1) width) about ``centre`` ((column, row), px; pixel
+    (i, j) spans [j, j + 1) x [i, i + 1)). Each pixel is split between the annuli whose
+    edges cut it with the corner-area formula of :mod:`raftan.raster` (a pixel of side 1
+    meets at most ceil(sqrt(2) / width) + 1 annuli)."""
+    H, W = shape
+    cx, cy = centre
+    x0 = np.broadcast_to(np.arange(W, dtype=float) - cx, (H, W)).ravel()
+    y0 = np.broadcast_to((np.arange(H, dtype=float) - cy)[:, None], (H, W)).ravel()
+    x1, y1 = x0 + 1.0, y0 + 1.0
+    near_x = np.where(x0 > 0, x0, np.where(x1 < 0, -x1, 0.0))
+    near_y = np.where(y0 > 0, y0, np.where(y1 < 0, -y1, 0.0))
+    k_lo = np.floor(np.hypot(near_x, near_y) / width).astype(np.int64)
+    far = np.hypot(np.maximum(np.abs(x0), np.abs(x1)), np.maximum(np.abs(y0), np.abs(y1)))
+    k_hi = np.minimum(np.floor(far / width).astype(np.int64), n)
+    pix = np.arange(H * W)
+    rows, cols, vals = [], [], []
+    below = np.zeros(H * W)                  # area inside the current annulus' inner edge
+    for m in range(int((k_hi - k_lo).max()) + 1):
+        k = k_lo + m
+        live = (k <= k_hi) & (k < n)
+        cut = live & (k + 1 <= k_hi)         # the outer edge of annulus k cuts the pixel
+        inside = np.where(live, 1.0, 0.0)
+        if cut.any():
+            a = (k[cut] + 1) * width
+            inside[cut] = (_corner_area(x1[cut], y1[cut], a) - _corner_area(x0[cut], y1[cut], a)
+                           - _corner_area(x1[cut], y0[cut], a)
+                           + _corner_area(x0[cut], y0[cut], a))
+        w = inside - below
+        ok = live & (w > 1e-12)
+        rows.append(k[ok])
+        cols.append(pix[ok])
+        vals.append(w[ok])
+        below = np.where(live, inside, below)
+    return sparse.csr_matrix((np.concatenate(vals).astype(np.float32),
+                              (np.concatenate(rows), np.concatenate(cols))), shape=(n, H * W))
+
+
+def blur_matrix(edges: np.ndarray, sigma: float) -> np.ndarray:
+    """M (n, n): M[k, j] is the mean over annulus k (edges[k], edges[k+1]) of the image of
+    the uniform annulus j blurred by an isotropic Gaussian of standard deviation ``sigma``
+    (same unit as ``edges``). The annulus means of a blurred image are M times those of the
+    sharp one (exactly, whatever the image's azimuthal structure, when the sharp profile
+    is constant within each annulus): a point at distance r lands within radius b with
+    probability P(ncx2(2, r^2 / sigma^2) < b^2 / sigma^2) (scipy.special.chndtr), or
+    Phi((b - sqrt(r^2 + sigma^2)) / sigma) beyond r = ``_RICE_NORMAL`` sigma (error below
+    1e-4; the series of chndtr grows with r)."""
+    n = edges.size - 1
+    band = int(np.ceil(6.0 * sigma / float(edges[1] - edges[0]))) + 1
+    g, gw = np.polynomial.legendre.leggauss(8)
+    a, b = edges[:-1, None], edges[1:, None]
+    r = (0.5 * (a + b) + 0.5 * (b - a) * g[None, :]) / sigma        # (n, 8) nodes, sigma
+    w = 0.5 * (b - a) * gw[None, :] * 2.0 * np.pi * r * sigma        # area weights
+    j_edge = np.clip(np.arange(n)[:, None] + np.arange(-band, band + 2)[None, :], 0, n)
+    e = np.broadcast_to((edges[j_edge] / sigma)[:, :, None], (n, 2 * band + 2, 8))
+    rr = np.broadcast_to(r[:, None, :], e.shape)
+    near = rr < _RICE_NORMAL
+    P = special.ndtr(e - np.sqrt(rr * rr + 1.0))
+    P[near] = special.chndtr(e[near] ** 2, 2, rr[near] ** 2)
+    part = ((P[:, 1:] - P[:, :-1]) * w[:, None, :]).sum(axis=2)       # (n, 2 band + 1)
+    M = np.zeros((n, n))
+    k = np.repeat(np.arange(n), 2 * band + 1)
+    j = j_edge[:, :-1].ravel()
+    keep = j_edge[:, 1:].ravel() > j                                  # drop clipped repeats
+    np.add.at(M, (k[keep], j[keep]), part.ravel()[keep])
+    return M / (np.pi * (b * b - a * a))
+
+
 class _Geometry:
-    """Pixel radii/bins and polar sampling coordinates about a centre."""
+    """Pixel-to-annulus weights, the deblurring of phi_theta and polar sampling coordinates
+    about a centre.
+
+    phi_theta on bins of ``dr`` is measured on q = ceil(2 dr / pixel) sub-annuli per bin
+    (half a pixel wide; one per bin without blur) from exact pixel areas
+    (:func:`annulus_weights`). With a blur of ``blur`` px the sub-annulus means are m = M f
+    (:func:`blur_matrix`), and the bins are the area-weighted means of the sub-annuli of
+    the Tikhonov solution f = (M^T M + lambda D^T D)^-1 M^T m, D the second difference,
+    lambda = ``DEBLUR_LAMBDA`` (one precomputed (K, n) matrix, applied per frame).
+    """
 
     def __init__(self, shape: tuple[int, int], centre: tuple[float, float], pixel: float,
-                 dr: float, cell: float, dish_radius: float | None) -> None:
+                 dr: float, cell: float, dish_radius: float | None,
+                 blur: float = 0.0) -> None:
         self.shape = shape
         H, W = shape
         cx, cy = centre
-        # Pixel (row i, column j) has its centre at (j + 0.5, i + 0.5).
         edge_px = min(cx, W - cx, cy, H - cy)
         self.R_obs = edge_px * pixel
         if dish_radius:
@@ -310,13 +398,24 @@ class _Geometry:
             raise TrajectoryError(f"centre ({cx:g}, {cy:g}) px leaves less than 4 radial bins "
                                   "inside the image")
         self.r_edges = np.arange(self.n_bins + 1) * dr
-        yy = (np.arange(H, dtype=np.float32) + 0.5 - np.float32(cy))[:, None]
-        xx = (np.arange(W, dtype=np.float32) + 0.5 - np.float32(cx))[None, :]
-        rpx = np.hypot(xx, yy) * np.float32(pixel)
-        idx = np.floor(rpx / np.float32(dr)).astype(np.int64).ravel()
-        idx[idx >= self.n_bins] = self.n_bins
-        self.bin_index = idx
-        self.bin_count = np.bincount(idx, minlength=self.n_bins + 1)[: self.n_bins]
+        q = max(1, int(np.ceil(2.0 * dr / pixel))) if blur > 0 else 1
+        n_sub = self.n_bins * q
+        S = annulus_weights(shape, centre, dr / q / pixel, n_sub)
+        area = np.asarray(S.sum(axis=1)).ravel()
+        self.weights = (sparse.diags((1.0 / np.maximum(area, 1e-12)).astype(np.float32))
+                        @ S).tocsr()
+        if blur > 0:
+            sub = np.arange(n_sub + 1) * (dr / q)
+            M = blur_matrix(sub, blur * pixel)
+            D = np.diff(np.eye(n_sub), 2, axis=0)
+            ring = np.pi * (sub[1:] ** 2 - sub[:-1] ** 2)
+            agg = np.zeros((self.n_bins, n_sub))
+            for m in range(q):                       # area-weighted mean of q sub-annuli
+                agg[np.arange(self.n_bins), np.arange(self.n_bins) * q + m] = ring[m::q]
+            agg /= agg.sum(axis=1, keepdims=True)
+            self.deblur = agg @ np.linalg.solve(M.T @ M + DEBLUR_LAMBDA * (D.T @ D), M.T)
+        else:
+            self.deblur = None
         cell = max(cell, pixel)
         self.cell = cell
         n_r = int(np.floor(self.R_obs / cell))
@@ -331,8 +430,9 @@ class _Geometry:
         self.map_shape = (n_r, self.n_theta)
 
     def profile(self, phi_px: np.ndarray) -> np.ndarray:
-        s = np.bincount(self.bin_index, weights=phi_px.ravel(), minlength=self.n_bins + 1)
-        return s[: self.n_bins] / np.maximum(self.bin_count, 1)
+        """phi_theta (K,) of a per-pixel packing-fraction image."""
+        sub = self.weights @ phi_px.ravel()
+        return (self.deblur @ sub) if self.deblur is not None else sub.astype(float)
 
     def polar(self, phi_px: np.ndarray) -> np.ndarray:
         m = ndimage.map_coordinates(phi_px, self.map_coords, order=1, mode="nearest")
@@ -436,7 +536,8 @@ def process(frames: str | os.PathLike, out: str | os.PathLike, s: ImageSettings)
                 if geo is None:
                     if t0 is not None and src.count is not None and not 0 <= t0 < src.count:
                         raise TrajectoryError(f"--t0 {t0} is not a frame (0..{src.count - 1})")
-                    geo = _Geometry(T.shape, centre, s.pixel, s.dr, s.cell, s.dish_radius)
+                    geo = _Geometry(T.shape, centre, s.pixel, s.dr, s.cell, s.dish_radius,
+                                    s.blur)
                     f.create_dataset("profile/r_edges", data=geo.r_edges)
                     prof = f.create_dataset("profile/phi", shape=(0, geo.n_bins),
                                             maxshape=(None, geo.n_bins), dtype="f8",
@@ -470,7 +571,7 @@ def process(frames: str | os.PathLike, out: str | os.PathLike, s: ImageSettings)
                 "fps": s.fps, "pixel_d": s.pixel,
                 "particle_diameter_m": s.particle_diameter_m,
                 "pixel_m": s.pixel * s.particle_diameter_m,
-                "estimate": s.estimate, "level_particle": dark, "level_background": bright,
+                "estimate": s.estimate, "blur_px": s.blur, "level_particle": dark, "level_background": bright,
                 "threshold": threshold, "threshold_method": "given" if s.threshold is not None
                 else "otsu", "centre_px": np.array(centre, dtype=float), "t0_frame": int(t0),
                 "t_start": s.t_start,

@@ -34,7 +34,7 @@ from raftan_fixtures import repo_root
 
 RAFTBOX = os.path.join(repo_root(), "raftbox")
 QUICK = os.path.join(repo_root(), "params", "quick.ini")
-PIXEL = float(os.environ.get("RAFTAN_TEST_PIXEL", 0.25))  # d per pixel: d = 4 pixels
+PIXEL = float(os.environ.get("RAFTAN_TEST_PIXEL", 1 / 6))  # d per pixel: d = 6 pixels
 CAMERA = dict(contrast=0.8, background=0.9, blur=1.0, noise=0.02, gradient=0.2)
 N_CRACKS, ALPHA = 5, 15.0
 
@@ -87,7 +87,8 @@ def movie(request, tmp_path_factory):
 
 def image_args(frames, out, bg, dt, *extra):
     return ["image", frames, "-o", out, "--background", bg, "--fps", 1.0 / dt,
-            "--pixel-size", PIXEL * 1e-4, "--particle-diameter", 1e-4, "-q", *extra]
+            "--pixel-size", PIXEL * 1e-4, "--particle-diameter", 1e-4,
+            "--blur", CAMERA["blur"], "-q", *extra]
 
 
 @pytest.fixture(scope="module")
@@ -113,6 +114,10 @@ def frame_of(res, t_star):
 
 
 def test_phi_theta_recovered(analysed):
+    """Within 0.02 in every 0.5 d bin where phi < 0.7, from 1 d out (r < 1 d: annuli
+    narrower than a particle, 28 and 85 pixels at d = 6 px, where the sensor noise of
+    0.03 per pixel in phi makes single bins wander by up to ~0.025; checked within 0.04);
+    no bias; above 0.7 the error does not grow."""
     kind, ref, img, _, _ = analysed
     if kind == "synthetic":
         pytest.skip("the synthetic band edge holds overlapping disks (see make_synthetic)")
@@ -123,14 +128,13 @@ def test_phi_theta_recovered(analysed):
     err = b - a
     low = (a < 0.7) & inside[None, :]
     high = (a >= 0.7) & inside[None, :]
-    assert abs(err[low].mean()) < 0.005                     # no bias
-    assert np.sqrt(np.mean(err[low] ** 2)) < 0.01
-    assert np.sqrt(np.mean(err[high] ** 2)) < 0.02
-    worst = np.abs(err[low]).max()
-    if worst > 0.02:
-        pytest.xfail(f"max |phi_image - phi_particles| = {worst:.3f} where phi < 0.7 "
-                     f"(rms {np.sqrt(np.mean(err[low] ** 2)):.4f}; at d = {1 / PIXEL:g} px, "
-                     "blur 1 px, in single 0.5 d bins at the band edges)")
+    centre = (ref.r[:n] < 1.0)[None, :]
+    assert high.sum() > 20                                  # the band is dense somewhere
+    assert abs(err[low].mean()) < 0.002                     # no bias
+    assert np.sqrt(np.mean(err[low] ** 2)) < 0.004
+    assert np.abs(err[low & ~centre]).max() < 0.02          # the issue's bound
+    assert np.abs(err[low & centre]).max() < 0.04
+    assert np.abs(err[high]).max() < 0.02
 
 
 def test_band_edges_and_jamming(analysed):
@@ -146,10 +150,7 @@ def test_cracks_and_alpha(analysed):
     if kind == "synthetic":
         assert ref.n_cracks == N_CRACKS
     assert img.n_cracks == ref.n_cracks
-    diff = abs(img.alphas.mean() - ref.alphas.mean())
-    if diff > 3.0:
-        pytest.xfail(f"mean alpha {img.alphas.mean():.1f} deg from the images, "
-                     f"{ref.alphas.mean():.1f} from the particles")
+    assert abs(img.alphas.mean() - ref.alphas.mean()) < 3.0
 
 
 def test_centre_and_t0_found(movie):
@@ -183,7 +184,8 @@ def test_tiff_input_and_commands(movie, analysed, tmp_path):
     with open_trajectory(traj) as t:
         t_first = float(t.time[0])
     r = run(*image_args(tif, out2, bg, dt, "--particle-level", 1 - CAMERA["contrast"],
-                        "--centre", "200,200", "--t0", 0, "--t-start", t_first))
+                        "--centre", f"{50 / PIXEL},{50 / PIXEL}", "--t0", 0,
+                        "--t-start", t_first))
     assert r.exit_code == 0, r.output
     with h5py.File(out) as a, h5py.File(out2) as b:
         assert np.array_equal(a["profile/phi"][...], b["profile/phi"][...])

@@ -51,6 +51,9 @@ def _centre(value: str | None) -> tuple[float, float] | None:
               help="Transmission (grey level) of a particle's interior, e.g. 0 for opaque "
                    "particles; the background level is 1 with --background, else the median "
                    "of the bright class.")
+@click.option("--blur", type=click.FloatRange(min=0), default=0.0,
+              help="Standard deviation of the optics' Gaussian blur, pixels (measured on a "
+                   "calibration image); phi_theta(r, t) is deblurred radially. 0: none.")
 @click.option("--centre", default=None, show_default="centre of the particle-free hole",
               help="Surfactant origin as COLUMN,ROW in pixels.")
 @click.option("--t0", type=click.IntRange(min=0), default=None,
@@ -67,7 +70,7 @@ def _centre(value: str | None) -> tuple[float, float] | None:
 def image(frames: str, output: str, background: str | None, fps: float,
           pixel_size: float | None, dish_diameter_px: float | None,
           dish_diameter: float | None, particle_diameter: float, threshold: float | None,
-          estimate: str, particle_level: float | None, centre: str | None, t0: int | None,
+          estimate: str, particle_level: float | None, blur: float, centre: str | None, t0: int | None,
           t_start: float, dr: float, map_cell: float,
           quiet: bool) -> None:
     """Turn FRAMES (a folder of PNG/TIFF frames, a multi-page TIFF or a video file) of a
@@ -80,7 +83,7 @@ def image(frames: str, output: str, background: str | None, fps: float,
                       background=background, threshold=threshold, centre=_centre(centre),
                       t0=t0, t_start=t_start, dr=dr, cell=map_cell,
                       dish_radius=dish_radius,
-                      estimate=estimate, particle_level=particle_level,
+                      estimate=estimate, particle_level=particle_level, blur=blur,
                       progress=(not quiet) and sys.stderr.isatty())
     try:
         a = process(frames, output, s)
