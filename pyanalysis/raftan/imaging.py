@@ -18,21 +18,31 @@ Pipeline (``raftan image``), lengths in d (the particle diameter) unless said ot
    Per-pixel packing fraction: ``estimate`` "linear" (default) is (background - T) /
    (background - particle), not clipped, so that the blur (which keeps the mean) and the
    noise average out of annulus means; "binary" is 1 below the threshold and 0 above.
-4. Centre: given (pixels), or found from the particle-free hole of the last frame: the
-   largest connected region of empty pixels (after an opening by a disk of radius d/2,
-   scipy.ndimage, which removes the interstices of the packing) that touches no image
-   edge (found on blocks of pixels at most 0.4 d wide, for speed); its centroid after a
-   second opening by a disk of half its inscribed radius, which
-   cuts off the cracks (:func:`hole_centre`).
-5. Time origin: the first frame whose hole (found as in 4) has an area of at least
-   ``HOLE_MIN_AREA`` d^2 and holds the centre within the radius of a disk of that area
-   about its centroid, or the given frame; frames before it are dropped and
-   t = t_start + (k - k0) / fps in s.
-6. Per frame, about the centre: phi_theta(r) averaged over the pixels of each annulus
-   [k dr, (k + 1) dr) (one ``np.bincount``), out to R_obs, the distance from the centre to
-   the nearest image edge (or the dish radius when smaller); and the polar map
-   phi(r, theta) on rows of ``cell`` d and columns of ``cell / R_obs`` rad, bilinearly
-   sampled (scipy.ndimage.map_coordinates), stored as uint8 (phi * 255).
+4. Hole and centre: each frame's empty pixels are opened by a disk of radius
+   ``HOLE_OPENING`` (1 d; scipy.ndimage, on blocks of pixels at most 0.4 d wide, for speed),
+   which removes the interstices of the packing and cuts the narrow channels through a
+   loose band. The hole is the empty region touching no image edge with the largest
+   inscribed disk (a Euclidean distance transform; the voids of a dilute packing can hold
+   more area but not a wider disk); the widest hole over all frames gives the centre,
+   unless given (pixels): the centre of the circle fitted to its edge pixels by
+   skimage.measure.ransac with CircleModel (edge pixels more than 1 d off the circle, the
+   cracks opening from the hole, are left out) (:func:`hole_centre`).
+5. Time origin, unless given: t0 is the first frame from which, for two frames in a row,
+   the region holding the centre is a hole (touching no edge) of at least ``HOLE_MIN_AREA``
+   d^2; frames before it are dropped. The hole's opening is placed between frames
+   t0 - 1 and t0 by extrapolating its equivalent radius sqrt(area / pi) over frames
+   t0..t0 + 2 linearly to zero (:func:`hole_onset`), and t = t_start + (k - onset) / fps
+   in s (onset = t0 when t0 is given).
+6. Per frame, about the centre: phi_theta(r) on annuli [k dr, (k + 1) dr) out to R_obs,
+   the distance from the centre to the nearest image edge (or the dish radius when
+   smaller), from the exact areas of the pixels in each annulus (:func:`annulus_weights`,
+   one sparse product per frame). With ``blur`` (the optics' Gaussian blur, pixels) the
+   profile is measured on sub-annuli half a pixel wide and deblurred radially: the annulus
+   means of a blurred image are a known matrix times those of the sharp image
+   (:func:`blur_matrix`), inverted with a Tikhonov smoothness term (see
+   :class:`_Geometry`). The polar map phi(r, theta) is sampled on rows of ``cell`` d and
+   columns of ``cell / R_obs`` rad, bilinearly (scipy.ndimage.map_coordinates), stored as
+   uint8 (phi * 255); it is not deblurred.
 
 The result file (HDF5) is described in :class:`ImageRecord`; :func:`raftan.io.open_trajectory`
 opens it, and :class:`raftan.analysis.Analysis` runs on its stored profiles and polar maps.
@@ -63,6 +73,7 @@ FORMAT_NAME = "raftan-image"
 FORMAT_VERSION = 1
 IMAGE_EXTENSIONS = (".png", ".tif", ".tiff", ".jpg", ".jpeg", ".bmp")
 HOLE_MIN_AREA = 4.0          # d^2: smallest particle-free region counted as the hole
+HOLE_OPENING = 1.0           # d: radius of the disk opening the empty pixels
 MAX_MAP_COLUMNS = 8192
 # Weight of the smoothness term of the deblurring (phi_theta is O(1), M near the identity).
 DEBLUR_LAMBDA = 1e-2
@@ -80,7 +91,7 @@ class ImageSettings:
     background : path of the background frame, or None.
     threshold : transmission (or grey level) below which a pixel is particle; None: Otsu.
     centre : (column, row) of the surfactant origin in pixels, or None (found).
-    t0 : frame index of t = t_start, or None (the first frame with a hole).
+    t0 : first frame kept and of t = t_start, or None (found from the hole, step 5).
     t_start : time given to frame t0, s (e.g. to share a simulation's clock).
     dr : radial bin width of phi_theta, d.
     cell : polar-map resolution, d (raised to the pixel size when pixels are larger).
@@ -270,35 +281,76 @@ def _coarse(mask: np.ndarray, f: int) -> np.ndarray:
     return blocks.mean(axis=(1, 3), dtype=np.float32) >= 0.5
 
 
-def _hole(mask: np.ndarray, open_px: float) -> np.ndarray | None:
-    """The particle-free hole: largest empty region after an opening by a disk of radius
-    ``open_px`` pixels that touches no image edge; bool like ``mask`` or None."""
+def _empty(mask: np.ndarray, open_px: float) -> np.ndarray:
+    """The particle-free pixels of ``mask`` (True: particle) after an opening by a disk of
+    radius ``open_px`` pixels, which removes the interstices of the packing."""
     r = max(1, int(round(open_px)))
     y, x = np.ogrid[-r:r + 1, -r:r + 1]
-    disk = x * x + y * y <= r * r
-    empty = ndimage.binary_opening(~mask, structure=disk)
+    return ndimage.binary_opening(~mask, structure=x * x + y * y <= r * r)
+
+
+def _widest_hole(empty: np.ndarray) -> tuple[np.ndarray | None, float]:
+    """The empty region touching no image edge with the largest inscribed disk, and that
+    disk's radius (pixels); (None, 0) when there is none. The inscribed radius, not the
+    area, tells the surfactant hole from the voids of a dilute packing, which can hold
+    more area in a ragged shape."""
     lab, n = ndimage.label(empty)
     if n == 0:
-        return None
+        return None, 0.0
     edge = np.unique(np.concatenate([lab[0], lab[-1], lab[:, 0], lab[:, -1]]))
-    sizes = np.bincount(lab.ravel(), minlength=n + 1)
-    sizes[0] = 0
-    sizes[edge] = 0
-    best = int(np.argmax(sizes))
-    return (lab == best) if sizes[best] > 0 else None
+    inside = ndimage.distance_transform_edt(empty)
+    widest = ndimage.maximum(inside, lab, index=np.arange(n + 1))
+    widest[0] = 0.0
+    widest[edge] = 0.0
+    best = int(np.argmax(widest))
+    return ((lab == best), float(widest[best])) if widest[best] > 0 else (None, 0.0)
 
 
-def hole_centre(hole: np.ndarray) -> tuple[float, float]:
-    """(column, row) in pixels of the centroid of ``hole`` after an opening by a disk of half
-    its inscribed radius, which cuts off the wedge cracks that open from it (their width
-    at the hole is smaller than that disk). The opening is done with two Euclidean
-    distance transforms (scipy.ndimage)."""
-    inside = ndimage.distance_transform_edt(hole)
-    rho = 0.5 * float(inside.max())
-    core = inside >= rho
-    opened = ndimage.distance_transform_edt(~core) <= rho
-    rows, cols = np.nonzero(opened & hole)
+def _region_at(empty: np.ndarray, point: tuple[float, float]) -> np.ndarray | None:
+    """The empty region holding ``point`` ((column, row), pixels) when it touches no image
+    edge, else None."""
+    j, i = int(point[0]), int(point[1])
+    if not (0 <= i < empty.shape[0] and 0 <= j < empty.shape[1]) or not empty[i, j]:
+        return None
+    lab, _ = ndimage.label(empty)
+    region = lab == lab[i, j]
+    if region[0].any() or region[-1].any() or region[:, 0].any() or region[:, -1].any():
+        return None
+    return region
+
+
+def hole_centre(hole: np.ndarray, tolerance: float) -> tuple[float, float]:
+    """(column, row) in pixels of the centre of the circle fitted to the edge of ``hole``
+    (skimage.measure.ransac with CircleModel: edge pixels farther than ``tolerance``
+    pixels from the circle, the cracks opening from the hole and its rough parts, are left
+    out of the least-squares fit)."""
+    from skimage.measure import CircleModel, ransac
+
+    rim = hole & ~ndimage.binary_erosion(hole)
+    rows, cols = np.nonzero(rim)
+    pts = np.column_stack([cols + 0.5, rows + 0.5]).astype(float)
+    if len(pts) >= 8:
+        model, inliers = ransac(pts, CircleModel, min_samples=3, residual_threshold=tolerance,
+                                max_trials=200, rng=0)
+        if model is not None and inliers is not None and inliers.sum() >= 0.5 * len(pts):
+            return float(model.center[0]), float(model.center[1])
+    rows, cols = np.nonzero(hole)
     return float(cols.mean()) + 0.5, float(rows.mean()) + 0.5
+
+
+def hole_onset(areas: np.ndarray, k0: int) -> float:
+    """Sub-frame index at which the hole opened: the equivalent radius sqrt(area / pi) of
+    the first (up to) three frames from ``k0`` on, fitted by a straight line in the frame
+    index and extrapolated to zero, kept within [k0 - 1, k0] (the hole is below the
+    detection size at k0 - 1 and present at k0)."""
+    k = np.arange(k0, min(k0 + 3, areas.size))
+    rad = np.sqrt(np.maximum(areas[k], 0.0) / np.pi)
+    if k.size < 2 or not np.all(np.isfinite(rad)):
+        return float(k0)
+    slope = np.polyfit(k, rad, 1)[0]
+    if not slope > 0:
+        return float(k0)
+    return float(np.clip(k0 - rad[0] / slope, k0 - 1.0, k0))
 
 
 def annulus_weights(shape: tuple[int, int], centre: tuple[float, float], width: float,
@@ -488,42 +540,53 @@ def process(frames: str | os.PathLike, out: str | os.PathLike, s: ImageSettings)
     if not bright - dark > 1e-3:
         raise TrajectoryError(f"{where}: no contrast between particles ({dark:.3g}) and "
                               f"background ({bright:.3g})")
-    open_px = 0.5 / s.pixel
+    open_px = HOLE_OPENING / s.pixel
     hole_min_px = HOLE_MIN_AREA / s.pixel ** 2
 
     centre, t0 = s.centre, s.t0
+    onset = None if t0 is None else float(t0)
     if centre is None or t0 is None:
-        # Per frame: area (px) and centroid of the hole, then the centre from the last hole
-        # and t0 as the first frame whose hole is big enough and holds that centre.
-        holes: list[tuple[float, float, float]] = []
         # The hole is looked for on blocks of block x block pixels, the largest that keep a
-        # block at most 0.4 d wide (the opening only needs the disks resolved).
+        # block at most 0.4 d wide (the opening only needs the disks resolved). Pass 1
+        # keeps each frame's empty mask (bit-packed) and the widest hole seen; the centre is
+        # the circle fitted to that hole's edge, and t0 the first frame from which the
+        # region holding the centre is a hole of HOLE_MIN_AREA up to that frame.
         block = max(1, int(0.4 / s.pixel))
-        last_hole = None
+        packed: list[np.ndarray] = []
+        widest, widest_k, widest_r = None, -1, 0.0
         with bar("holes") as b:
             for k, T in transmissions():
-                h = _hole(_coarse(T < threshold, block), open_px / block)
-                if h is None:
-                    holes.append((0.0, np.nan, np.nan))
-                else:
-                    rows, cols = np.nonzero(h)
-                    holes.append((float(rows.size) * block ** 2, (cols.mean() + 0.5) * block,
-                                  (rows.mean() + 0.5) * block))
-                    last_hole = h
+                empty = _empty(_coarse(T < threshold, block), open_px / block)
+                shape_c = empty.shape
+                packed.append(np.packbits(empty, axis=None))
+                h, r = _widest_hole(empty)
+                if h is not None and r > widest_r:
+                    widest, widest_k, widest_r = h, k, r
                 b.update()
-        if last_hole is None:
+        if widest is None or widest.sum() * block ** 2 < hole_min_px:
             raise TrajectoryError(f"{where}: no particle-free hole appears in any frame "
                                   "(give --centre and --t0)")
         if centre is None:
-            centre = tuple(block * c for c in hole_centre(last_hole))
+            centre = tuple(block * c for c in hole_centre(widest, 1.0 / s.pixel / block))
         if t0 is None:
-            ok = [k for k, (area, hx, hy) in enumerate(holes)
-                  if area >= hole_min_px and math.hypot(hx - centre[0], hy - centre[1])
-                  < math.sqrt(area / math.pi)]
-            if not ok:
+            # Cracks may join the hole to the outside in later frames, so the first frame
+            # is looked for forwards: two frames in a row (a lone void at the centre of a
+            # dilute packing is not the hole) up to the widest hole's frame.
+            areas = np.zeros(widest_k + 1)
+            c_block = (centre[0] / block, centre[1] / block)
+            for k in range(widest_k + 1):
+                empty = np.unpackbits(packed[k], count=shape_c[0] * shape_c[1]).reshape(
+                    shape_c).astype(bool)
+                region = _region_at(empty, c_block)
+                areas[k] = 0.0 if region is None else region.sum() * block ** 2
+            big = areas >= hole_min_px
+            ok = np.nonzero(big & np.append(big[1:], True))[0]
+            if not ok.size:
                 raise TrajectoryError(f"{where}: no particle-free hole of {HOLE_MIN_AREA:g} "
                                       "d^2 about the centre appears in any frame (give --t0)")
-            t0 = ok[0]
+            t0 = int(ok[0])
+            onset = hole_onset(areas, t0)
+        del packed
 
     geo = None
     out = os.fspath(out)
@@ -558,7 +621,7 @@ def process(frames: str | os.PathLike, out: str | os.PathLike, s: ImageSettings)
                         ds.resize(n, axis=0)
                     prof[n_written] = geo.profile(phi_px)
                     pmap[n_written] = geo.polar(phi_px)
-                    tim[n_written] = s.t_start + (k - t0) / s.fps
+                    tim[n_written] = s.t_start + (k - onset) / s.fps
                     idx[n_written] = k
                     n_written = n
                 b.update()
@@ -574,6 +637,7 @@ def process(frames: str | os.PathLike, out: str | os.PathLike, s: ImageSettings)
                 "estimate": s.estimate, "blur_px": s.blur, "level_particle": dark, "level_background": bright,
                 "threshold": threshold, "threshold_method": "given" if s.threshold is not None
                 else "otsu", "centre_px": np.array(centre, dtype=float), "t0_frame": int(t0),
+                "t0_onset": onset,
                 "t_start": s.t_start,
                 "R_obs_d": geo.R_obs, "dish_radius_d": s.dish_radius or 0.0,
                 "dr_d": s.dr, "map_cell_d": geo.cell, "map_n_theta": geo.n_theta,
@@ -598,9 +662,9 @@ class ImageRecord:
         ``source``, ``background``, ``fps``, ``pixel_d`` (d per pixel), ``pixel_m``,
         ``particle_diameter_m`` (d in m), ``threshold`` and ``threshold_method``
         ("otsu"/"given"), ``centre_px`` (column, row; pixel (i, j) spans [j, j+1) x [i, i+1)),
-        ``t0_frame``, ``R_obs_d`` (observed radius), ``dish_radius_d`` (0: not given),
-        ``dr_d``, ``map_cell_d``, ``map_n_theta``, ``frames_read``, ``frames_written``.
-    ``t_start``; ``time`` (F,) s, t_start at t0; ``frame_index`` (F,) index in the source.
+        ``t0_frame`` (first frame kept), ``t0_onset`` (sub-frame index of t = t_start),
+        ``blur_px``, ``R_obs_d`` (observed radius), ``dish_radius_d`` (0: not given), ``dr_d``, ``map_cell_d``, ``map_n_theta``, ``frames_read``, ``frames_written``.
+    ``t_start``; ``time`` (F,) s, t_start at t0_onset; ``frame_index`` (F,) index in the source.
     ``profile/r_edges`` (K+1,) d; ``profile/phi`` (F, K) phi_theta.
     ``map/r_edges`` (M+1,) d; ``map/phi`` (F, M, n_theta) uint8, phi * 255; column j covers
         theta in [j, j+1) * 2 pi / n_theta, counterclockwise from +x (image right), y up.
