@@ -22,17 +22,18 @@ Pipeline (``raftan image``), lengths in d (the particle diameter) unless said ot
    ``HOLE_OPENING`` (1 d; scipy.ndimage, on blocks of pixels at most 0.4 d wide, for speed),
    which removes the interstices of the packing and cuts the narrow channels through a
    loose band. The hole is the empty region touching no image edge with the largest
-   inscribed disk (a Euclidean distance transform; the voids of a dilute packing can hold
+   inscribed disk (a taxicab distance transform; the voids of a dilute packing can hold
    more area but not a wider disk); the widest hole over all frames gives the centre,
    unless given (pixels): the centre of the circle fitted to its edge pixels by
    skimage.measure.ransac with CircleModel (edge pixels more than 1 d off the circle, the
    cracks opening from the hole, are left out) (:func:`hole_centre`).
 5. Time origin, unless given: t0 is the first frame from which, for two frames in a row,
    the region holding the centre is a hole (touching no edge) of at least ``HOLE_MIN_AREA``
-   d^2; frames before it are dropped. The hole's opening is placed between frames
-   t0 - 1 and t0 by extrapolating its equivalent radius sqrt(area / pi) over frames
-   t0..t0 + 2 linearly to zero (:func:`hole_onset`), and t = t_start + (k - onset) / fps
-   in s (onset = t0 when t0 is given).
+   d^2; frames before it are dropped. The hole's opening (the drop's arrival) is found
+   between frames by extrapolating area^(2/3) (linear in time for a radius growing as
+   t^(3/4), ``HOLE_GROWTH``) over frames t0..t0 + 2 to zero (:func:`hole_onset`; it may be
+   before the first frame), and t = t_start + (k - onset) / fps in s (onset = t0 when t0
+   is given).
 6. Per frame, about the centre: phi_theta(r) on annuli [k dr, (k + 1) dr) out to R_obs,
    the distance from the centre to the nearest image edge (or the dish radius when
    smaller), from the exact areas of the pixels in each annulus (:func:`annulus_weights`,
@@ -74,6 +75,7 @@ FORMAT_VERSION = 1
 IMAGE_EXTENSIONS = (".png", ".tif", ".tiff", ".jpg", ".jpeg", ".bmp")
 HOLE_MIN_AREA = 4.0          # d^2: smallest particle-free region counted as the hole
 HOLE_OPENING = 1.0           # d: radius of the disk opening the empty pixels
+HOLE_GROWTH = 0.75           # the hole's radius grows as t^HOLE_GROWTH (MODEL.md: R_T)
 MAX_MAP_COLUMNS = 8192
 # Weight of the smoothness term of the deblurring (phi_theta is O(1), M near the identity).
 DEBLUR_LAMBDA = 1e-2
@@ -291,15 +293,17 @@ def _empty(mask: np.ndarray, open_px: float) -> np.ndarray:
 
 def _widest_hole(empty: np.ndarray) -> tuple[np.ndarray | None, float]:
     """The empty region touching no image edge with the largest inscribed disk, and that
-    disk's radius (pixels); (None, 0) when there is none. The inscribed radius, not the
-    area, tells the surfactant hole from the voids of a dilute packing, which can hold
-    more area in a ragged shape."""
+    disk's radius (pixels, taxicab distance transform: only compared); (None, 0) when
+    there is none. The inscribed radius, not the area, tells the surfactant hole from the
+    voids of a dilute packing, which can hold more area in a ragged shape."""
     lab, n = ndimage.label(empty)
     if n == 0:
         return None, 0.0
+    depth = ndimage.distance_transform_cdt(empty, metric="taxicab")
+    deep = depth > 1
+    widest = np.zeros(n + 1)
+    np.maximum.at(widest, lab[deep], depth[deep])
     edge = np.unique(np.concatenate([lab[0], lab[-1], lab[:, 0], lab[:, -1]]))
-    inside = ndimage.distance_transform_edt(empty)
-    widest = ndimage.maximum(inside, lab, index=np.arange(n + 1))
     widest[0] = 0.0
     widest[edge] = 0.0
     best = int(np.argmax(widest))
@@ -339,18 +343,19 @@ def hole_centre(hole: np.ndarray, tolerance: float) -> tuple[float, float]:
 
 
 def hole_onset(areas: np.ndarray, k0: int) -> float:
-    """Sub-frame index at which the hole opened: the equivalent radius sqrt(area / pi) of
-    the first (up to) three frames from ``k0`` on, fitted by a straight line in the frame
-    index and extrapolated to zero, kept within [k0 - 1, k0] (the hole is below the
-    detection size at k0 - 1 and present at k0)."""
+    """Sub-frame index at which the hole opened, from its areas (any unit) per frame: the
+    hole's radius grows as t^(3/4) (the trailing edge R_T in MODEL.md), so
+    area^(2/3) grows linearly in time; its straight-line fit over the first (up to) three
+    frames from ``k0`` on is extrapolated to zero. At most k0; k0 when the fit does not
+    grow. May be negative: the hole opened before the first frame."""
     k = np.arange(k0, min(k0 + 3, areas.size))
-    rad = np.sqrt(np.maximum(areas[k], 0.0) / np.pi)
-    if k.size < 2 or not np.all(np.isfinite(rad)):
+    lin = np.maximum(areas[k], 0.0) ** (1.0 / (2.0 * HOLE_GROWTH))
+    if k.size < 2 or not np.all(np.isfinite(lin)):
         return float(k0)
-    slope = np.polyfit(k, rad, 1)[0]
+    slope, icpt = np.polyfit(k, lin, 1)
     if not slope > 0:
         return float(k0)
-    return float(np.clip(k0 - rad[0] / slope, k0 - 1.0, k0))
+    return float(min(-icpt / slope, k0))
 
 
 def annulus_weights(shape: tuple[int, int], centre: tuple[float, float], width: float,

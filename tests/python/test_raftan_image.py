@@ -154,19 +154,38 @@ def test_cracks_and_alpha(analysed):
 
 
 def test_centre_and_t0_found(movie):
-    """Without --centre and --t0: the hole's centre and the first frame with a hole."""
+    """Without --centre and --t0: the centre of the hole and the first frame with a hole.
+    Synthetic band (R_T = 9 d (t / 10)^(3/4), frames every 40/14 tau from t = 10): the hole
+    is there from frame 0 and opened at t = 0, frame -3.5. Raftbox run: the hole (the voids
+    of the dilute packing are larger in area, and cracks join the late holes to the image
+    edge) passes 4 d^2 of particle-free disk about the origin at frame k_disk; the image
+    finds it up to 4 frames earlier (the hole found is the opened empty region, not a disk
+    about the origin), and t* falls within 2 frames of the particles'."""
     kind, traj, frames, bg, d, dt = movie
-    if kind != "synthetic":
-        pytest.skip("measured on the synthetic run (hole from the first frame on)")
     out = d / "auto.h5"
     r = run(*image_args(frames, out, bg, dt))
     assert r.exit_code == 0, r.output
     with h5py.File(out) as f:
         cx, cy = f.attrs["centre_px"]
-        assert f.attrs["t0_frame"] == 0
-        assert f.attrs["frames_written"] == f.attrs["frames_read"]
-    c = 50.0 / PIXEL                                 # the origin is the image centre
-    assert abs(cx - c) * PIXEL < 0.5 and abs(cy - c) * PIXEL < 0.5
+        t0, onset = int(f.attrs["t0_frame"]), float(f.attrs["t0_onset"])
+        n_read, n_written = f.attrs["frames_read"], f.attrs["frames_written"]
+    with open_trajectory(traj) as t:
+        c = t.system_radius / PIXEL                      # the origin is the image centre
+        free = [np.min(np.hypot(*t.positions(k).T) - t.diameter / 2) for k in range(t.n_frames)]
+        ref = Analysis().compute(t) if kind == "raftbox" else None
+    if kind == "synthetic":
+        assert t0 == 0 and n_written == n_read
+        assert abs(onset - (-10.0 / dt)) < 0.5
+        assert abs(cx - c) * PIXEL < 0.5 and abs(cy - c) * PIXEL < 0.5
+        return
+    k_disk = int(np.argmax(np.pi * np.maximum(free, 0.0) ** 2 >= 4.0))
+    assert k_disk - 4 <= t0 <= k_disk and onset <= t0
+    assert np.hypot(cx - c, cy - c) * PIXEL < 1.0
+    with open_trajectory(out) as t:
+        img = Analysis().compute(t)
+    assert img.jamming.jammed
+    assert abs(frame_of(ref, ref.jamming.t_star) - (t0 + frame_of(img, img.jamming.t_star))) \
+        <= 2.0
 
 
 def test_tiff_input_and_commands(movie, analysed, tmp_path):
