@@ -353,7 +353,7 @@ def hole_onset(areas: np.ndarray, k0: int) -> float:
     if k.size < 2 or not np.all(np.isfinite(lin)):
         return float(k0)
     slope, icpt = np.polyfit(k, lin, 1)
-    if not slope > 0:
+    if not slope > 1e-9 * float(lin.max()):         # not growing (to rounding)
         return float(k0)
     return float(min(-icpt / slope, k0))
 

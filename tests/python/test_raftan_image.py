@@ -224,6 +224,66 @@ def test_tiff_input_and_commands(movie, analysed, tmp_path):
                                                     "summary.png"]
 
 
+# ----------------------------------------------------------------------- geometry
+def test_annulus_weights_are_exact_areas():
+    """Each annulus gets its exact area, each pixel is split without loss, and single
+    entries agree with a 200 x 200 point sampling of the pixel."""
+    from raftan.imaging import annulus_weights
+
+    centre, w, n = (23.3, 18.7), 1.7, 8                 # every annulus inside the image
+    S = annulus_weights((40, 50), centre, w, n).toarray()
+    edges = np.arange(n + 1) * w
+    assert np.allclose(S.sum(axis=1), np.pi * np.diff(edges ** 2), rtol=1e-6)
+    per_pixel = S.sum(axis=0)
+    assert per_pixel.max() <= 1 + 1e-6
+    jj, ii = np.meshgrid(np.arange(50), np.arange(40))
+    far = np.hypot(jj + 0.5 - centre[0], ii + 0.5 - centre[1]) < n * w - 1.0
+    assert np.allclose(per_pixel[far.ravel()], 1.0, atol=1e-6)
+    u = (np.arange(200) + 0.5) / 200
+    for i, j in [(18, 23), (18, 25), (10, 30), (30, 14)]:
+        x, y = np.meshgrid(j + u - centre[0], i + u - centre[1])
+        k = np.floor(np.hypot(x, y) / w).astype(int)
+        sampled = np.bincount(k.ravel(), minlength=n + 8)[:n] / k.size
+        assert np.allclose(S[:, i * 50 + j], sampled, atol=2e-3)
+
+
+def test_deblur_recovers_exact_profile():
+    """Disks rasterised exactly, blurred by 1 px (scipy.ndimage), read back with blur=1:
+    phi_theta within 0.01 of the exact disk/annulus areas (raftan.profiles), where the
+    blurred image alone is off by more than 0.03 (at the centre and the band edges)."""
+    from scipy import ndimage
+
+    from raftan.imaging import _Geometry
+    from raftan.profiles import phi_theta
+    from raftan.raster import View, coverage
+
+    rng = np.random.default_rng(3)
+    g = np.mgrid[-12:12.5:1.05, -12:12.5:1.05].reshape(2, -1).T
+    g[:, 0] += 0.5 * (np.round(g[:, 1] / 1.05) % 2)
+    g += rng.normal(0, 0.02, g.shape)
+    r = np.hypot(*g.T)
+    pos = g[((r > 0.9) & (r < 1.6)) | ((r > 3) & (r < 6.5)) | ((r > 8) & (r < 9))]
+    pixel = 1 / 6
+    view = View.disk(12.0, pixel=pixel)
+    cov = ndimage.gaussian_filter(coverage(pos, 1.0, view), 1.0, mode="nearest")
+    c = 12.0 / pixel
+    exact = phi_theta(pos, np.ones(len(pos)), 0.5, 22)
+    sharp = _Geometry(cov.shape, (c, c), pixel, 0.5, 0.25, None, blur=1.0).profile(cov)[:22]
+    plain = _Geometry(cov.shape, (c, c), pixel, 0.5, 0.25, None).profile(cov)[:22]
+    assert np.abs(plain - exact).max() > 0.03
+    assert np.abs(sharp - exact).max() < 0.01
+
+
+def test_hole_onset_extrapolates_a_t34_hole():
+    """Areas of a hole of radius (k - 2.6)^(3/4) from frame 4 on: the opening at 2.6."""
+    from raftan.imaging import hole_onset
+
+    k = np.arange(10.0)
+    areas = np.where(k >= 4, np.pi * np.maximum(k - 2.6, 0) ** 1.5, 0.0)
+    assert hole_onset(areas, 4) == pytest.approx(2.6, abs=1e-9)
+    assert hole_onset(np.full(10, 5.0), 4) == 4.0           # not growing: t0 itself
+
+
 # ----------------------------------------------------------------------- bad input
 def _png(path, a):
     Image.fromarray(np.asarray(a, dtype=np.uint8)).save(path)
