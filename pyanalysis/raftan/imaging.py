@@ -364,38 +364,46 @@ def annulus_weights(shape: tuple[int, int], centre: tuple[float, float], width: 
     inside the annulus [k width, (k + 1) width) about ``centre`` ((column, row), px; pixel
     (i, j) spans [j, j + 1) x [i, i + 1)). Each pixel is split between the annuli whose
     edges cut it with the corner-area formula of :mod:`raftan.raster` (a pixel of side 1
-    meets at most ceil(sqrt(2) / width) + 1 annuli)."""
+    meets at most ceil(sqrt(2) / width) + 1 annuli). Built in blocks of rows to bound the
+    temporaries."""
     H, W = shape
     cx, cy = centre
-    x0 = np.broadcast_to(np.arange(W, dtype=float) - cx, (H, W)).ravel()
-    y0 = np.broadcast_to((np.arange(H, dtype=float) - cy)[:, None], (H, W)).ravel()
-    x1, y1 = x0 + 1.0, y0 + 1.0
-    near_x = np.where(x0 > 0, x0, np.where(x1 < 0, -x1, 0.0))
-    near_y = np.where(y0 > 0, y0, np.where(y1 < 0, -y1, 0.0))
-    k_lo = np.floor(np.hypot(near_x, near_y) / width).astype(np.int64)
-    far = np.hypot(np.maximum(np.abs(x0), np.abs(x1)), np.maximum(np.abs(y0), np.abs(y1)))
-    k_hi = np.minimum(np.floor(far / width).astype(np.int64), n)
-    pix = np.arange(H * W)
     rows, cols, vals = [], [], []
-    below = np.zeros(H * W)                  # area inside the current annulus' inner edge
-    for m in range(int((k_hi - k_lo).max()) + 1):
-        k = k_lo + m
-        live = (k <= k_hi) & (k < n)
-        cut = live & (k + 1 <= k_hi)         # the outer edge of annulus k cuts the pixel
-        inside = np.where(live, 1.0, 0.0)
-        if cut.any():
-            a = (k[cut] + 1) * width
-            inside[cut] = (_corner_area(x1[cut], y1[cut], a) - _corner_area(x0[cut], y1[cut], a)
-                           - _corner_area(x1[cut], y0[cut], a)
-                           + _corner_area(x0[cut], y0[cut], a))
-        w = inside - below
-        ok = live & (w > 1e-12)
-        rows.append(k[ok])
-        cols.append(pix[ok])
-        vals.append(w[ok])
-        below = np.where(live, inside, below)
-    return sparse.csr_matrix((np.concatenate(vals).astype(np.float32),
-                              (np.concatenate(rows), np.concatenate(cols))), shape=(n, H * W))
+    step = max(1, (1 << 18) // max(W, 1))
+    for i0 in range(0, H, step):
+        h = min(step, H - i0)
+        x0 = np.broadcast_to(np.arange(W, dtype=float) - cx, (h, W)).ravel()
+        y0 = np.broadcast_to((np.arange(i0, i0 + h, dtype=float) - cy)[:, None],
+                             (h, W)).ravel()
+        x1, y1 = x0 + 1.0, y0 + 1.0
+        near_x = np.where(x0 > 0, x0, np.where(x1 < 0, -x1, 0.0))
+        near_y = np.where(y0 > 0, y0, np.where(y1 < 0, -y1, 0.0))
+        k_lo = np.floor(np.hypot(near_x, near_y) / width).astype(np.int64)
+        far = np.hypot(np.maximum(np.abs(x0), np.abs(x1)), np.maximum(np.abs(y0), np.abs(y1)))
+        k_hi = np.minimum(np.floor(far / width).astype(np.int64), n)
+        pix = i0 * W + np.arange(h * W)
+        below = np.zeros(h * W)              # area inside the current annulus' inner edge
+        for m in range(int((k_hi - k_lo).max()) + 1):
+            k = k_lo + m
+            live = (k <= k_hi) & (k < n)
+            if not live.any():
+                break
+            cut = live & (k + 1 <= k_hi)     # the outer edge of annulus k cuts the pixel
+            inside = np.where(live, 1.0, 0.0)
+            if cut.any():
+                a = (k[cut] + 1) * width
+                inside[cut] = (_corner_area(x1[cut], y1[cut], a)
+                               - _corner_area(x0[cut], y1[cut], a)
+                               - _corner_area(x1[cut], y0[cut], a)
+                               + _corner_area(x0[cut], y0[cut], a))
+            w = inside - below
+            ok = live & (w > 1e-12)
+            rows.append(k[ok])
+            cols.append(pix[ok])
+            vals.append(w[ok].astype(np.float32))
+            below = np.where(live, inside, below)
+    return sparse.csr_matrix((np.concatenate(vals), (np.concatenate(rows),
+                                                     np.concatenate(cols))), shape=(n, H * W))
 
 
 def blur_matrix(edges: np.ndarray, sigma: float) -> np.ndarray:
