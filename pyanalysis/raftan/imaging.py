@@ -80,6 +80,7 @@ MAX_MAP_COLUMNS = 8192
 # Weight of the smoothness term of the deblurring (phi_theta is O(1), M near the identity).
 DEBLUR_LAMBDA = 1e-2
 _RICE_NORMAL = 30.0
+MAX_SUB_ANNULI = 4096
 
 
 @dataclass
@@ -416,7 +417,7 @@ def blur_matrix(edges: np.ndarray, sigma: float) -> np.ndarray:
     Phi((b - sqrt(r^2 + sigma^2)) / sigma) beyond r = ``_RICE_NORMAL`` sigma (error below
     1e-4; the series of chndtr grows with r)."""
     n = edges.size - 1
-    band = int(np.ceil(6.0 * sigma / float(edges[1] - edges[0]))) + 1
+    band = min(n, int(np.ceil(6.0 * sigma / float(edges[1] - edges[0]))) + 1)
     g, gw = np.polynomial.legendre.leggauss(8)
     a, b = edges[:-1, None], edges[1:, None]
     r = (0.5 * (a + b) + 0.5 * (b - a) * g[None, :]) / sigma        # (n, 8) nodes, sigma
@@ -440,8 +441,9 @@ class _Geometry:
     """Pixel-to-annulus weights, the deblurring of phi_theta and polar sampling coordinates
     about a centre.
 
-    phi_theta on bins of ``dr`` is measured on q = ceil(2 dr / pixel) sub-annuli per bin
-    (half a pixel wide; one per bin without blur) from exact pixel areas
+    phi_theta on bins of ``dr`` is measured on q sub-annuli per bin (half a pixel or half
+    the blur wide, whichever is wider, at most ``MAX_SUB_ANNULI`` in all; one per bin
+    without blur) from exact pixel areas
     (:func:`annulus_weights`). With a blur of ``blur`` px the sub-annulus means are m = M f
     (:func:`blur_matrix`), and the bins are the area-weighted means of the sub-annuli of
     the Tikhonov solution f = (M^T M + lambda D^T D)^-1 M^T m, D the second difference,
@@ -463,7 +465,12 @@ class _Geometry:
             raise TrajectoryError(f"centre ({cx:g}, {cy:g}) px leaves less than 4 radial bins "
                                   "inside the image")
         self.r_edges = np.arange(self.n_bins + 1) * dr
-        q = max(1, int(np.ceil(2.0 * dr / pixel))) if blur > 0 else 1
+        # Sub-annuli half a pixel (or half the blur, when wider) wide, at most
+        # MAX_SUB_ANNULI in all (the deblurring solves a dense system of that size).
+        q = 1
+        if blur > 0:
+            q = int(np.ceil(2.0 * dr / (pixel * max(1.0, blur))))
+            q = max(1, min(q, MAX_SUB_ANNULI // self.n_bins))
         n_sub = self.n_bins * q
         S = annulus_weights(shape, centre, dr / q / pixel, n_sub)
         area = np.asarray(S.sum(axis=1)).ravel()
