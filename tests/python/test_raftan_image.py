@@ -1,14 +1,14 @@
 """raftan image: camera frames rendered from a trajectory with a known answer give back the
 same measurements as the particle analysis of that trajectory.
 
-Two trajectories: a raftbox run (R_sys = 60 d, jams and cracks; the reference for
+Two trajectories: a raftbox run (R_sys = 80 d, jams and cracks; the reference for
 phi_theta, whose disks overlap by less than 1% of d) and a synthetic band run
 (raftan.synthetic: jamming ramp, 5 wedge cracks of face angle 15 deg; the known crack
-count). Each is rendered by raftan render with a camera that blurs, adds noise, an
-illumination gradient and a partial contrast, and the images go through raftan image; the
-analysis of the images is compared with the analysis of the particles. Where a bound of the
-issue is not met at this resolution, the check is an xfail carrying the measured figure
-(the figures at d = 4 and 8 px are in pyanalysis/README.md).
+count). Each is rendered by raftan render at d = 6 px with a camera that blurs (1 px),
+adds noise, an illumination gradient and a partial contrast, and the images go through
+raftan image --blur 1; the analysis of the images is compared with the analysis of the
+particles against the bounds of issue 9 (the figures at d = 4, 6 and 8 px, and why d = 4 px
+misses the phi_theta bound, are in pyanalysis/README.md).
 """
 
 from __future__ import annotations
