@@ -12,4 +12,6 @@ def test_bench_small(tmp_path, capsys):
     assert "wall time: median" in out and "peak memory (maxrss)" in out
     assert "raftan render --frame -1" in out and "raftan plot -o DIR" in out
     assert "5 of 8 frames" in out and "extrapolated" in out   # stride 2 and the last frame
-    assert rc == 0                                   # a small file is well within targets
+    # Timing targets belong to `make bench`, not to a test on a shared machine: only the verdict
+    # and the exit status must agree.
+    assert ("within targets" in out) == (rc == 0) and ("OUTSIDE TARGETS" in out) == (rc == 1)
