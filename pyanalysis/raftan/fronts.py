@@ -29,6 +29,14 @@ after a boxcar smoothing of width ``smooth`` (default 1.5 d) along r:
   taken as flat from the first frame on: t* is then the first frame's time and only an
   upper bound (``t_star_upper_bound``). The knee is kept as ``t_knee`` even when (i) to
   (iii) fail: the end of the band's formation, where its slow creep begins.
+- Saturation time t_sat (a second, steadier estimate of t*; :func:`saturation_time`): the
+  first time the monotone (isotonic, non-decreasing in t) least-squares fit of the peak
+  series reaches phi_0 + ``level`` (phi_late - phi_0), default level 0.95, where phi_late is
+  the mean peak over the last ``late`` (default 1/4) of the run in ln t; linear in ln t
+  between frames. The hinge's knee rests on where one noisy frame or two sit against a
+  plateau that creeps; t_sat uses every frame through the monotone fit and one plateau
+  mean over many frames. For a rise linear in ln t from t_0 to a flat plateau at t_j it is
+  t_0 (t_j / t_0)^level; for phi_0 + D (1 - exp(-t / tau)) it is tau ln(1 / (1 - level)).
 - R* = R_T(t*) and W* = W(t*), interpolated linearly in t between frames.
 - Scaling exponents: least-squares fit of ln X = ln A + beta ln t over the frames with
   t >= fit_from * t* (default 0.4 t*), for X = R_L, R_T, W and the surfactant front R_s;
@@ -41,10 +49,11 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import optimize
+from scipy.optimize import isotonic_regression
 from scipy.ndimage import uniform_filter1d
 
-__all__ = ["BandEdges", "band_edges", "Jamming", "find_jamming", "PowerLaw",
-           "fit_power_law", "interp_at"]
+__all__ = ["BandEdges", "band_edges", "Jamming", "find_jamming", "Saturation",
+           "saturation_time", "PowerLaw", "fit_power_law", "interp_at"]
 
 
 @dataclass
@@ -197,6 +206,47 @@ def find_jamming(t: np.ndarray, peak: np.ndarray, phi_0: float, *, tol: float = 
     if reason:
         return Jamming(False, reason, None, None, None, rise, t_knee=t_star)
     return Jamming(True, "", float(phi_star), t_star, frame_star, rise, upper, t_knee=t_star)
+
+
+@dataclass
+class Saturation:
+    """Result of :func:`saturation_time`."""
+
+    t_sat: float         # tau
+    phi_late: float      # plateau: the mean peak over the last ``late`` of the run in ln t
+    level: float         # phi_0 + level * (phi_late - phi_0), the crossed packing fraction
+
+
+def saturation_time(t: np.ndarray, peak: np.ndarray, phi_0: float, *, level: float = 0.95,
+                    late: float = 0.25) -> Saturation | None:
+    """t_sat, the first time the monotone fit of the peak reaches ``level`` of its rise
+    (module docstring). t : (F,) tau, increasing, > 0; peak : (F,) packing fraction.
+
+    None with fewer than 4 finite frames, or when the plateau stands no higher than phi_0
+    (no rise to measure). A series already at the level on its first frame gives that
+    frame's time (an upper bound)."""
+    if not 0.0 < level < 1.0 or not 0.0 < late <= 1.0:
+        raise ValueError(f"saturation_time: level {level} and late {late} must lie in (0, 1)")
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(peak, dtype=float)
+    ok = np.isfinite(y) & (t > 0)
+    t, y = t[ok], y[ok]
+    if t.size < 4:
+        return None
+    x = np.log(t)
+    phi_late = float(y[x >= x[-1] - late * (x[-1] - x[0])].mean())
+    if phi_late <= phi_0:
+        return None
+    target = phi_0 + level * (phi_late - phi_0)
+    # The fit's last value is the largest mean of a tail of the series, at least phi_late,
+    # so the target is always reached.
+    monotone = isotonic_regression(y).x
+    k = int(np.argmax(monotone >= target))
+    if k == 0:
+        return Saturation(float(t[0]), phi_late, float(target))
+    ya, yb = monotone[k - 1], monotone[k]
+    f = (target - ya) / (yb - ya) if yb > ya else 1.0
+    return Saturation(float(np.exp(x[k - 1] + f * (x[k] - x[k - 1]))), phi_late, float(target))
 
 
 def _hinge(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:

@@ -5,6 +5,10 @@ as it is, ``phi04`` a raft at phi_init = 0.4 (R_sys = 100 d), ``half_dt`` the ba
 engine's default time step (read back from the base run's file), and ``half_mass`` the base
 run with system.mass = 0.5 (the reference engine then picks its own default dt for the lighter
 contacts, smaller by sqrt(2)).
+
+A run is also named by its seed (system.seed, 1 by default: quick.ini's). The saturation time,
+N and the crack angle are judged on ensembles (raftan.ensemble): the same configuration with
+the seeds ENSEMBLES gives it, compared by ensemble statistics with standard errors.
 """
 
 from __future__ import annotations
@@ -12,12 +16,12 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import h5py
-import numpy as np
-from raftan.analysis import Analysis, Settings
-from raftan.io import open_trajectory
+from raftan.analysis import Settings
+from raftan.ensemble import EnsembleResult, measure_ensemble
 
 ROOT = Path(__file__).resolve().parents[2]
 RAFTBOX = ROOT / "raftbox"
@@ -54,8 +58,15 @@ COMPARE_OPTIONS = [
     "--tol-phi-star", str(TOLERANCES["phi_star"]),
     "--tol-t-star", str(TOLERANCES["t_star"]),
     "--tol-alpha", str(TOLERANCES["alpha_mean"]),
-    "--tol-n", "1e9",  # N is judged relatively, in compare()
+    "--tol-n", "1e9",  # N is judged relatively, on the ensembles, in compare()
 ]
+# Seeds of each ensemble, by (engine, variant); absent: seed 1 alone. Four seeds make the
+# standard error of t_sat about 4% and of N about 7% (measured, pyanalysis/README.md); the
+# reference engine's half-dt and half-mass runs and the phi_init = 0.4 runs cost too much
+# (45 to 130 s each) to run four times in CI.
+ENSEMBLE_SEEDS = (1, 2, 3, 4)
+ENSEMBLES = {("box2d", "base"): ENSEMBLE_SEEDS, ("reference", "base"): ENSEMBLE_SEEDS,
+             ("box2d", "half_dt"): ENSEMBLE_SEEDS, ("box2d", "half_mass"): ENSEMBLE_SEEDS}
 BETA = 0.75  # R_L ~ t^beta
 BETA_TOLERANCE = 0.05
 
@@ -65,12 +76,28 @@ class Runs:
 
     def __init__(self, directory: Path):
         self.directory = directory
-        self.paths: dict[tuple[str, str], Path] = {}
+        self.paths: dict[tuple[str, str, int], Path] = {}
         self.analyses: dict[Path, dict] = {}
-        self.alphas: dict[Path, float | None] = {}
+        self.ensembles: dict[tuple[str, str], EnsembleResult] = {}
 
-    def path(self, engine: str, variant: str) -> Path:
+    def seeds(self, engine: str, variant: str) -> tuple[int, ...]:
+        return ENSEMBLES.get((engine, variant), (1,))
+
+    def ensemble(self, engine: str, variant: str) -> EnsembleResult:
+        """raftan.ensemble's statistics over the configuration's seeds. The members are
+        simulated two at a time on one thread each (a seed gives the same trajectory for any
+        thread count), which keeps both cores busy whatever the engine's threading gains."""
         key = (engine, variant)
+        if key not in self.ensembles:
+            seeds = self.seeds(engine, variant)
+            self.path(engine, "base")           # half_dt reads the base run's dt
+            with ThreadPoolExecutor(max_workers=2) as pool:
+                paths = list(pool.map(lambda s: self.path(engine, variant, s, threads=1), seeds))
+            self.ensembles[key] = measure_ensemble(paths, Settings(fit_from=FIT_FROM))
+        return self.ensembles[key]
+
+    def path(self, engine: str, variant: str, seed: int = 1, threads: int = 2) -> Path:
+        key = (engine, variant, seed)
         if key not in self.paths:
             if variant == "half_dt":
                 # Halve every bound on the step: the largest step and the front's advance per step.
@@ -80,9 +107,10 @@ class Runs:
                 extra = ["--set", f"run.dt={dt / 2!r}", "--set", f"run.front_step={front_step / 2!r}"]
             else:
                 extra = VARIANTS[variant]
-            output = self.directory / f"{engine}_{variant}.h5"
+            output = self.directory / f"{engine}_{variant}_seed{seed}.h5"
             command = [str(RAFTBOX), str(QUICK), "-o", str(output), "--engine", engine,
-                       "--threads", "2", "--quiet", *extra]
+                       "--threads", str(threads), "--quiet", "--set", f"system.seed={seed}",
+                       *extra]
             result = subprocess.run(command, capture_output=True, text=True)
             assert result.returncode == 0, f"{' '.join(command)}: {result.stderr.strip()}"
             self.paths[key] = output
@@ -101,55 +129,48 @@ class Runs:
             self.analyses[path] = document
         return self.analyses[path]
 
-    def pooled_alpha(self, path: Path) -> float | None:
-        """The mean crack-face angle over every frame from t* on (degrees).
 
-        The cracks of quick.ini give 10 to 25 faces a frame with a spread of about 20 degrees,
-        so one frame's mean (raftan compare's alpha_mean, taken on the last frame) scatters by
-        about 4 degrees from frame to frame of the same run. The cracks grow self-similarly,
-        so the mean over the frames after jamming measures the same angle with less noise."""
-        if path not in self.alphas:
-            with open_trajectory(str(path)) as trajectory:
-                results = Analysis(Settings(fit_from=FIT_FROM)).compute(trajectory)
-            # No jamming found: raftan counts no cracks, and compare reports why.
-            faces = [c.alphas for c in results.crack_results if c.alphas.size]
-            self.alphas[path] = float(np.concatenate(faces).mean()) if faces else None
-        return self.alphas[path]
+# The ensemble rows: quantity, EnsembleResult attribute, tolerance key, relative?
+ENSEMBLE_ROWS = (("t_sat", "t_sat", "t_star", True), ("phi_late", "phi_late", "phi_star", False),
+                 ("N", "N", "N", True), ("alpha_pooled", "alpha", "alpha_mean", False))
+# Judged on the ensembles; raftan compare's one-seed values of these are shown only.
+SHOWN_ONLY = ("t_star", "N", "alpha_mean")
 
 
-def compare(runs: Runs, a: Path, b: Path) -> tuple[list[dict], str]:
-    """raftan compare's rows for A and B, judged by the issue's tolerances, and raftan's message
-    when it could not measure everything (no jamming found in a run: t*, phi*, N, alpha missing).
+def compare(runs: Runs, a: tuple[str, str], b: tuple[str, str]) -> tuple[list[dict], str]:
+    """Rows comparing configuration A with B, each (engine, variant), and raftan's message
+    when it could not measure everything on the seed-1 runs (no jamming found).
 
-    Each row gets ``pass`` (None: shown, not judged; False also when a value is missing). N is
-    judged relatively. The final frame's alpha_mean is shown; the judged angle is alpha_pooled,
-    the mean over the frames from t* on (Runs.pooled_alpha)."""
-    command = [str(RAFTAN), "compare", "-q", "--json", "-", *COMPARE_OPTIONS, str(a), str(b)]
+    The seed-1 runs go through raftan compare: the profiles, fronts and phi* are judged there
+    (``pass``), its t*, N and final-frame alpha_mean are shown (``pass`` None). Then the
+    ensembles' t_sat, phi_late, N and alpha (raftan.ensemble; one member where ENSEMBLES
+    gives no seeds) are judged by the issue's tolerances: t_sat and N relatively, on
+    |A - B| / ((A + B) / 2). Ensemble rows carry ``se_a``, ``se_b`` (standard errors) and
+    ``members`` (the seeds per side)."""
+    path_a, path_b = runs.path(*a), runs.path(*b)
+    command = [str(RAFTAN), "compare", "-q", "--json", "-", *COMPARE_OPTIONS, str(path_a), str(path_b)]
     result = subprocess.run(command, capture_output=True, text=True)
     # 0: within tolerance, 1: a difference exceeds it, 2: bad input or a run without jamming;
     # raftan writes the rows first in every case.
     assert result.returncode in (0, 1, 2) and result.stdout.strip(), (
-        f"raftan compare {a.name} {b.name}: {result.stderr.strip()}")
+        f"raftan compare {path_a.name} {path_b.name}: {result.stderr.strip()}")
     message = result.stderr.strip() if result.returncode == 2 else ""
-    rows = json.loads(result.stdout)["rows"]
+    rows = [row for row in json.loads(result.stdout)["rows"]]
     for row in rows:
-        if row["quantity"] == "N":
-            a_n, b_n = row["a"], row["b"]
-            if a_n is None or b_n is None or a_n + b_n == 0:
-                row["difference"], row["pass"] = None, False
-            else:
-                row["difference"] = abs(a_n - b_n) / (0.5 * (a_n + b_n))
-                row["tolerance"] = TOLERANCES["N"]
-                row["pass"] = row["difference"] <= TOLERANCES["N"]
-        elif row["quantity"] == "alpha_mean":
-            row["pass"] = None
-        else:
-            row["pass"] = row["ok"] is True
-    alpha_a, alpha_b = runs.pooled_alpha(a), runs.pooled_alpha(b)
-    difference = None if alpha_a is None or alpha_b is None else abs(alpha_a - alpha_b)
-    rows.append({"quantity": "alpha_pooled", "a": alpha_a, "b": alpha_b, "difference": difference,
-                 "tolerance": TOLERANCES["alpha_mean"],
-                 "pass": difference is not None and difference <= TOLERANCES["alpha_mean"]})
+        row["pass"] = None if row["quantity"] in SHOWN_ONLY else row["ok"] is True
+    ens_a, ens_b = runs.ensemble(*a), runs.ensemble(*b)
+    members = min(len(runs.seeds(*a)), len(runs.seeds(*b)))
+    for quantity, attribute, tolerance, relative in ENSEMBLE_ROWS:
+        ea, eb = getattr(ens_a, attribute), getattr(ens_b, attribute)
+        difference = None
+        if ea.value is not None and eb.value is not None:
+            difference = abs(ea.value - eb.value)
+            if relative:
+                difference /= 0.5 * (ea.value + eb.value)
+        rows.append({"quantity": quantity, "a": ea.value, "b": eb.value, "se_a": ea.stderr,
+                     "se_b": eb.stderr, "difference": difference,
+                     "tolerance": TOLERANCES[tolerance], "members": members,
+                     "pass": difference is not None and difference <= TOLERANCES[tolerance]})
     return rows, message
 
 
@@ -157,11 +178,16 @@ def table(rows: list[dict]) -> str:
     def number(x):
         return "-" if x is None else f"{x:.4g}"
 
-    lines = [f"{'quantity':<12} {'A':>8} {'B':>8} {'difference':>10} {'tolerance':>9}"]
+    def value(row, side):
+        se = row.get(f"se_{side}")
+        return number(row[side]) + ("" if se is None else f" +- {se:.2g}")
+
+    lines = [f"{'quantity':<12} {'A':>16} {'B':>16} {'difference':>10} {'tolerance':>9}  seeds"]
     for row in rows:
         verdict = "  (shown)" if row["pass"] is None else "" if row["pass"] else "  FAILS"
-        lines.append(f"{row['quantity']:<12} {number(row['a']):>8} {number(row['b']):>8} "
-                     f"{number(row['difference']):>10} {number(row['tolerance']):>9}{verdict}")
+        lines.append(f"{row['quantity']:<12} {value(row, 'a'):>16} {value(row, 'b'):>16} "
+                     f"{number(row['difference']):>10} {number(row['tolerance']):>9}  "
+                     f"{row.get('members', 1)}{verdict}")
     return "\n".join(lines)
 
 

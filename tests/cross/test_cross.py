@@ -3,30 +3,37 @@
 Both engines share the initial state, the attraction, the drag and the flow; only the contact
 model differs (Box2D's solver against stiff spring-dashpots). On params/quick.ini and on the
 same raft at phi_init = 0.4 the two must agree within the issue's tolerances
-(cross_runs.TOLERANCES, through raftan compare), both must grow R_L as t^beta with beta near
-3/4, and for each engine halving dt or halving the particle mass (the regime is non-inertial)
-must change the results by no more than the same tolerances.
+(cross_runs.TOLERANCES), both must grow R_L as t^beta with beta near 3/4, and for each engine
+halving dt or halving the particle mass (the regime is non-inertial) must change the results
+by no more than the same tolerances.
 
-Two choices of measurement are explained in cross_runs.py: the fronts are compared from t* on,
-and the crack angle is the mean over the frames from t* on.
+What is judged on what (cross_runs.compare):
+- the final profiles, R_L, R_T and phi* on the seed-1 runs, through raftan compare; the fronts
+  from t* on (cross_runs.FIT_FROM);
+- t*, N and the crack angle on ensembles, raftan.ensemble: for quick.ini the box2d and the
+  reference runs and box2d's half-dt and half-mass runs use seeds 1 to 4; the others (both
+  engines at phi_init = 0.4, the reference engine's half-dt and half-mass runs) seed 1 alone,
+  an ensemble of one. t* is the saturation time t_sat of the ensemble-mean peak series (95%
+  of its rise to the late plateau), N the mean over seeds of each run's median crack count
+  from t_sat on, alpha the mean over seeds of each run's face angles pooled from t_sat on.
 
-Strict and noise-limited quantities. The profiles, the fronts and phi* are judged strictly.
-t*, N and the crack angle are judged by the same tolerances, but on one seed of a raft this
-small (7600 disks, about 10 cracks) they scatter beyond them between runs that differ by no
-physics, so a miss is reported as an expected failure (XFAIL, with the differences) rather
-than an error. Measured on quick.ini, with raftan's defaults:
-- alpha (the mean over the frames from t* on): box2d runs whose steps differed only in length
-  (0.1 against up to 0.26 tau, same sub-steps) gave 35.5 and 27.9 deg; box2d and reference
-  30.4 and 30.6 deg on quick.ini, 35.5 and 31.0 deg at phi_init = 0.4 (R_sys = 100 d), against
-  a tolerance of 4 deg; the faces of one frame spread by about 20 deg.
-- t*: the jamming time of one engine and one seed moves with dt (box2d 32.3 -> 27.9 tau at
-  half dt) and with the seed (reference 32.9 and 53.6 tau, box2d 32.3 and 46.9 tau for seeds 1
-  and 2); raftan finds no plateau at all in 3 of 6 box2d runs (seeds 1..3, phi_init 0.3, 0.4).
-  Its estimate rests on a peak packing fraction that fluctuates by 0.01 to 0.015 from frame
-  to frame against a saturation tolerance of 0.02.
-- N: 6 to 10 cracks, so 20% is 1.6 cracks and one crack more or less (11 to 15%) is within
-  it but two (20 to 25%) are not; seed 1 gives box2d 8, reference 10.
-A run without a detected plateau makes t*, phi*, N and alpha unmeasurable: reported the same way.
+Why ensembles. One run's t*, N and alpha are one realisation's: on quick.ini (7600 disks,
+about 8 cracks) they scatter from seed to seed more than the engines differ. Measured on seeds
+1 to 6 (box2d) and 1 to 5 (reference): raftan's hinge knee t* is 14 to 48 tau (CV 48%) and
+finds no plateau in 3 of 10 runs; one run's t_sat is 25 to 35 tau (CV 10%, one half-mass run
+at 12 tau), N is 7 to 10, alpha 29 to 36 deg. The 4-seed ensembles give standard errors of
+about 1.0 to 1.5 tau (4%) in t_sat, 0.5 to 0.7 in N (7%) and 0.5 to 1.5 deg in alpha, a
+statistic of the configuration: over the 4-seed subsets of seeds 1 to 6, box2d against half
+dt differs by 1 to 3% in t_sat, 0 to 6% in N, under 1 deg in alpha; box2d against reference
+(seeds 1 to 4, 2 to 5) by 1 to 2%, 3%, 0.2 deg. Half mass is the tightest: 2 to 11% in t_sat
+(half-mass runs saturate about 2 tau earlier in every subset, 1.5 standard errors),
+0 to 19% in N, 1.8 to 2.7 deg (lower) in alpha; seeds 1 to 4 give 7%, 11%, 1.8 deg.
+Four seeds is what the CI budget allows (three more reference runs, about 40 s each on 2
+cores).
+
+A miss on an ensemble of four fails. A miss on an ensemble of one (one realisation, the
+scatter above) is an expected failure, XFAIL with the figures, and so is a seed-1 run in which
+raftan finds no plateau (phi* and the fronts' transient unmeasured).
 """
 
 import h5py
@@ -36,34 +43,36 @@ import pytest
 from cross_runs import BETA, BETA_TOLERANCE, compare, report, table
 
 ENGINES = ("box2d", "reference")
-NOISE_LIMITED = ("t_star", "N", "alpha_pooled")
 
 
 def judge(title: str, rows: list[dict], message: str) -> None:
-    """Fails on a strict quantity, XFAILs on a noise-limited one or an unmeasurable run."""
+    """Fails on a judged quantity of an ensemble of several seeds or of raftan compare;
+    XFAILs on a one-seed ensemble's miss or when a seed-1 run could not be measured."""
     report(title, rows)
-    strict = [r["quantity"] for r in rows if r["pass"] is False and r["quantity"] not in NOISE_LIMITED
-              and r["a"] is not None and r["b"] is not None]
-    assert not strict, f"{title}: {', '.join(strict)} differ beyond the issue's tolerances\n{table(rows)}"
-    missing = [r["quantity"] for r in rows if r["pass"] is False and (r["a"] is None or r["b"] is None)]
+    missing = [r["quantity"] for r in rows if r["pass"] is False
+               and (r["a"] is None or r["b"] is None)]
     assert not missing or message, f"{title}: {', '.join(missing)} not measured\n{table(rows)}"
+    strict = [r["quantity"] for r in rows if r["pass"] is False and r["quantity"] not in missing
+              and r.get("members", 2) > 1]
+    assert not strict, f"{title}: {', '.join(strict)} differ beyond the issue's tolerances\n{table(rows)}"
     if message:
         pytest.xfail(f"not measured ({', '.join(missing)}): {message}")
-    noisy = [f"{r['quantity']} {r['difference']:.3g} > {r['tolerance']:g}" for r in rows if r["pass"] is False]
-    if noisy:
-        pytest.xfail(f"noise-limited on one seed of quick.ini: {'; '.join(noisy)}")
+    one_seed = [f"{r['quantity']} {r['difference']:.3g} > {r['tolerance']:g}"
+                for r in rows if r["pass"] is False]
+    if one_seed:
+        pytest.xfail(f"one seed, one realisation: {'; '.join(one_seed)}")
 
 
 @pytest.mark.parametrize("variant", ["base", "phi04"])
 def test_engines_agree(runs, variant):
-    rows, message = compare(runs, runs.path("box2d", variant), runs.path("reference", variant))
+    rows, message = compare(runs, ("box2d", variant), ("reference", variant))
     judge(f"box2d (A) against reference (B), {variant}", rows, message)
 
 
 @pytest.mark.parametrize("variant", ["half_dt", "half_mass"])
 @pytest.mark.parametrize("engine", ENGINES)
 def test_results_do_not_depend_on_dt_or_mass(runs, engine, variant):
-    rows, message = compare(runs, runs.path(engine, "base"), runs.path(engine, variant))
+    rows, message = compare(runs, (engine, "base"), (engine, variant))
     judge(f"{engine}: base (A) against {variant} (B)", rows, message)
 
 

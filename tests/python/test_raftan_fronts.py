@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from raftan.analysis import Analysis
-from raftan.fronts import find_jamming, fit_power_law
+from raftan.fronts import find_jamming, fit_power_law, saturation_time
 from raftan.io import open_trajectory
 
 from raftan_fixtures import data_dir, power_run, ramp_run, short_run  # noqa: F401 (fixtures)
@@ -87,3 +87,38 @@ def test_find_jamming_tolerates_a_noisy_plateau_but_not_a_noisy_rise():
     assert j.jammed and j.t_star == pytest.approx(10, rel=0.25)
     rising = 0.4 + 0.06 * np.log(t) + noise          # +0.3 over the run, never flat
     assert not find_jamming(t, rising, 0.3).jammed
+
+
+def test_saturation_time_on_a_log_ramp_and_an_exponential_approach():
+    """Known answers: a rise linear in ln t from t_0 = 1 to a plateau at t_j = 10 crosses
+    95% of it at 10^0.95; phi_0 + D (1 - exp(-t / tau)) crosses it at tau ln 20."""
+    t = np.geomspace(1, 100, 200)
+    ramp = np.where(t < 10, 0.3 + 0.5 * np.log(t) / np.log(10), 0.8)
+    s = saturation_time(t, ramp, 0.3)
+    assert s.t_sat == pytest.approx(10 ** 0.95, rel=0.01)
+    assert s.phi_late == pytest.approx(0.8) and s.level == pytest.approx(0.3 + 0.95 * 0.5)
+    t = np.geomspace(0.1, 1000, 300)
+    approach = 0.3 + 0.4 * (1 - np.exp(-t / 10))
+    assert saturation_time(t, approach, 0.3).t_sat == pytest.approx(10 * np.log(20), rel=0.01)
+    assert saturation_time(t, approach, 0.3, level=0.5).t_sat == pytest.approx(10 * np.log(2), rel=0.01)
+
+
+def test_saturation_time_on_a_noisy_approach():
+    """The exponential approach with frame noise like quick.ini's (0.01 in the peak), 20 draws:
+    unbiased within 10% and scattering by about 11% of tau ln 20 (a monotone fit cannot
+    average the noise away where the curve is nearly flat)."""
+    t = np.geomspace(0.5, 130, 60)
+    truth = 0.3 + 0.4 * (1 - np.exp(-t / 8))
+    rng = np.random.default_rng(5)
+    sat = np.array([saturation_time(t, truth + rng.normal(0, 0.01, t.size), 0.3).t_sat
+                    for _ in range(20)])
+    assert sat.mean() == pytest.approx(8 * np.log(20), rel=0.1)
+    assert sat.std() / sat.mean() < 0.15
+
+
+def test_saturation_time_needs_a_rise():
+    t = np.geomspace(1, 100, 20)
+    assert saturation_time(t, np.full(t.size, 0.3), 0.3) is None
+    assert saturation_time(t[:3], np.full(3, 0.8), 0.3) is None
+    with pytest.raises(ValueError):
+        saturation_time(t, np.full(t.size, 0.8), 0.3, level=1.0)

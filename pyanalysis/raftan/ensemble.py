@@ -1,0 +1,159 @@
+"""Ensembles: one configuration run with several seeds, measured as a configuration.
+
+On a small raft t*, N and the crack angle of one run scatter from seed to seed more than
+two engines or two time steps differ (pyanalysis/README.md, "Ensembles"). An ensemble's
+statistics estimate the configuration's values, with a standard error, instead of one
+realisation's. Times in tau, angles in degrees.
+
+- ``t_sat``: the saturation time (:func:`raftan.fronts.saturation_time`) of the ensemble-mean
+  peak series: the members' peaks phi_p(t) averaged frame by frame (each member's series
+  interpolated linearly in ln t onto the first member's frame times, over the common range;
+  raftbox's frame times depend only on the parameters, so this is normally exact), and
+  ``phi_late``, the plateau of that mean series.
+  Their standard errors are the jackknife over the members (leave one out, recompute).
+- ``N``: for each member the median crack count (:class:`raftan.cracks.CrackDetector`) over
+  its frames with t >= t_sat (the ensemble's, every ``crack_stride``-th frame and the last),
+  then the mean over members, standard error std / sqrt(k).
+- ``alpha``: for each member the mean face angle pooled over the same frames, then the mean
+  over members, standard error std / sqrt(k). Pooling over frames uses every face the
+  self-similarly growing cracks show; one frame's faces scatter by about 20 degrees.
+
+A single member gives the values without a standard error (None).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .analysis import Analysis, Results, Settings
+from .fronts import saturation_time
+from .io import TrajectoryError, open_trajectory
+
+__all__ = ["Estimate", "EnsembleResult", "mean_estimate", "ensemble_saturation",
+           "measure_ensemble"]
+
+
+@dataclass
+class Estimate:
+    """An ensemble statistic: ``value`` with its standard error and the members' values."""
+
+    value: float | None
+    stderr: float | None
+    members: list[float | None]
+
+    def as_dict(self) -> dict:
+        return {"value": self.value, "stderr": self.stderr, "members": self.members}
+
+
+@dataclass
+class EnsembleResult:
+    """:func:`measure_ensemble`'s statistics of one configuration."""
+
+    paths: list[str]
+    t_sat: Estimate
+    phi_late: Estimate
+    N: Estimate
+    alpha: Estimate
+
+    def as_dict(self) -> dict:
+        return {"paths": self.paths, "t_sat": self.t_sat.as_dict(),
+                "phi_late": self.phi_late.as_dict(), "N": self.N.as_dict(),
+                "alpha": self.alpha.as_dict()}
+
+
+def mean_estimate(values: Sequence[float | None]) -> Estimate:
+    """Mean of the members' values with the standard error std(ddof=1) / sqrt(k); a member
+    without a value (None) makes the statistic unmeasured (value None)."""
+    members = [None if v is None else float(v) for v in values]
+    if not members or any(v is None for v in members):
+        return Estimate(None, None, members)
+    a = np.asarray(members)
+    stderr = float(a.std(ddof=1) / np.sqrt(a.size)) if a.size > 1 else None
+    return Estimate(float(a.mean()), stderr, members)
+
+
+def _mean_peak(members: Sequence[Results]) -> tuple[np.ndarray, np.ndarray, float]:
+    """The ensemble-mean peak series on the first member's frame times, and mean phi_0."""
+    t = members[0].time
+    lo = max(float(m.time[0]) for m in members)
+    hi = min(float(m.time[-1]) for m in members)
+    t = t[(t >= lo * (1 - 1e-12)) & (t <= hi * (1 + 1e-12))]
+    if t.size < 4:
+        raise TrajectoryError("ensemble: the members share fewer than 4 frame times")
+    peaks = []
+    for m in members:
+        ok = np.isfinite(m.edges.peak) & (m.time > 0)
+        peaks.append(np.interp(np.log(t), np.log(m.time[ok]), m.edges.peak[ok]))
+    return t, np.mean(peaks, axis=0), float(np.mean([m.phi_0 for m in members]))
+
+
+def ensemble_saturation(members: Sequence[Results], *, level: float = 0.95,
+                        late: float = 0.25) -> tuple[Estimate, Estimate]:
+    """(t_sat, phi_late) of the ensemble-mean peak series, each with its jackknife standard
+    error; ``members`` holds each member's value (its own series' t_sat and phi_late)."""
+
+    def of(group: Sequence[Results]) -> tuple[float | None, float | None]:
+        t, peak, phi_0 = _mean_peak(group)
+        s = saturation_time(t, peak, phi_0, level=level, late=late)
+        return (None, None) if s is None else (s.t_sat, s.phi_late)
+
+    whole = of(members)
+    own = [of([m]) for m in members]
+    k = len(members)
+    errors: list[float | None] = [None, None]
+    if k > 1 and None not in whole:
+        leave_one_out = [of([m for j, m in enumerate(members) if j != i]) for i in range(k)]
+        for q in range(2):
+            values = [v[q] for v in leave_one_out]
+            if None not in values:
+                a = np.asarray(values, dtype=float)
+                errors[q] = float(np.sqrt((k - 1) / k * np.sum((a - a.mean()) ** 2)))
+    return (Estimate(whole[0], errors[0], [o[0] for o in own]),
+            Estimate(whole[1], errors[1], [o[1] for o in own]))
+
+
+def measure_ensemble(paths: Sequence[str], settings: Settings | None = None, *,
+                     level: float = 0.95, late: float = 0.25) -> EnsembleResult:
+    """t_sat, phi_late, N and alpha of the trajectories ``paths``, one configuration's
+    members (definitions in the module docstring). ``settings`` gives the profile, band-edge
+    and crack-detector settings and ``crack_stride``. Raises TrajectoryError for an
+    unreadable member or members without common frame times."""
+    if not paths:
+        raise TrajectoryError("ensemble: no trajectory given")
+    settings = settings or Settings()
+    analysis = Analysis(settings)
+    members = []
+    for path in paths:
+        with open_trajectory(str(path)) as trajectory:
+            members.append(analysis.compute(trajectory))
+    t_sat, phi_late = ensemble_saturation(members, level=level, late=late)
+    counts: list[float | None] = []
+    angles: list[float | None] = []
+    detector = settings.detector()
+    for path, m in zip(paths, members):
+        if t_sat.value is None:
+            counts.append(None)
+            angles.append(None)
+            continue
+        after = np.nonzero(m.time >= t_sat.value)[0]
+        frames = list(after[::max(1, settings.crack_stride)])
+        if after.size and frames[-1] != after[-1]:
+            frames.append(after[-1])
+        found = []
+        with open_trajectory(str(path)) as trajectory:
+            for i in frames:
+                if trajectory.has_positions:
+                    found.append(detector.compute(trajectory.positions(i), trajectory.diameter,
+                                                  m.edges.R_T[i], m.edges.R_L[i]))
+                else:
+                    found.append(detector.compute_map(trajectory.polar_map(i),
+                                                      trajectory.map_r_edges, m.edges.R_T[i],
+                                                      m.edges.R_L[i]))
+        faces = [c.alphas for c in found if c.alphas.size]
+        counts.append(float(np.median([c.n for c in found])) if found else None)
+        angles.append(float(np.concatenate(faces).mean()) if faces else None)
+    return EnsembleResult([str(p) for p in paths], t_sat, phi_late, mean_estimate(counts),
+                          mean_estimate(angles))
