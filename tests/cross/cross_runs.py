@@ -132,9 +132,9 @@ class Runs:
 
 # The ensemble rows: quantity, EnsembleResult attribute, tolerance key, relative?
 ENSEMBLE_ROWS = (("t_sat", "t_sat", "t_star", True), ("phi_late", "phi_late", "phi_star", False),
-                 ("N", "N", "N", True), ("alpha_pooled", "alpha", "alpha_mean", False))
+                 ("N_mean", "N", "N", True), ("alpha_pooled", "alpha", "alpha_mean", False))
 # Judged on the ensembles; raftan compare's one-seed values of these are shown only.
-SHOWN_ONLY = ("t_star", "N", "alpha_mean")
+SHOWN_ONLY = ("t_star", "t_sat", "N", "alpha_mean")
 
 
 def compare(runs: Runs, a: tuple[str, str], b: tuple[str, str]) -> tuple[list[dict], str]:
@@ -157,7 +157,10 @@ def compare(runs: Runs, a: tuple[str, str], b: tuple[str, str]) -> tuple[list[di
     message = result.stderr.strip() if result.returncode == 2 else ""
     rows = [row for row in json.loads(result.stdout)["rows"]]
     for row in rows:
-        row["pass"] = None if row["quantity"] in SHOWN_ONLY else row["ok"] is True
+        if row["quantity"] in SHOWN_ONLY:
+            row["pass"], row["tolerance"] = None, None
+        else:
+            row["pass"] = row["ok"] is True
     ens_a, ens_b = runs.ensemble(*a), runs.ensemble(*b)
     members = min(len(runs.seeds(*a)), len(runs.seeds(*b)))
     for quantity, attribute, tolerance, relative in ENSEMBLE_ROWS:
