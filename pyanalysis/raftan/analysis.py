@@ -18,7 +18,8 @@ from tqdm import tqdm
 
 from . import __version__, theory
 from .cracks import CrackDetector, CrackResult
-from .fronts import BandEdges, Jamming, PowerLaw, band_edges, find_jamming, fit_power_law, interp_at
+from .fronts import (BandEdges, Jamming, PowerLaw, Saturation, band_edges, find_jamming,
+                     fit_power_law, interp_at, saturation_time)
 from .io import Trajectory, TrajectoryError
 from .profiles import PackingProfile
 
@@ -68,6 +69,7 @@ class Results:
     phi_0: float
     edges: BandEdges
     jamming: Jamming
+    saturation: Saturation | None    # t_sat, phi_late (raftan.fronts.saturation_time)
     R_star: float | None
     W_star: float | None
     fits: dict[str, PowerLaw | None]
@@ -172,6 +174,8 @@ class Results:
                 "W_star": self.W_star,
                 "rise_after": j.rise_after,
                 "t_knee": j.t_knee,
+                "t_sat": self.saturation.t_sat if self.saturation else None,
+                "phi_late": self.saturation.phi_late if self.saturation else None,
             },
             "exponents": fits,
             "cracks": {
@@ -287,6 +291,7 @@ class Analysis:
                            min_contrast=s.min_contrast)
         jam = find_jamming(traj.time, edges.peak, phi_0, tol=s.sat_tol,
                            min_frames_after=s.min_frames_after, min_contrast=s.min_contrast)
+        saturation = saturation_time(traj.time, edges.peak, phi_0)
         R_star = W_star = None
         fits: dict[str, PowerLaw | None] = {"R_L": None, "R_T": None, "W": None, "R_s": None}
         crack_frames: list[int] = []
@@ -341,7 +346,7 @@ class Analysis:
             path=traj.path, settings=s, n_particles=traj.n_particles,
             frames_stored=traj.frames_stored, frames_skipped=traj.frames_skipped,
             time=traj.time, step=traj.step, front_radius=front, r=r, phi=phi,
-            phi_0=float(phi_0), edges=edges, jamming=jam, R_star=R_star, W_star=W_star,
+            phi_0=float(phi_0), edges=edges, jamming=jam, saturation=saturation, R_star=R_star, W_star=W_star,
             fits=fits, crack_frames=crack_frames, crack_results=crack_results,
             alpha_frame=alpha_frame, alpha_result=alpha_result, parameters=params,
             units=traj.units.as_dict(), phi_rcp=traj.phi_rcp, phi_init=phi_init,

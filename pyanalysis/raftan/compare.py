@@ -10,8 +10,9 @@ Quantities (A and B are two :class:`raftan.analysis.Results`):
   still creeps too much to call it jammed; without those, the second half of the common
   range in ln t); B interpolated linearly in t.
   The table's A and B columns show the final peak (phi_final) and final R_L, R_T.
-- ``phi_star`` (absolute), ``t_star`` (relative), ``N`` (absolute, the median counts),
-  ``alpha_mean`` (absolute, degrees).
+- ``phi_star`` (absolute), ``t_star`` (relative), ``t_sat`` (relative, the saturation time
+  of :func:`raftan.fronts.saturation_time`, judged by the t* tolerance), ``N`` (absolute, the
+  median counts), ``alpha_mean`` (absolute, degrees).
 
 A quantity missing on both sides is not compared (ok = None); a difference that cannot be
 formed otherwise (missing on one side) fails.
@@ -107,11 +108,14 @@ def compare_results(A: Results, B: Results, tol: Tolerances | None = None,
     def reldiff(a, b):
         return None if a is None or b is None or a + b == 0 else abs(a - b) / (0.5 * (a + b))
 
+    sa = A.saturation.t_sat if A.saturation else None
+    sb = B.saturation.t_sat if B.saturation else None
     ma = float(A.alphas.mean()) if A.alphas.size else None
     mb = float(B.alphas.mean()) if B.alphas.size else None
     rows += [
         _row("phi_star", ja.phi_star, jb.phi_star, absdiff(ja.phi_star, jb.phi_star), tol.phi_star),
         _row("t_star", ja.t_star, jb.t_star, reldiff(ja.t_star, jb.t_star), tol.t_star),
+        _row("t_sat", sa, sb, reldiff(sa, sb), tol.t_star),
         _row("N", A.n_cracks, B.n_cracks, absdiff(A.n_cracks, B.n_cracks), tol.n),
         _row("alpha_mean", ma, mb, absdiff(ma, mb), tol.alpha),
     ]

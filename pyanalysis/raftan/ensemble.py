@@ -19,6 +19,10 @@ realisation's. Times in tau, angles in degrees.
   self-similarly growing cracks show; one frame's faces scatter by about 20 degrees.
 
 A single member gives the values without a standard error (None).
+
+:func:`compare_ensembles` sets two ensembles side by side: t_sat and N relatively,
+|A - B| / ((A + B) / 2), phi_late and alpha absolutely, each against a tolerance
+(:class:`EnsembleTolerances`, defaults those of the cross-model tests, issue 4).
 """
 
 from __future__ import annotations
@@ -32,8 +36,8 @@ from .analysis import Analysis, Results, Settings
 from .fronts import saturation_time
 from .io import TrajectoryError, open_trajectory
 
-__all__ = ["Estimate", "EnsembleResult", "mean_estimate", "ensemble_saturation",
-           "measure_ensemble"]
+__all__ = ["Estimate", "EnsembleResult", "EnsembleTolerances", "mean_estimate",
+           "ensemble_saturation", "measure_ensemble", "compare_ensembles"]
 
 
 @dataclass
@@ -157,3 +161,35 @@ def measure_ensemble(paths: Sequence[str], settings: Settings | None = None, *,
         angles.append(float(np.concatenate(faces).mean()) if faces else None)
     return EnsembleResult([str(p) for p in paths], t_sat, phi_late, mean_estimate(counts),
                           mean_estimate(angles))
+
+
+@dataclass
+class EnsembleTolerances:
+    t_sat: float = 0.10     # relative
+    phi_late: float = 0.03  # absolute
+    n: float = 0.20         # relative
+    alpha: float = 4.0      # absolute, degrees
+
+
+def compare_ensembles(A: EnsembleResult, B: EnsembleResult,
+                      tol: EnsembleTolerances | None = None) -> list[dict]:
+    """Rows {quantity, a, se_a, b, se_b, difference, tolerance, ok, members_a, members_b};
+    ok is None when neither side was measured, False when one side was not."""
+    tol = tol or EnsembleTolerances()
+    rows = []
+    for quantity, relative, tolerance in (("t_sat", True, tol.t_sat),
+                                          ("phi_late", False, tol.phi_late),
+                                          ("N", True, tol.n), ("alpha", False, tol.alpha)):
+        ea, eb = getattr(A, quantity), getattr(B, quantity)
+        difference = ok = None
+        if ea.value is not None and eb.value is not None:
+            difference = abs(ea.value - eb.value)
+            if relative and ea.value + eb.value > 0:
+                difference /= 0.5 * (ea.value + eb.value)
+            ok = bool(difference <= tolerance)
+        elif ea.value is not None or eb.value is not None:
+            ok = False
+        rows.append({"quantity": quantity, "a": ea.value, "se_a": ea.stderr, "b": eb.value,
+                     "se_b": eb.stderr, "difference": difference, "tolerance": tolerance,
+                     "ok": ok, "members_a": len(ea.members), "members_b": len(eb.members)})
+    return rows

@@ -45,6 +45,9 @@ def summary(res: Results) -> str:
     e = res.edges
     row("final R_T, R_L, W", f"{_f(e.R_T[-1], '.2f')}, {_f(e.R_L[-1], '.2f')}, "
         f"{_f(e.W[-1], '.2f')} d", f"peak phi {e.peak[-1]:.3f}")
+    if j["t_sat"] is not None:
+        row("t_sat (95% of the rise)", f"{j['t_sat']:.4g} tau",
+            f"late plateau phi {j['phi_late']:.4f}")
     rows.append(("", "", ""))
     if j["jammed"]:
         row("phi* (saturated peak)", f"{j['phi_star']:.4f}")

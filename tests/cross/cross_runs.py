@@ -21,7 +21,7 @@ from pathlib import Path
 
 import h5py
 from raftan.analysis import Settings
-from raftan.ensemble import EnsembleResult, measure_ensemble
+from raftan.ensemble import EnsembleResult, EnsembleTolerances, compare_ensembles, measure_ensemble
 
 ROOT = Path(__file__).resolve().parents[2]
 RAFTBOX = ROOT / "raftbox"
@@ -130,9 +130,10 @@ class Runs:
         return self.analyses[path]
 
 
-# The ensemble rows: quantity, EnsembleResult attribute, tolerance key, relative?
-ENSEMBLE_ROWS = (("t_sat", "t_sat", "t_star", True), ("phi_late", "phi_late", "phi_star", False),
-                 ("N_mean", "N", "N", True), ("alpha_pooled", "alpha", "alpha_mean", False))
+# raftan.ensemble's rows, renamed beside raftan compare's one-seed N and alpha_mean.
+ENSEMBLE_NAMES = {"t_sat": "t_sat_ens", "phi_late": "phi_late_ens", "N": "N_ens", "alpha": "alpha_ens"}
+ENSEMBLE_TOLERANCES = EnsembleTolerances(t_sat=TOLERANCES["t_star"], phi_late=TOLERANCES["phi_star"],
+                                         n=TOLERANCES["N"], alpha=TOLERANCES["alpha_mean"])
 # Judged on the ensembles; raftan compare's one-seed values of these are shown only.
 SHOWN_ONLY = ("t_star", "t_sat", "N", "alpha_mean")
 
@@ -143,10 +144,10 @@ def compare(runs: Runs, a: tuple[str, str], b: tuple[str, str]) -> tuple[list[di
 
     The seed-1 runs go through raftan compare: the profiles, fronts and phi* are judged there
     (``pass``), its t*, N and final-frame alpha_mean are shown (``pass`` None). Then the
-    ensembles' t_sat, phi_late, N and alpha (raftan.ensemble; one member where ENSEMBLES
-    gives no seeds) are judged by the issue's tolerances: t_sat and N relatively, on
-    |A - B| / ((A + B) / 2). Ensemble rows carry ``se_a``, ``se_b`` (standard errors) and
-    ``members`` (the seeds per side)."""
+    ensembles' t_sat, phi_late, N and alpha (raftan.ensemble.compare_ensembles; one member
+    where ENSEMBLES gives no seeds) are judged by the issue's tolerances: t_sat and N
+    relatively, on |A - B| / ((A + B) / 2). Ensemble rows carry ``se_a``, ``se_b`` (standard
+    errors) and ``members`` (the fewer seeds of the two sides)."""
     path_a, path_b = runs.path(*a), runs.path(*b)
     command = [str(RAFTAN), "compare", "-q", "--json", "-", *COMPARE_OPTIONS, str(path_a), str(path_b)]
     result = subprocess.run(command, capture_output=True, text=True)
@@ -161,19 +162,11 @@ def compare(runs: Runs, a: tuple[str, str], b: tuple[str, str]) -> tuple[list[di
             row["pass"], row["tolerance"] = None, None
         else:
             row["pass"] = row["ok"] is True
-    ens_a, ens_b = runs.ensemble(*a), runs.ensemble(*b)
-    members = min(len(runs.seeds(*a)), len(runs.seeds(*b)))
-    for quantity, attribute, tolerance, relative in ENSEMBLE_ROWS:
-        ea, eb = getattr(ens_a, attribute), getattr(ens_b, attribute)
-        difference = None
-        if ea.value is not None and eb.value is not None:
-            difference = abs(ea.value - eb.value)
-            if relative:
-                difference /= 0.5 * (ea.value + eb.value)
-        rows.append({"quantity": quantity, "a": ea.value, "b": eb.value, "se_a": ea.stderr,
-                     "se_b": eb.stderr, "difference": difference,
-                     "tolerance": TOLERANCES[tolerance], "members": members,
-                     "pass": difference is not None and difference <= TOLERANCES[tolerance]})
+    for row in compare_ensembles(runs.ensemble(*a), runs.ensemble(*b), ENSEMBLE_TOLERANCES):
+        row["quantity"] = ENSEMBLE_NAMES[row["quantity"]]
+        row["members"] = min(row["members_a"], row["members_b"])
+        row["pass"] = row["ok"] is True
+        rows.append(row)
     return rows, message
 
 

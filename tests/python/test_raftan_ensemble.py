@@ -1,5 +1,6 @@
 """raftan.ensemble against synthetic ground truth: seeds of one constructed configuration."""
 
+import json
 from dataclasses import replace
 
 import numpy as np
@@ -72,3 +73,31 @@ def test_an_unreadable_member_is_bad_input(tmp_path, members):
         measure_ensemble([members[0].path, str(bad)])
     with pytest.raises(TrajectoryError):
         measure_ensemble([])
+
+
+def test_cli_ensemble_and_comparison(members, tmp_path):
+    from click.testing import CliRunner
+
+    from raftan.cli import main
+
+    runner = CliRunner()
+    paths = [m.path for m in members]
+    r = runner.invoke(main, ["ensemble", *paths, "--json", "-", "-q"])
+    assert r.exit_code == 0, r.output
+    doc = json.loads(r.stdout)
+    assert doc["a"]["N"]["value"] == 6 and len(doc["a"]["N"]["members"]) == 3
+    assert doc["a"]["t_sat"]["value"] == pytest.approx(T_SAT, rel=0.1)
+    r = runner.invoke(main, ["ensemble", *paths, "-q"])
+    assert r.exit_code == 0 and "t_sat" in r.output and "+-" in r.output
+    # Against itself: every difference zero; against 4 cracks instead of 6: N exceeds 20%.
+    same = [a for p in paths for a in ("-b", p)]
+    r = runner.invoke(main, ["ensemble", *paths, *same, "-q"])
+    assert r.exit_code == 0 and r.output.count(" ok") == 4, r.output
+    fewer = S.band_run(tmp_path / "four.h5", seed=9, **{**BAND, "n_cracks": 4})
+    r = runner.invoke(main, ["ensemble", *paths, "-b", fewer.path, "--json", "-", "-q"])
+    assert r.exit_code == 1
+    doc = json.loads(r.stdout)
+    assert doc["exceeded"] == ["N"]
+    assert doc["rows"][2]["difference"] == pytest.approx(2 / 5)
+    r = runner.invoke(main, ["ensemble", paths[0], str(tmp_path / "missing.h5")])
+    assert r.exit_code == 2 and r.output.count("\n") == 1 and "raftan: error:" in r.output

@@ -2,7 +2,7 @@
 
 Bad input (missing file, not HDF5, not a raftbox trajectory, truncated, too short to reach
 jamming) ends with one line ``raftan: error: ...`` on stderr and exit code 2, never a
-traceback; ``compare`` exits 1 when a difference exceeds its tolerance.
+traceback; ``compare`` and ``ensemble --against`` exit 1 when a difference exceeds its tolerance.
 """
 
 from __future__ import annotations
@@ -40,10 +40,11 @@ def main() -> None:
     """Analyse raftbox trajectories: compaction band, jamming, wedge cracks."""
 
 
-from . import analyze, compare, image, info, plot, render, sweep  # noqa: E402  (register the subcommands)
+from . import analyze, compare, ensemble, image, info, plot, render, sweep  # noqa: E402  (register the subcommands)
 
 main.add_command(analyze.analyze)
 main.add_command(compare.compare)
+main.add_command(ensemble.ensemble)
 main.add_command(image.image)
 main.add_command(info.info)
 main.add_command(plot.plot)
