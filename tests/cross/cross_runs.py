@@ -78,21 +78,27 @@ class Runs:
         self.directory = directory
         self.paths: dict[tuple[str, str, int], Path] = {}
         self.analyses: dict[Path, dict] = {}
-        self.ensembles: dict[tuple[str, str], EnsembleResult] = {}
+        self.ensembles: dict[tuple[str, str, tuple[int, ...]], EnsembleResult] = {}
 
     def seeds(self, engine: str, variant: str) -> tuple[int, ...]:
         return ENSEMBLES.get((engine, variant), (1,))
 
-    def ensemble(self, engine: str, variant: str) -> EnsembleResult:
-        """raftan.ensemble's statistics over the configuration's seeds. The members are
-        simulated two at a time on one thread each (a seed gives the same trajectory for any
-        thread count), which keeps both cores busy whatever the engine's threading gains."""
-        key = (engine, variant)
+    def ensemble(self, engine: str, variant: str, seeds: tuple[int, ...]) -> EnsembleResult:
+        """raftan.ensemble's statistics over the configuration's runs with ``seeds``. Members still to
+        simulate run two at a time on one thread each, an odd one left on two threads (a
+        seed gives the same trajectory for any thread count): both cores stay busy whatever
+        the engine gains from a second thread."""
+        key = (engine, variant, seeds)
         if key not in self.ensembles:
-            seeds = self.seeds(engine, variant)
-            self.path(engine, "base")           # half_dt reads the base run's dt
+            if variant == "half_dt":
+                self.path(engine, "base")       # half_dt reads the base run's dt
+            pending = [s for s in seeds if (engine, variant, s) not in self.paths]
+            paired = len(pending) // 2 * 2
             with ThreadPoolExecutor(max_workers=2) as pool:
-                paths = list(pool.map(lambda s: self.path(engine, variant, s, threads=1), seeds))
+                list(pool.map(lambda s: self.path(engine, variant, s, threads=1), pending[:paired]))
+            for seed in pending[paired:]:
+                self.path(engine, variant, seed)
+            paths = [self.path(engine, variant, s) for s in seeds]
             self.ensembles[key] = measure_ensemble(paths, Settings(fit_from=FIT_FROM))
         return self.ensembles[key]
 
@@ -144,10 +150,12 @@ def compare(runs: Runs, a: tuple[str, str], b: tuple[str, str]) -> tuple[list[di
 
     The seed-1 runs go through raftan compare: the profiles, fronts and phi* are judged there
     (``pass``), its t*, N and final-frame alpha_mean are shown (``pass`` None). Then the
-    ensembles' t_sat, phi_late, N and alpha (raftan.ensemble.compare_ensembles; one member
-    where ENSEMBLES gives no seeds) are judged by the issue's tolerances: t_sat and N
-    relatively, on |A - B| / ((A + B) / 2). Ensemble rows carry ``se_a``, ``se_b`` (standard
-    errors) and ``members`` (the fewer seeds of the two sides)."""
+    ensembles' t_sat, phi_late, N and alpha over the seeds both sides have in ENSEMBLES
+    (seed 1 alone when one side has none; raftan.ensemble.compare_ensembles) are judged by
+    the issue's tolerances: t_sat and N relatively, on |A - B| / ((A + B) / 2). Ensemble rows carry ``se_a``, ``se_b`` (standard
+    errors) and ``members`` (the number of seeds)."""
+    seeds = tuple(s for s in runs.seeds(*a) if s in runs.seeds(*b))
+    ensemble_a, ensemble_b = runs.ensemble(*a, seeds), runs.ensemble(*b, seeds)
     path_a, path_b = runs.path(*a), runs.path(*b)
     command = [str(RAFTAN), "compare", "-q", "--json", "-", *COMPARE_OPTIONS, str(path_a), str(path_b)]
     result = subprocess.run(command, capture_output=True, text=True)
@@ -162,9 +170,9 @@ def compare(runs: Runs, a: tuple[str, str], b: tuple[str, str]) -> tuple[list[di
             row["pass"], row["tolerance"] = None, None
         else:
             row["pass"] = row["ok"] is True
-    for row in compare_ensembles(runs.ensemble(*a), runs.ensemble(*b), ENSEMBLE_TOLERANCES):
+    for row in compare_ensembles(ensemble_a, ensemble_b, ENSEMBLE_TOLERANCES):
         row["quantity"] = ENSEMBLE_NAMES[row["quantity"]]
-        row["members"] = min(row["members_a"], row["members_b"])
+        row["members"] = len(seeds)
         row["pass"] = row["ok"] is True
         rows.append(row)
     return rows, message
