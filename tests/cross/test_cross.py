@@ -29,8 +29,8 @@ dt differs by 1 to 3% in t_sat, 0 to 6% in N, under 1 deg in alpha; box2d agains
 (seeds 1 to 4, 2 to 5) by 1 to 2%, 3%, 0.2 deg. Half mass is the tightest: 2 to 11% in t_sat
 (half-mass runs saturate about 2 tau earlier in every subset, 1.5 standard errors),
 0 to 19% in N, 1.8 to 2.7 deg (lower) in alpha; seeds 1 to 4 give 7%, 11%, 1.8 deg.
-Four seeds is what the CI budget allows (three more reference runs, about 40 s each on 2
-cores).
+Four seeds is what the CI budget allows: three more reference runs (84 s each on one thread
+of the loaded machine, run in pairs) and nine more box2d runs, about 3 minutes.
 
 A miss on an ensemble of four fails. A miss on an ensemble of one (one realisation, the
 scatter above) is an expected failure, XFAIL with the figures, and so is a seed-1 run in which
