@@ -63,7 +63,7 @@ COMPARE_OPTIONS = [
 # Seeds of each ensemble, by (engine, variant); absent: seed 1 alone. Four seeds make the
 # standard error of t_sat about 4% and of N about 7% (measured, pyanalysis/README.md); the
 # reference engine's half-dt and half-mass runs and the phi_init = 0.4 runs cost too much
-# (1.4 to 2 times a quick.ini reference run, 84 s on one thread) to run four times in CI.
+# (1.4 to 3 times a quick.ini reference run, 84 s on one thread) to run four times in CI.
 ENSEMBLE_SEEDS = (1, 2, 3, 4)
 ENSEMBLES = {("box2d", "base"): ENSEMBLE_SEEDS, ("reference", "base"): ENSEMBLE_SEEDS,
              ("box2d", "half_dt"): ENSEMBLE_SEEDS, ("box2d", "half_mass"): ENSEMBLE_SEEDS}
