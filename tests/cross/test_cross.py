@@ -20,7 +20,8 @@ What is judged on what (cross_runs.compare):
 
 Why ensembles. One run's t*, N and alpha are one realisation's: on quick.ini (7600 disks,
 about 8 cracks) they scatter from seed to seed more than the engines differ. Measured on seeds
-1 to 6 (box2d) and 1 to 5 (reference): raftan's hinge knee t* is 14 to 48 tau (CV 48%) and
+1 to 6 (box2d) and 1 to 5 (reference), before the Hilbert numbering of the disks (8be2a90)
+drew new realisations: raftan's hinge knee t* is 14 to 48 tau (CV 48%) and
 finds no plateau in 3 of 10 runs; one run's t_sat is 25 to 35 tau (CV 10%, one half-mass run
 at 12 tau), N is 7 to 10, alpha 29 to 36 deg. The 4-seed ensembles give standard errors of
 about 1.0 to 1.5 tau (4%) in t_sat, 0.5 to 0.7 in N (7%) and 0.5 to 1.5 deg in alpha, a
