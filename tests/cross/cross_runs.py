@@ -61,12 +61,14 @@ COMPARE_OPTIONS = [
     "--tol-n", "1e9",  # N is judged relatively, on the ensembles, in compare()
 ]
 # Seeds of each ensemble, by (engine, variant); absent: seed 1 alone. Four seeds make the
-# standard error of t_sat about 4% and of N about 7% (measured, pyanalysis/README.md); the
-# reference engine's half-dt and half-mass runs and the phi_init = 0.4 runs cost too much
-# (1.4 to 3 times a quick.ini reference run, 84 s on one thread) to run four times in CI.
+# standard error of t_sat about 4% and of N about 7% (measured, pyanalysis/README.md). The
+# phi_init = 0.4 raft is the second configuration of issue 4, so it gets four seeds too; the
+# reference engine's half-dt and half-mass runs (1.4 to 3 times a quick.ini reference run)
+# stay at one seed to keep CI within its budget.
 ENSEMBLE_SEEDS = (1, 2, 3, 4)
 ENSEMBLES = {("box2d", "base"): ENSEMBLE_SEEDS, ("reference", "base"): ENSEMBLE_SEEDS,
-             ("box2d", "half_dt"): ENSEMBLE_SEEDS, ("box2d", "half_mass"): ENSEMBLE_SEEDS}
+             ("box2d", "half_dt"): ENSEMBLE_SEEDS, ("box2d", "half_mass"): ENSEMBLE_SEEDS,
+             ("box2d", "phi04"): ENSEMBLE_SEEDS, ("reference", "phi04"): ENSEMBLE_SEEDS}
 BETA = 0.75  # R_L ~ t^beta
 BETA_TOLERANCE = 0.05
 

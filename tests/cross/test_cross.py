@@ -11,10 +11,9 @@ What is judged on what (cross_runs.compare):
 - the final profiles, R_L, R_T and phi* on the seed-1 runs, through raftan compare; the fronts
   from t* on (cross_runs.FIT_FROM);
 - t*, N and the crack angle on ensembles, raftan.ensemble, over the seeds both sides have:
-  for quick.ini the box2d and the reference runs and box2d's half-dt and half-mass runs use
-  seeds 1 to 4; the others (both engines at phi_init = 0.4, the reference engine's half-dt
-  and half-mass runs, and so the reference base run they are compared with) seed 1 alone,
-  an ensemble of one. t* is the saturation time t_sat of the ensemble-mean peak series (95%
+  the box2d and the reference runs on quick.ini and at phi_init = 0.4, and box2d's half-dt
+  and half-mass runs, use seeds 1 to 4; the reference engine's half-dt and half-mass runs
+  (and so the reference base run they are compared with) seed 1 alone, an ensemble of one. t* is the saturation time t_sat of the ensemble-mean peak series (95%
   of its rise to the late plateau), N the mean over seeds of each run's median crack count
   from t_sat on, alpha the mean over seeds of each run's face angles pooled from t_sat on.
 
