@@ -7,6 +7,7 @@ traceback; ``compare`` and ``ensemble --against`` exit 1 when a difference excee
 
 from __future__ import annotations
 
+import json
 import sys
 
 import click
@@ -21,6 +22,15 @@ def fail(message: str) -> None:
     """Print the one-line error and exit with code 2."""
     click.echo(f"raftan: error: {message}", err=True)
     sys.exit(EXIT_BAD_INPUT)
+
+
+def write_json(doc: dict, path: str) -> None:
+    """Write ``doc`` as indented JSON to ``path``; an unwritable path is bad input (exit 2)."""
+    try:
+        with open(path, "w") as fh:
+            json.dump(doc, fh, indent=1)
+    except OSError as exc:
+        fail(f"{path}: cannot write ({exc.strerror or exc})")
 
 
 class RaftanGroup(click.Group):

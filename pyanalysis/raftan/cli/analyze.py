@@ -10,7 +10,7 @@ import click
 from ..analysis import Analysis, save_profiles
 from ..io import open_trajectory
 from ..report import summary
-from . import fail
+from . import fail, write_json
 from .options import analysis_options, settings_from
 
 
@@ -51,10 +51,6 @@ def analyze(trajectory: str, json_out: str | None, save: str | None, **kwargs) -
     else:
         click.echo(summary(res))
         if json_out:
-            try:
-                with open(json_out, "w") as fh:
-                    json.dump(doc, fh, indent=1)
-            except OSError as exc:
-                fail(f"{json_out}: cannot write ({exc.strerror or exc})")
+            write_json(doc, json_out)
     if res.messages:
         fail(f"{trajectory}: " + "; ".join(res.messages))

@@ -11,7 +11,7 @@ from ..analysis import Analysis
 from ..compare import Tolerances, compare_results
 from ..io import open_trajectory
 from ..report import comparison_text
-from . import fail
+from . import fail, write_json
 from .options import analysis_options, settings_from
 
 _T = Tolerances()
@@ -60,11 +60,7 @@ def compare(a: str, b: str, tol_phi: float, tol_front: float, tol_phi_star: floa
             json.dump(doc, sys.stdout, indent=1)
             sys.stdout.write("\n")
         else:
-            try:
-                with open(json_out, "w") as fh:
-                    json.dump(doc, fh, indent=1)
-            except OSError as exc:
-                fail(f"{json_out}: cannot write ({exc.strerror or exc})")
+            write_json(doc, json_out)
     if json_out != "-":
         click.echo(comparison_text(rows, a, b))
     bad = [f"{r.path}: " + "; ".join(r.messages) for r in results if r.messages]

@@ -9,7 +9,7 @@ import sys
 import click
 
 from ..ensemble import EnsembleTolerances, compare_ensembles, measure_ensemble
-from . import fail
+from . import write_json
 from .options import analysis_options, settings_from
 
 _T = EnsembleTolerances()
@@ -62,11 +62,7 @@ def ensemble(members: tuple[str, ...], against: tuple[str, ...], tol_t_sat: floa
         sys.stdout.write("\n")
     else:
         if json_out:
-            try:
-                with open(json_out, "w") as fh:
-                    json.dump(doc, fh, indent=1)
-            except OSError as exc:
-                fail(f"{json_out}: cannot write ({exc.strerror or exc})")
+            write_json(doc, json_out)
         click.echo(f"A = {len(members)} runs" + (f", B = {len(against)} runs" if against else ""))
         if b is None:
             for q in ("t_sat", "phi_late", "N", "alpha"):
