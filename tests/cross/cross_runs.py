@@ -142,7 +142,9 @@ class Runs:
 ENSEMBLE_NAMES = {"t_sat": "t_sat_ens", "phi_late": "phi_late_ens", "N": "N_ens", "alpha": "alpha_ens"}
 ENSEMBLE_TOLERANCES = EnsembleTolerances(t_sat=TOLERANCES["t_star"], phi_late=TOLERANCES["phi_star"],
                                          n=TOLERANCES["N"], alpha=TOLERANCES["alpha_mean"])
-# Judged on the ensembles; raftan compare's one-seed values of these are shown only.
+# Judged on the ensembles; raftan compare's one-seed values of these are shown only. So is a
+# seed-1 phi* that raftan's hinge could not measure (no plateau in that run's noisy peak
+# series): the ensemble's phi_late, the mean late peak, judges phi* for every comparison.
 SHOWN_ONLY = ("t_star", "t_sat", "N", "alpha_mean")
 
 
@@ -151,7 +153,8 @@ def compare(runs: Runs, a: tuple[str, str], b: tuple[str, str]) -> tuple[list[di
     when it could not measure everything on the seed-1 runs (no jamming found).
 
     The seed-1 runs go through raftan compare: the profiles, fronts and phi* are judged there
-    (``pass``), its t*, N and final-frame alpha_mean are shown (``pass`` None). Then the
+    (``pass``), its t*, N and final-frame alpha_mean are shown (``pass`` None), and so is phi*
+    when one side has no plateau. Then the
     ensembles' t_sat, phi_late, N and alpha over the seeds both sides have in ENSEMBLES
     (seed 1 alone when one side has none; raftan.ensemble.compare_ensembles) are judged by
     the issue's tolerances: t_sat and N relatively, on |A - B| / ((A + B) / 2). Ensemble rows carry ``se_a``, ``se_b`` (standard
@@ -168,7 +171,8 @@ def compare(runs: Runs, a: tuple[str, str], b: tuple[str, str]) -> tuple[list[di
     message = result.stderr.strip() if result.returncode == 2 else ""
     rows = [row for row in json.loads(result.stdout)["rows"]]
     for row in rows:
-        if row["quantity"] in SHOWN_ONLY:
+        unmeasured_phi_star = row["quantity"] == "phi_star" and (row["a"] is None or row["b"] is None)
+        if row["quantity"] in SHOWN_ONLY or unmeasured_phi_star:
             row["pass"], row["tolerance"] = None, None
         else:
             row["pass"] = row["ok"] is True

@@ -32,9 +32,13 @@ dt differs by 1 to 3% in t_sat, 0 to 6% in N, under 1 deg in alpha; box2d agains
 Four seeds is what the CI budget allows: three more reference runs (84 s each on one thread
 of the loaded machine, run in pairs) and nine more box2d runs, about 3 minutes.
 
-A miss on an ensemble of four fails. A miss on an ensemble of one (one realisation, the
-scatter above) is an expected failure, XFAIL with the figures, and so is a seed-1 run in which
-raftan finds no plateau (phi* and the fronts' transient unmeasured).
+A miss on an ensemble of four fails, and so does a judged quantity left unmeasured. A miss on
+an ensemble of one (one realisation, the scatter above) is an expected failure, XFAIL with the
+figures. phi* is judged twice: on the seed-1 runs through raftan compare (the hinge's plateau)
+and as the ensembles' phi_late (the mean late peak). A seed-1 run whose noisy peak series the
+hinge finds without a plateau (box2d at half mass: its peak rises 0.031 +- 0.014 after the
+knee, against the 0.02 raftan allows) leaves the first unmeasured and shown, and the second
+judges; its fronts are compared from the hinge's knee on (raftan compare's t_knee).
 """
 
 import h5py
@@ -47,17 +51,13 @@ ENGINES = ("box2d", "reference")
 
 
 def judge(title: str, rows: list[dict], message: str) -> None:
-    """Fails on a judged quantity of an ensemble of several seeds or of raftan compare;
-    XFAILs on a one-seed ensemble's miss or when a seed-1 run could not be measured."""
+    """Fails on a miss of raftan compare's judged rows or of an ensemble of several seeds, and
+    on a judged quantity left unmeasured; XFAILs on a one-seed ensemble's miss."""
     report(title, rows)
-    missing = [r["quantity"] for r in rows if r["pass"] is False
-               and (r["a"] is None or r["b"] is None)]
-    assert not missing or message, f"{title}: {', '.join(missing)} not measured\n{table(rows)}"
-    strict = [r["quantity"] for r in rows if r["pass"] is False and r["quantity"] not in missing
-              and r.get("members", 2) > 1]
-    assert not strict, f"{title}: {', '.join(strict)} differ beyond the issue's tolerances\n{table(rows)}"
     if message:
-        pytest.xfail(f"not measured ({', '.join(missing)}): {message}")
+        print(f"raftan compare: {message}")
+    strict = [r["quantity"] for r in rows if r["pass"] is False and r.get("members", 2) > 1]
+    assert not strict, f"{title}: {', '.join(strict)} differ beyond the issue's tolerances or are unmeasured\n{table(rows)}"
     one_seed = [f"{r['quantity']} {r['difference']:.3g} > {r['tolerance']:g}"
                 for r in rows if r["pass"] is False]
     if one_seed:
