@@ -165,8 +165,11 @@ def read_image(path: str) -> np.ndarray:
     """One image file as float32 grey levels (raises TrajectoryError)."""
     import imageio.v3 as iio
 
+    # The plugin named by the extension: left to guess, imageio tries every plugin on an
+    # unreadable file, deprecated ones (DICOM) included, and reports only the last.
+    plugin = "tifffile" if path.lower().endswith((".tif", ".tiff")) else "pillow"
     try:
-        return _grey(iio.imread(path), path)
+        return _grey(iio.imread(path, plugin=plugin), path)
     except TrajectoryError:
         raise
     except Exception as exc:  # imageio raises many types for unreadable files
