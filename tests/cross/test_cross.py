@@ -56,7 +56,8 @@ def judge(title: str, rows: list[dict], message: str) -> None:
     report(title, rows)
     if message:
         print(f"raftan compare: {message}")
-    strict = [r["quantity"] for r in rows if r["pass"] is False and r.get("members", 2) > 1]
+    strict = [r["quantity"] for r in rows if r["pass"] is False
+              and (r.get("members", 2) > 1 or r["difference"] is None)]
     assert not strict, f"{title}: {', '.join(strict)} differ beyond the issue's tolerances or are unmeasured\n{table(rows)}"
     one_seed = [f"{r['quantity']} {r['difference']:.3g} > {r['tolerance']:g}"
                 for r in rows if r["pass"] is False]
