@@ -215,7 +215,7 @@ def main(argv: list[str] | None = None) -> int:
                          "band remove ~5%% of the disks, so this gives ~190 k particles)")
     ap.add_argument("--keep", help="write the synthetic trajectory here and keep it")
     ap.add_argument("--parts", default=",".join(PARTS),
-                    help="what to time, comma-separated from analyze, plot, render "
+                    help=f"what to time, comma-separated from {', '.join(PARTS)} "
                          "(default all)")
     ap.add_argument("--image-frames", type=int, default=300,
                     help="frames of the image benchmark (default 300)")
