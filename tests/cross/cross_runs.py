@@ -16,7 +16,8 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-from concurrent.futures import ThreadPoolExecutor
+import threading
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 
 import h5py
@@ -74,55 +75,73 @@ BETA_TOLERANCE = 0.05
 
 
 class Runs:
-    """Simulates on demand and remembers every trajectory and analysis of the session."""
+    """Simulates every trajectory once and remembers them and their analyses for the session.
+
+    Runs go to a pool of two workers, each a one-thread raftbox process, so both cores stay busy
+    (a seed gives the same trajectory for any thread count): ``start`` queues every run of the
+    suite in the order the tests use them, so the tests' analyses overlap the later runs."""
 
     def __init__(self, directory: Path):
         self.directory = directory
-        self.paths: dict[tuple[str, str, int], Path] = {}
         self.analyses: dict[Path, dict] = {}
         self.ensembles: dict[tuple[str, str, tuple[int, ...]], EnsembleResult] = {}
+        self._pool = ThreadPoolExecutor(max_workers=2)
+        self._lock = threading.Lock()
+        self._runs: dict[tuple[str, str, int], Future] = {}
+
+    def start(self, needs: list[tuple[str, str, bool]]) -> None:
+        """Queues the runs ``needs`` lists, each (engine, variant, ensemble): every seed of the
+        configuration when ``ensemble``, else seed 1. A half_dt run reads its base run's dt:
+        the base seed-1 runs go first, so they are running or done before a worker waits on
+        them."""
+        for engine in dict.fromkeys(e for e, v, _ in needs if v == "half_dt"):
+            self._submit(engine, "base", 1)
+        for engine, variant, ensemble in needs:
+            for seed in self.seeds(engine, variant) if ensemble else (1,):
+                self._submit(engine, variant, seed)
+
+    def close(self) -> None:
+        self._pool.shutdown(wait=True, cancel_futures=True)
 
     def seeds(self, engine: str, variant: str) -> tuple[int, ...]:
         return ENSEMBLES.get((engine, variant), (1,))
 
     def ensemble(self, engine: str, variant: str, seeds: tuple[int, ...]) -> EnsembleResult:
-        """raftan.ensemble's statistics over the configuration's runs with ``seeds``. Members still to
-        simulate run two at a time on one thread each, an odd one left on two threads (a
-        seed gives the same trajectory for any thread count): both cores stay busy whatever
-        the engine gains from a second thread."""
+        """raftan.ensemble's statistics over the configuration's runs with ``seeds``."""
         key = (engine, variant, seeds)
         if key not in self.ensembles:
-            if variant == "half_dt":
-                self.path(engine, "base")       # half_dt reads the base run's dt
-            pending = [s for s in seeds if (engine, variant, s) not in self.paths]
-            paired = len(pending) // 2 * 2
-            with ThreadPoolExecutor(max_workers=2) as pool:
-                list(pool.map(lambda s: self.path(engine, variant, s, threads=1), pending[:paired]))
-            for seed in pending[paired:]:
-                self.path(engine, variant, seed)
             paths = [self.path(engine, variant, s) for s in seeds]
             self.ensembles[key] = measure_ensemble(paths, Settings(fit_from=FIT_FROM))
         return self.ensembles[key]
 
-    def path(self, engine: str, variant: str, seed: int = 1, threads: int = 2) -> Path:
+    def path(self, engine: str, variant: str, seed: int = 1) -> Path:
+        """The run's trajectory, once simulated (queued now if ``start`` did not)."""
+        return self._submit(engine, variant, seed).result()
+
+    def _submit(self, engine: str, variant: str, seed: int) -> Future:
         key = (engine, variant, seed)
-        if key not in self.paths:
-            if variant == "half_dt":
-                # Halve every bound on the step: the largest step and the front's advance per step.
-                with h5py.File(self.path(engine, "base"), "r") as f:
-                    dt = float(f["parameters"].attrs["dt"])
-                    front_step = float(f["parameters/run"].attrs["front_step"])
-                extra = ["--set", f"run.dt={dt / 2!r}", "--set", f"run.front_step={front_step / 2!r}"]
-            else:
-                extra = VARIANTS[variant]
-            output = self.directory / f"{engine}_{variant}_seed{seed}.h5"
-            command = [str(RAFTBOX), str(QUICK), "-o", str(output), "--engine", engine,
-                       "--threads", str(threads), "--quiet", "--set", f"system.seed={seed}",
-                       *extra]
-            result = subprocess.run(command, capture_output=True, text=True)
-            assert result.returncode == 0, f"{' '.join(command)}: {result.stderr.strip()}"
-            self.paths[key] = output
-        return self.paths[key]
+        with self._lock:
+            if key not in self._runs:
+                self._runs[key] = self._pool.submit(self._simulate, engine, variant, seed)
+            return self._runs[key]
+
+    def _simulate(self, engine: str, variant: str, seed: int) -> Path:
+        if variant == "half_dt":
+            # Halve every bound on the step: the largest step and the front's advance per step.
+            # locking=False as raftan.io opens it: the tests may hold the file open through
+            # raftan meanwhile, and HDF5 refuses a second open with other locking flags.
+            with h5py.File(self.path(engine, "base"), "r", locking=False) as f:
+                dt = float(f["parameters"].attrs["dt"])
+                front_step = float(f["parameters/run"].attrs["front_step"])
+            extra = ["--set", f"run.dt={dt / 2!r}", "--set", f"run.front_step={front_step / 2!r}"]
+        else:
+            extra = VARIANTS[variant]
+        output = self.directory / f"{engine}_{variant}_seed{seed}.h5"
+        command = [str(RAFTBOX), str(QUICK), "-o", str(output), "--engine", engine,
+                   "--threads", "1", "--quiet", "--set", f"system.seed={seed}", *extra]
+        result = subprocess.run(command, capture_output=True, text=True)
+        assert result.returncode == 0, f"{' '.join(command)}: {result.stderr.strip()}"
+        return output
 
     def analysis(self, engine: str, variant: str) -> dict:
         """raftan analyze's JSON document for the run."""

@@ -99,7 +99,7 @@ def test_leading_edge_grows_as_t_to_three_quarters(runs, engine, variant):
 
 @pytest.mark.parametrize("variant", ["base", "phi04", "half_dt", "half_mass"])
 def test_reference_overlaps_stay_below_one_percent(runs, variant):
-    with h5py.File(runs.path("reference", variant), "r") as f:
+    with h5py.File(runs.path("reference", variant), "r", locking=False) as f:
         overlap = np.asarray(f["observables/max_overlap/value"])
     print(f"\nreference {variant}: deepest overlap {overlap.max():.2e} d over {overlap.size} frames")
     assert overlap.max() < 0.01
