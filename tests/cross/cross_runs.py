@@ -91,11 +91,7 @@ class Runs:
 
     def start(self, needs: list[tuple[str, str, bool]]) -> None:
         """Queues the runs ``needs`` lists, each (engine, variant, ensemble): every seed of the
-        configuration when ``ensemble``, else seed 1. A half_dt run reads its base run's dt:
-        the base seed-1 runs go first, so they are running or done before a worker waits on
-        them."""
-        for engine in dict.fromkeys(e for e, v, _ in needs if v == "half_dt"):
-            self._submit(engine, "base", 1)
+        configuration when ``ensemble``, else seed 1."""
         for engine, variant, ensemble in needs:
             for seed in self.seeds(engine, variant) if ensemble else (1,):
                 self._submit(engine, variant, seed)
@@ -120,6 +116,10 @@ class Runs:
 
     def _submit(self, engine: str, variant: str, seed: int) -> Future:
         key = (engine, variant, seed)
+        if variant == "half_dt":
+            # It reads the base run's dt: queued ahead of it, the base run is running or done
+            # before a worker waits on it.
+            self._submit(engine, "base", 1)
         with self._lock:
             if key not in self._runs:
                 self._runs[key] = self._pool.submit(self._simulate, engine, variant, seed)
