@@ -29,7 +29,7 @@ def runs(request, tmp_path_factory):
         pytest.fail(f"{RAFTBOX} is missing: run make first")
     runs = Runs(tmp_path_factory.mktemp("cross"))
     # Queued up front so that the runs of later tests simulate while earlier ones analyse; a run
-    # no queued test names is simulated when first asked for.
+    # that needs() does not list is simulated when first asked for.
     runs.start(needs(request.session.items))
     yield runs
     runs.close()

@@ -78,8 +78,8 @@ class Runs:
     """Simulates every trajectory once and remembers them and their analyses for the session.
 
     Runs go to a pool of two workers, each a one-thread raftbox process, so both cores stay busy
-    (a seed gives the same trajectory for any thread count): ``start`` queues every run of the
-    suite in the order the tests use them, so the tests' analyses overlap the later runs."""
+    (a seed gives the same trajectory for any thread count): ``start`` queues the runs of the
+    selected tests in their order, so that the tests' analyses overlap the later runs."""
 
     def __init__(self, directory: Path):
         self.directory = directory
