@@ -23,7 +23,22 @@ from .fronts import (BandEdges, Jamming, PowerLaw, Saturation, band_edges, find_
 from .io import Trajectory, TrajectoryError
 from .profiles import PackingProfile
 
-__all__ = ["Settings", "Results", "Analysis", "save_profiles"]
+__all__ = ["Settings", "Results", "Analysis", "save_profiles", "stride_frames", "cracks_at"]
+
+
+def stride_frames(first: int, count: int, stride: int) -> list[int]:
+    """Frames first, first + stride, ... below count, and the last frame (count - 1)."""
+    frames = list(range(first, count, max(1, stride)))
+    if frames and frames[-1] != count - 1:
+        frames.append(count - 1)
+    return frames
+
+
+def cracks_at(detector: CrackDetector, traj: Trajectory, i: int, edges: BandEdges) -> CrackResult:
+    """The cracks of frame i, from the disks or, for a camera-frame result, its polar map."""
+    if traj.has_positions:
+        return detector.compute(traj.positions(i), traj.diameter, edges.R_T[i], edges.R_L[i])
+    return detector.compute_map(traj.polar_map(i), traj.map_r_edges, edges.R_T[i], edges.R_L[i])
 
 
 @dataclass
@@ -306,9 +321,7 @@ class Analysis:
                     "R_T": fit_power_law(traj.time, edges.R_T, t_min),
                     "W": fit_power_law(traj.time, edges.W, t_min),
                     "R_s": fit_power_law(traj.time, front, t_min) if front is not None else None}
-            crack_frames = list(range(jam.frame_star, F, max(1, s.crack_stride)))
-            if crack_frames[-1] != F - 1:
-                crack_frames.append(F - 1)
+            crack_frames = stride_frames(jam.frame_star, F, s.crack_stride)
             alpha_frame = s.alpha_frame + F if s.alpha_frame < 0 else s.alpha_frame
             if not 0 <= alpha_frame < F:
                     raise TrajectoryError(f"{traj.path}: alpha frame {s.alpha_frame} out of range "
@@ -318,12 +331,7 @@ class Analysis:
             found: dict[int, CrackResult] = {}
             with self._bar(len(todo), "cracks") as bar:
                 for i in todo:
-                    if traj.has_positions:
-                        found[i] = det.compute(traj.positions(i), diam, edges.R_T[i],
-                                               edges.R_L[i])
-                    else:
-                        found[i] = det.compute_map(traj.polar_map(i), traj.map_r_edges,
-                                                   edges.R_T[i], edges.R_L[i])
+                    found[i] = cracks_at(det, traj, i, edges)
                     bar.update()
             crack_results = [found[i] for i in crack_frames]
             alpha_result = found[alpha_frame]

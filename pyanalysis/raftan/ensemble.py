@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .analysis import Analysis, Results, Settings
+from .analysis import Analysis, Results, Settings, cracks_at, stride_frames
 from .fronts import saturation_time
 from .io import TrajectoryError, open_trajectory
 
@@ -142,20 +142,10 @@ def measure_ensemble(paths: Sequence[str], settings: Settings | None = None, *,
             counts.append(None)
             angles.append(None)
             continue
-        after = np.nonzero(m.time >= t_sat.value)[0]
-        frames = list(after[::max(1, settings.crack_stride)])
-        if after.size and frames[-1] != after[-1]:
-            frames.append(after[-1])
-        found = []
+        first = int(np.searchsorted(m.time, t_sat.value))
         with open_trajectory(str(path)) as trajectory:
-            for i in frames:
-                if trajectory.has_positions:
-                    found.append(detector.compute(trajectory.positions(i), trajectory.diameter,
-                                                  m.edges.R_T[i], m.edges.R_L[i]))
-                else:
-                    found.append(detector.compute_map(trajectory.polar_map(i),
-                                                      trajectory.map_r_edges, m.edges.R_T[i],
-                                                      m.edges.R_L[i]))
+            found = [cracks_at(detector, trajectory, i, m.edges)
+                     for i in stride_frames(first, m.time.size, settings.crack_stride)]
         faces = [c.alphas for c in found if c.alphas.size]
         counts.append(float(np.median([c.n for c in found])) if found else None)
         angles.append(float(np.concatenate(faces).mean()) if faces else None)

@@ -25,7 +25,12 @@ def fail(message: str) -> None:
 
 
 def write_json(doc: dict, path: str) -> None:
-    """Write ``doc`` as indented JSON to ``path``; an unwritable path is bad input (exit 2)."""
+    """Write ``doc`` as indented JSON to ``path`` ('-': stdout); an unwritable path is bad
+    input (exit 2)."""
+    if path == "-":
+        json.dump(doc, sys.stdout, indent=1)
+        sys.stdout.write("\n")
+        return
     try:
         with open(path, "w") as fh:
             json.dump(doc, fh, indent=1)

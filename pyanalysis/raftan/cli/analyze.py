@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-import json
-import sys
-
 import click
 
 from ..analysis import Analysis, save_profiles
@@ -45,12 +42,9 @@ def analyze(trajectory: str, json_out: str | None, save: str | None, **kwargs) -
         except OSError as exc:
             fail(f"{save}: cannot write ({exc.strerror or exc})")
     doc = res.to_dict()
-    if json_out == "-":
-        json.dump(doc, sys.stdout, indent=1)
-        sys.stdout.write("\n")
-    else:
+    if json_out != "-":
         click.echo(summary(res))
-        if json_out:
-            write_json(doc, json_out)
+    if json_out:
+        write_json(doc, json_out)
     if res.messages:
         fail(f"{trajectory}: " + "; ".join(res.messages))

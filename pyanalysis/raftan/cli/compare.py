@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import sys
 
 import click
@@ -55,12 +54,7 @@ def compare(a: str, b: str, tol_phi: float, tol_front: float, tol_phi_star: floa
     rows = compare_results(results[0], results[1], tol, fit_from=settings.fit_from)
     exceeded = [r["quantity"] for r in rows if r["ok"] is False]
     if json_out:
-        doc = {"a": a, "b": b, "rows": rows, "exceeded": exceeded}
-        if json_out == "-":
-            json.dump(doc, sys.stdout, indent=1)
-            sys.stdout.write("\n")
-        else:
-            write_json(doc, json_out)
+        write_json({"a": a, "b": b, "rows": rows, "exceeded": exceeded}, json_out)
     if json_out != "-":
         click.echo(comparison_text(rows, a, b))
     bad = [f"{r.path}: " + "; ".join(r.messages) for r in results if r.messages]

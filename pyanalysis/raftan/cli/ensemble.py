@@ -3,7 +3,6 @@ compared."""
 
 from __future__ import annotations
 
-import json
 import sys
 
 import click
@@ -57,12 +56,9 @@ def ensemble(members: tuple[str, ...], against: tuple[str, ...], tol_t_sat: floa
         rows = compare_ensembles(a, b, tol)
         doc.update(b=b.as_dict(), rows=rows,
                    exceeded=[r["quantity"] for r in rows if r["ok"] is False])
-    if json_out == "-":
-        json.dump(doc, sys.stdout, indent=1)
-        sys.stdout.write("\n")
-    else:
-        if json_out:
-            write_json(doc, json_out)
+    if json_out:
+        write_json(doc, json_out)
+    if json_out != "-":
         click.echo(f"A = {len(members)} runs" + (f", B = {len(against)} runs" if against else ""))
         if b is None:
             for q in ("t_sat", "phi_late", "N", "alpha"):
