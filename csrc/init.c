@@ -275,6 +275,15 @@ rbStatus rb_init_build( const rbInitDef* def, rbParticles* particles, rbInitRepo
 		return status;
 	}
 	int count = particles->count;
+	// Numbered along the curve before the relaxation too: its sweeps gather neighbours through
+	// the cell list, and in placement order every gather misses the cache (the 2.3 M disks of
+	// params/experiment.ini spent minutes there).
+	status = rb_init_order( def->radius, particles, error );
+	if ( status != RB_OK )
+	{
+		rb_particles_destroy( particles );
+		return status;
+	}
 
 	rbCells cells;
 	status = rb_cells_create( &cells, def->radius, max_diameter, count, error );
@@ -326,6 +335,7 @@ rbStatus rb_init_build( const rbInitDef* def, rbParticles* particles, rbInitRepo
 							 "%.3g d at phi_init = %g, expected below %g d; lower phi_init)",
 							 def->max_iterations, deepest, def->phi_init, def->tolerance );
 	}
+	// Again for the relaxed positions, which the run's loops and Box2D's arrays start from.
 	status = rb_init_order( def->radius, particles, error );
 	if ( status != RB_OK )
 	{
