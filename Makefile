@@ -108,9 +108,10 @@ test-c: $(C_TESTS)
 	@for t in $(C_TESTS); do echo "== $$t"; $$t || exit 1; done
 
 # -rfEsxXP: besides failures, the reasons of skips and XFAILs and the output of passed tests,
-# so the log holds the cross-model comparison tables (tests/cross) of every run.
+# so the log holds the cross-model comparison tables (tests/cross) of every run; --durations
+# lists the slowest tests, to keep the CI run inside its budget.
 test-python: raftbox
-	$(VENV)/bin/pytest -q -rfEsxXP tests/python tests/cross
+	$(VENV)/bin/pytest -q -rfEsxXP --durations=25 tests/python tests/cross
 
 test: test-c check-sanitize check-fuzz check-valgrind test-python
 
