@@ -12,6 +12,16 @@
 // good: its relaxation time m / c (8 tau at t = 170 tau, 19 tau at 1000) exceeds Box2D's time to sleep,
 // and a body put back to sleep loses its velocity. A sleeper outside the front is woken when an
 // awake disk comes within attraction range.
+//
+// Resting clusters (box2d.disable_resting). A sleeping island still costs Box2D its own solver
+// set, its contacts and its broad-phase proxies: about 1.3 KB per island, and the 1400 d dish
+// has some 900 000 of them ahead of the front. Every RB_BOX2D_DISABLE_INTERVAL steps a cluster
+// (disks linked by gaps within the attraction cutoff) that is asleep, ahead of the front and out
+// of reach of every awake disk leaves Box2D (b2Body_Disable). Box2D's islands link only gaps
+// within its speculative distance, below the cutoff, so a cluster is a union of whole islands.
+// It comes back whole (b2Body_Enable) as soon as an awake disk comes within attraction range of
+// any of its disks or the front reaches one, the moment a sleeper would be woken: the disks
+// are where they were, at rest, as a sleeping island's are.
 #include "engine.h"
 
 #include "cells.h"
@@ -44,6 +54,7 @@
 #define RB_BOX2D_MAX_SPEED 100.0	 // [d / tau], far above the front speed, so Box2D never caps it
 #define RB_BOX2D_MIN_RANGE 512		 // fewest bodies per block of the force loop
 #define RB_BOX2D_WALL_SEGMENT 0.25	 // wall segment length [d]: chords sag by R (pi/n)^2 / 2 < 1e-4 d
+#define RB_BOX2D_DISABLE_INTERVAL 25 // steps between two searches for resting clusters
 
 struct rbEngine
 {
@@ -59,10 +70,14 @@ struct rbEngine
 	uint8_t* awake;	   // Box2D's view after the last step
 	uint8_t* in_range; // attracted by an awake disk this step
 	uint8_t* swept;	   // the front has passed it: never sleeps again
+	uint8_t* disabled; // out of Box2D (box2d.disable_resting)
+	int* cluster;	   // union-find parents of the resting clusters, then the enabling stack
+	long long step_count;
 	int* active;	   // awake or woken this step
 	double* fx;		   // attraction [k]
 	double* fy;
 	rbCells cells;
+	double cutoff;			// attraction cutoff between centres [d]
 	double contact_seconds; // wall time inside b2World_Step [s]
 };
 
@@ -97,6 +112,8 @@ static void rb_box2d_destroy( rbEngine* engine )
 	free( engine->awake );
 	free( engine->in_range );
 	free( engine->swept );
+	free( engine->disabled );
+	free( engine->cluster );
 	free( engine->active );
 	free( engine->fx );
 	free( engine->fy );
@@ -161,18 +178,20 @@ static rbStatus rb_box2d_create( const rbEngineDef* def, rbEngine** out, rbError
 	engine->awake = malloc( (size_t)count );
 	engine->in_range = malloc( (size_t)count );
 	engine->swept = calloc( (size_t)count, 1 );
+	engine->disabled = calloc( (size_t)count, 1 );
+	engine->cluster = malloc( (size_t)count * sizeof( int ) );
 	engine->active = malloc( (size_t)count * sizeof( int ) );
 	engine->fx = calloc( (size_t)count, sizeof( double ) );
 	engine->fy = calloc( (size_t)count, sizeof( double ) );
 	if ( engine->bodies == NULL || engine->awake == NULL || engine->in_range == NULL || engine->swept == NULL ||
-		 engine->active == NULL ||
+		 engine->disabled == NULL || engine->cluster == NULL || engine->active == NULL ||
 		 engine->fx == NULL || engine->fy == NULL )
 	{
 		rb_box2d_destroy( engine );
 		return rb_error_set( error, RB_ERR_RUNTIME, "engine box2d: error: out of memory for %d bodies", count );
 	}
-	status = rb_cells_create( &engine->cells, engine->params.radius, rb_forces_cutoff( &engine->forces, max_diameter ),
-							  count, error );
+	engine->cutoff = rb_forces_cutoff( &engine->forces, max_diameter );
+	status = rb_cells_create( &engine->cells, engine->params.radius, engine->cutoff, count, error );
 	if ( status != RB_OK )
 	{
 		rb_box2d_destroy( engine );
@@ -220,6 +239,16 @@ static rbStatus rb_box2d_create( const rbEngineDef* def, rbEngine** out, rbError
 		engine->state.y[i] = body_def.position.y;
 		engine->awake[i] = 1;
 	}
+	// A resumed run's resting clusters stay out of Box2D, as they were when it stopped.
+	for ( int i = 0; i < count; ++i )
+	{
+		if ( engine->params.disable_resting && ( initial->flags[i] & RB_PARTICLE_DISABLED ) )
+		{
+			b2Body_Disable( engine->bodies[i] );
+			engine->disabled[i] = 1;
+			engine->awake[i] = 0;
+		}
+	}
 	*out = engine;
 	return RB_OK;
 }
@@ -253,6 +282,99 @@ static void rb_box2d_apply_forces( int start, int end, uint32_t block, void* con
 	}
 }
 
+static int rb_box2d_cluster_root( int* parent, int i )
+{
+	while ( parent[i] != i )
+	{
+		parent[i] = parent[parent[i]];
+		i = parent[i];
+	}
+	return i;
+}
+
+// Disables every resting cluster: linked by gaps within the cutoff, asleep (or already out),
+// ahead of the front and out of reach of every awake or swept disk.
+static void rb_box2d_disable_resting( rbEngine* engine )
+{
+	int count = engine->state.count;
+	const double* x = engine->state.x;
+	const double* y = engine->state.y;
+	int* parent = engine->cluster;
+	// in_range is free between steps: here it marks the clusters that touch a moving disk.
+	uint8_t* moving = engine->in_range;
+	for ( int i = 0; i < count; ++i )
+	{
+		parent[i] = i;
+	}
+	memset( moving, 0, (size_t)(unsigned)count );
+	for ( int i = 0; i < count; ++i )
+	{
+		if ( engine->awake[i] || engine->swept[i] )
+		{
+			continue;
+		}
+		int neighbours[RB_NEIGHBOUR_CAPACITY];
+		int found = rb_cells_gather( &engine->cells, x, y, i, engine->cutoff, neighbours, RB_NEIGHBOUR_CAPACITY );
+		for ( int n = 0; n < found; ++n )
+		{
+			int j = neighbours[n];
+			if ( engine->awake[j] || engine->swept[j] )
+			{
+				moving[i] = 1;
+				continue;
+			}
+			int a = rb_box2d_cluster_root( parent, i ), b = rb_box2d_cluster_root( parent, j );
+			parent[a < b ? b : a] = a < b ? a : b;
+		}
+	}
+	for ( int i = 0; i < count; ++i )
+	{
+		if ( moving[i] )
+		{
+			moving[rb_box2d_cluster_root( parent, i )] = 1;
+		}
+	}
+	for ( int i = 0; i < count; ++i )
+	{
+		bool resting = engine->awake[i] == 0 && engine->swept[i] == 0 && engine->disabled[i] == 0;
+		if ( resting && moving[rb_box2d_cluster_root( parent, i )] == 0 )
+		{
+			// Box2D wakes the disk's touching neighbours: all in this cluster, and disabled next.
+			b2Body_Disable( engine->bodies[i] );
+			engine->disabled[i] = 1;
+		}
+	}
+}
+
+// Brings disk i's whole cluster back into Box2D, awake, and appends its disks to the active list.
+static void rb_box2d_enable_cluster( rbEngine* engine, int i, int* active_count )
+{
+	int* stack = engine->cluster;
+	int depth = 0;
+	engine->disabled[i] = 0;
+	stack[depth++] = i;
+	while ( depth > 0 )
+	{
+		int k = stack[--depth];
+		b2Body_Enable( engine->bodies[k] );
+		b2Body_SetAwake( engine->bodies[k], true );
+		engine->awake[k] = 1; // taken: the wake rule below must not add it twice
+		engine->active[( *active_count )++] = k;
+		int neighbours[RB_NEIGHBOUR_CAPACITY];
+		int found = rb_cells_gather( &engine->cells, engine->state.x, engine->state.y, k, engine->cutoff, neighbours,
+									 RB_NEIGHBOUR_CAPACITY );
+		for ( int n = 0; n < found; ++n )
+		{
+			int j = neighbours[n];
+			if ( engine->disabled[j] )
+			{
+				engine->disabled[j] = 0;
+				stack[depth++] = j;
+			}
+		}
+	}
+}
+
 static rbStatus rb_box2d_step( rbEngine* engine, const rbFlowState* flow, double t, double dt, rbError* error )
 {
 	assert( 0.0 < dt && dt <= engine->dt * ( 1.0 + 1e-12 ) );
@@ -266,6 +388,11 @@ static rbStatus rb_box2d_step( rbEngine* engine, const rbFlowState* flow, double
 	const double* y = engine->state.y;
 
 	rb_cells_build( &engine->cells, x, y, count );
+	if ( engine->params.disable_resting && engine->step_count % RB_BOX2D_DISABLE_INTERVAL == 0 )
+	{
+		rb_box2d_disable_resting( engine );
+	}
+	engine->step_count += 1;
 
 	int active_count = 0;
 	for ( int i = 0; i < count; ++i )
@@ -288,7 +415,11 @@ static rbStatus rb_box2d_step( rbEngine* engine, const rbFlowState* flow, double
 			engine->swept[i] = 1;
 			b2Body_EnableSleep( engine->bodies[i], false );
 		}
-		if ( engine->awake[i] == 0 && ( engine->in_range[i] || newly_swept ) )
+		if ( engine->disabled[i] && ( engine->in_range[i] || newly_swept ) )
+		{
+			rb_box2d_enable_cluster( engine, i, &active_count );
+		}
+		else if ( engine->awake[i] == 0 && ( engine->in_range[i] || newly_swept ) )
 		{
 			b2Body_SetAwake( engine->bodies[i], true );
 			engine->active[active_count++] = i;
@@ -335,7 +466,7 @@ static void rb_box2d_read_state( rbEngine* engine, rbParticles* state )
 		state->vy[i] = v.y;
 		state->angle[i] = b2Rot_GetAngle( b2Body_GetRotation( engine->bodies[i] ) );
 		state->angular_velocity[i] = b2Body_GetAngularVelocity( engine->bodies[i] );
-		state->flags[i] = engine->swept[i] ? RB_PARTICLE_SWEPT : 0;
+		state->flags[i] = ( engine->swept[i] ? RB_PARTICLE_SWEPT : 0 ) | ( engine->disabled[i] ? RB_PARTICLE_DISABLED : 0 );
 	}
 }
 

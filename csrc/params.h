@@ -48,6 +48,7 @@ typedef struct rbParams
 	// [box2d]
 	bool sleep;			   // let Box2D put resting islands to sleep [-]
 	double sleep_velocity; // speed below which a body may sleep [d / tau]
+	bool disable_resting;  // take sleeping far-field clusters out of Box2D until disturbed [-]
 
 	// [reference]
 	double stiffness; // normal spring constant of a contact [k / d]

@@ -7,7 +7,8 @@
 
 // Bits of rbParticles.flags: engine state beyond positions and velocities that a resumed run
 // needs to continue as the interrupted one would have.
-#define RB_PARTICLE_SWEPT 1 // the front has passed this disk (box2d: it never sleeps again)
+#define RB_PARTICLE_SWEPT 1	  // the front has passed this disk (box2d: it never sleeps again)
+#define RB_PARTICLE_DISABLED 2 // box2d.disable_resting: out of Box2D, resting ahead of the front
 
 typedef struct rbParticles
 {

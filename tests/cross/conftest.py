@@ -18,6 +18,8 @@ def needs(items: list[pytest.Item]) -> list[tuple[str, str, bool]]:
             wanted += [(engine, "base", True), (engine, variant, True)]
         elif item.originalname == "test_leading_edge_grows_as_t_to_three_quarters":
             wanted.append((engine, variant, False))
+        elif item.originalname == "test_disabling_resting_clusters_changes_nothing":
+            wanted += [("box2d", "base", True), ("box2d", "disable_resting", True)]
         elif item.originalname == "test_reference_overlaps_stay_below_one_percent":
             wanted.append(("reference", variant, False))
     return list(dict.fromkeys(wanted))

@@ -42,6 +42,9 @@ VARIANTS = {
     # measured there: phi_final 0.032, R_L 0.017, R_T 0.013, t_sat 8.5%, phi_late 0.0002,
     # alpha 0.4 deg apart, N 7 against 5 (one seed: an XFAIL, as for the reference's half-dt run).
     "harmonic": ["--set", "forces.attraction_law=harmonic", "--set", "system.radius=60"],
+    # Resting clusters ahead of the front out of Box2D (box2d.disable_resting): a saving of
+    # memory and bookkeeping that must not change the physics (box2d only).
+    "disable_resting": ["--set", "box2d.disable_resting=true"],
 }
 
 # The tolerances of issue 4. N is relative (20% of the mean of the two counts); the others go
@@ -76,7 +79,8 @@ COMPARE_OPTIONS = [
 ENSEMBLE_SEEDS = (1, 2, 3, 4)
 ENSEMBLES = {("box2d", "base"): ENSEMBLE_SEEDS, ("reference", "base"): ENSEMBLE_SEEDS,
              ("box2d", "half_dt"): ENSEMBLE_SEEDS, ("box2d", "half_mass"): ENSEMBLE_SEEDS,
-             ("box2d", "phi04"): ENSEMBLE_SEEDS, ("reference", "phi04"): ENSEMBLE_SEEDS}
+             ("box2d", "phi04"): ENSEMBLE_SEEDS, ("reference", "phi04"): ENSEMBLE_SEEDS,
+             ("box2d", "disable_resting"): ENSEMBLE_SEEDS}
 BETA = 0.75  # R_L ~ t^beta
 BETA_TOLERANCE = 0.05
 

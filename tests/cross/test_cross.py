@@ -80,6 +80,20 @@ def test_results_do_not_depend_on_dt_or_mass(runs, engine, variant):
     judge(f"{engine}: base (A) against {variant} (B)", rows, message)
 
 
+def test_disabling_resting_clusters_changes_nothing(runs):
+    """box2d.disable_resting takes sleeping clusters ahead of the front out of Box2D and brings
+    them back when disturbed: the same physics as the base runs, with disks really taken out
+    (the checkpoints' RB_PARTICLE_DISABLED bit, 2, counted at the end of each run)."""
+    for seed in runs.seeds("box2d", "disable_resting"):
+        with h5py.File(runs.path("box2d", "disable_resting", seed), "r", locking=False) as f:
+            out = max(int(np.count_nonzero(np.asarray(f[f"checkpoint/{slot}/flags"]) & 2))
+                      for slot in f["checkpoint"] if slot.startswith("slot"))
+        print(f"\nseed {seed}: {out} disks out of Box2D at a checkpoint")
+        assert out > 0
+    rows, message = compare(runs, ("box2d", "base"), ("box2d", "disable_resting"))
+    judge("box2d: base (A) against disable_resting (B)", rows, message)
+
+
 @pytest.mark.parametrize("variant", ["base", "phi04", "half_dt", "half_mass"])
 @pytest.mark.parametrize("engine", ENGINES)
 def test_leading_edge_grows_as_t_to_three_quarters(runs, engine, variant):
