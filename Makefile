@@ -176,7 +176,12 @@ check-valgrind: raftbox
 		--set run.stop_front_fraction=0 --set run.frames=3 --engine reference --threads 2 --quiet --force \
 		-o build/valgrind/reference.h5
 
-bench: raftbox
+# Box2D's own thread scaling on a raftbox state (tests/bench/box2d_replay.c).
+build/bench/box2d_replay: tests/bench/box2d_replay.c $(CORE_OBJECTS)
+	@mkdir -p build/bench
+	$(CC) $(CFLAGS) $(RB_CFLAGS) -Icsrc -o $@ $^ $(RB_LIBS)
+
+bench: raftbox build/bench/box2d_replay
 	$(VENV_PY) tests/bench/bench.py
 
 bench-default: raftbox

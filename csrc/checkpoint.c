@@ -267,6 +267,26 @@ rbStatus rb_checkpoint_read_config( const char* path, char** config, rbError* er
 	return status;
 }
 
+rbStatus rb_checkpoint_read_params( const char* path, rbParams* params, rbError* error )
+{
+	char* config = NULL;
+	rbStatus status = rb_checkpoint_read_config( path, &config, error );
+	if ( status == RB_OK )
+	{
+		char name[RB_PATH_CAPACITY];
+		snprintf( name, sizeof( name ), "%s:/parameters/config", path );
+		FILE* stream = fmemopen( config, strlen( config ), "r" );
+		status = stream != NULL ? rb_params_load_stream( params, stream, name, error )
+								: rb_error_set( error, RB_ERR_RUNTIME, "raftbox: error: out of memory" );
+		if ( stream != NULL )
+		{
+			fclose( stream );
+		}
+	}
+	free( config );
+	return status;
+}
+
 // Reads frame's state from its slot into state (already created for the right count).
 static herr_t rb_checkpoint_read_state( rbOutput* output, long long frame, rbParticles* state,
 										rbCheckpoint* checkpoint )

@@ -22,6 +22,9 @@ rbStatus rb_checkpoint_check_replace( const char* path, rbError* error );
 // Fails with RB_ERR_INPUT when path is not a raftbox trajectory that can be resumed.
 rbStatus rb_checkpoint_read_config( const char* path, char** config, rbError* error );
 
+// That config loaded into params (over what params holds; not validated).
+rbStatus rb_checkpoint_read_params( const char* path, rbParams* params, rbError* error );
+
 // Reopens an interrupted run for writing: reads the checkpoint into state (created here, with
 // diameters and masses), cuts every time series back to the complete frames and resumes SWMR
 // writing. RB_ERR_INPUT when the run completed or has no complete frame.

@@ -13,6 +13,7 @@
 // and a body put back to sleep loses its velocity. A sleeper outside the front is woken when an
 // awake disk comes within attraction range.
 #include "engine.h"
+#include "engine_box2d.h"
 
 #include "cells.h"
 #include "flow.h"
@@ -105,16 +106,16 @@ static void rb_box2d_destroy( rbEngine* engine )
 	free( engine );
 }
 
-static void rb_box2d_create_wall( rbEngine* engine )
+static void rb_box2d_create_wall( b2WorldId world, const rbParams* params )
 {
-	double radius = engine->params.radius;
+	double radius = params->radius;
 	int segment_count = (int)ceil( 2.0 * M_PI * radius / RB_BOX2D_WALL_SEGMENT );
 	segment_count = segment_count < 64 ? 64 : segment_count;
 	b2BodyDef body_def = b2DefaultBodyDef();
 	body_def.type = b2_staticBody;
-	b2BodyId wall = b2CreateBody( engine->world, &body_def );
+	b2BodyId wall = b2CreateBody( world, &body_def );
 	b2ShapeDef shape_def = b2DefaultShapeDef();
-	shape_def.material.friction = (float)engine->params.friction;
+	shape_def.material.friction = (float)params->friction;
 	shape_def.material.restitution = 0.0f;
 	for ( int k = 0; k < segment_count; ++k )
 	{
@@ -125,6 +126,53 @@ static void rb_box2d_create_wall( rbEngine* engine )
 		};
 		b2CreateSegmentShape( wall, &shape_def, &segment );
 	}
+}
+
+b2WorldId rb_box2d_world_create( const rbParams* params, const rbParticles* initial, rbTaskPool* pool,
+								 int worker_count, b2BodyId* bodies )
+{
+	assert( pool == NULL || ( 1 <= worker_count && worker_count <= RB_TASKS_WORKERS ) );
+	b2SetLengthUnitsPerMeter( RB_BOX2D_LENGTH_UNITS );
+	b2WorldDef world_def = b2DefaultWorldDef();
+	world_def.gravity = ( b2Vec2 ){ 0.0f, 0.0f };
+	world_def.enableSleep = params->sleep;
+	world_def.maximumLinearSpeed = (float)RB_BOX2D_MAX_SPEED;
+	if ( pool != NULL )
+	{
+		world_def.workerCount = worker_count;
+		world_def.enqueueTask = rb_tasks_enqueue;
+		world_def.finishTask = rb_tasks_finish;
+		world_def.userTaskContext = pool;
+	}
+	b2WorldId world = b2CreateWorld( &world_def );
+
+	rb_box2d_create_wall( world, params );
+
+	// One density for all: masses are proportional to areas, as init.c made them.
+	b2BodyDef body_def = b2DefaultBodyDef();
+	body_def.type = b2_dynamicBody;
+	body_def.fixedRotation = params->friction == 0.0; // frictionless disks never spin
+	body_def.sleepThreshold = (float)params->sleep_velocity;
+	b2ShapeDef shape_def = b2DefaultShapeDef();
+	shape_def.material.friction = (float)params->friction;
+	shape_def.material.restitution = 0.0f;
+	shape_def.enableContactEvents = false;
+	for ( int i = 0; i < initial->count; ++i )
+	{
+		double radius = 0.5 * initial->diameter[i];
+		body_def.position = ( b2Vec2 ){ (float)initial->x[i], (float)initial->y[i] };
+		body_def.linearVelocity = ( b2Vec2 ){ (float)initial->vx[i], (float)initial->vy[i] };
+		body_def.rotation = b2MakeRot( (float)initial->angle[i] );
+		body_def.angularVelocity = (float)initial->angular_velocity[i];
+		// A resumed run goes on with the disks the front had already passed.
+		body_def.enableSleep = ( initial->flags[i] & RB_PARTICLE_SWEPT ) == 0;
+		body_def.userData = (void*)(intptr_t)i;
+		bodies[i] = b2CreateBody( world, &body_def );
+		shape_def.density = (float)( initial->mass[i] / ( M_PI * radius * radius ) );
+		b2Circle circle = { .center = { 0.0f, 0.0f }, .radius = (float)radius };
+		b2CreateCircleShape( bodies[i], &shape_def, &circle );
+	}
+	return world;
 }
 
 static rbStatus rb_box2d_create( const rbEngineDef* def, rbEngine** out, rbError* error )
@@ -179,45 +227,13 @@ static rbStatus rb_box2d_create( const rbEngineDef* def, rbEngine** out, rbError
 		return status;
 	}
 
-	b2SetLengthUnitsPerMeter( RB_BOX2D_LENGTH_UNITS );
-	b2WorldDef world_def = b2DefaultWorldDef();
-	world_def.gravity = ( b2Vec2 ){ 0.0f, 0.0f };
-	world_def.enableSleep = engine->params.sleep;
-	world_def.maximumLinearSpeed = (float)RB_BOX2D_MAX_SPEED;
-	world_def.workerCount = RB_TASKS_WORKERS;
-	world_def.enqueueTask = rb_tasks_enqueue;
-	world_def.finishTask = rb_tasks_finish;
-	world_def.userTaskContext = engine->tasks;
-	engine->world = b2CreateWorld( &world_def );
-
-	rb_box2d_create_wall( engine );
-
-	// One density for all: masses are proportional to areas, as init.c made them.
-	b2BodyDef body_def = b2DefaultBodyDef();
-	body_def.type = b2_dynamicBody;
-	body_def.fixedRotation = engine->params.friction == 0.0; // frictionless disks never spin
-	body_def.sleepThreshold = (float)engine->params.sleep_velocity;
-	b2ShapeDef shape_def = b2DefaultShapeDef();
-	shape_def.material.friction = (float)engine->params.friction;
-	shape_def.material.restitution = 0.0f;
-	shape_def.enableContactEvents = false;
+	engine->world = rb_box2d_world_create( &engine->params, initial, engine->tasks, RB_TASKS_WORKERS, engine->bodies );
 	for ( int i = 0; i < count; ++i )
 	{
-		double radius = 0.5 * initial->diameter[i];
-		body_def.position = ( b2Vec2 ){ (float)initial->x[i], (float)initial->y[i] };
-		body_def.linearVelocity = ( b2Vec2 ){ (float)initial->vx[i], (float)initial->vy[i] };
-		body_def.rotation = b2MakeRot( (float)initial->angle[i] );
-		body_def.angularVelocity = (float)initial->angular_velocity[i];
-		// A resumed run goes on with the disks the front had already passed.
 		engine->swept[i] = initial->flags[i] & RB_PARTICLE_SWEPT;
-		body_def.enableSleep = engine->swept[i] == 0;
-		body_def.userData = (void*)(intptr_t)i;
-		engine->bodies[i] = b2CreateBody( engine->world, &body_def );
-		shape_def.density = (float)( initial->mass[i] / ( M_PI * radius * radius ) );
-		b2Circle circle = { .center = { 0.0f, 0.0f }, .radius = (float)radius };
-		b2CreateCircleShape( engine->bodies[i], &shape_def, &circle );
-		engine->state.x[i] = body_def.position.x;
-		engine->state.y[i] = body_def.position.y;
+		// Box2D's positions, in float, from the first step on.
+		engine->state.x[i] = (float)initial->x[i];
+		engine->state.y[i] = (float)initial->y[i];
 		engine->awake[i] = 1;
 	}
 	*out = engine;
@@ -231,6 +247,18 @@ typedef struct rbBox2dForceTask
 	double h; // Box2D's sub-step [tau]
 } rbBox2dForceTask;
 
+void rb_box2d_drive( const rbFlowState* flow, double h, double x, double y, double mass, double fx, double fy,
+					 b2Vec2* force, float* damping )
+{
+	double drag = rb_flow_drag_at( flow, x, y );
+	double gamma = drag / mass;
+	double scale = 1.0 / ( 1.0 + h * gamma );
+	double ux, uy;
+	rb_flow_velocity( flow, x, y, &ux, &uy );
+	*force = ( b2Vec2 ){ (float)( scale * ( fx + drag * ux ) ), (float)( scale * ( fy + drag * uy ) ) };
+	*damping = (float)gamma;
+}
+
 // Box2D's body setters touch only that body's simulation record, so distinct bodies may be set
 // from several threads while the world is not stepping.
 static void rb_box2d_apply_forces( int start, int end, uint32_t block, void* context )
@@ -241,25 +269,27 @@ static void rb_box2d_apply_forces( int start, int end, uint32_t block, void* con
 	for ( int k = start; k < end; ++k )
 	{
 		int i = engine->active[k];
-		double drag = rb_flow_drag_at( &task->flow, engine->state.x[i], engine->state.y[i] );
-		double gamma = drag / engine->state.mass[i];
-		double scale = 1.0 / ( 1.0 + task->h * gamma );
-		double ux, uy;
-		rb_flow_velocity( &task->flow, engine->state.x[i], engine->state.y[i], &ux, &uy );
-		b2Vec2 force = { (float)( scale * ( engine->fx[i] + drag * ux ) ),
-						 (float)( scale * ( engine->fy[i] + drag * uy ) ) };
-		b2Body_SetLinearDamping( engine->bodies[i], (float)gamma );
+		b2Vec2 force;
+		float damping;
+		rb_box2d_drive( &task->flow, task->h, engine->state.x[i], engine->state.y[i], engine->state.mass[i],
+						engine->fx[i], engine->fy[i], &force, &damping );
+		b2Body_SetLinearDamping( engine->bodies[i], damping );
 		b2Body_ApplyForceToCenter( engine->bodies[i], force, false );
 	}
+}
+
+// Sub-steps of at most run.substep: the soft contacts' overlap under a load grows as h^2.
+int rb_box2d_substep_count( const rbParams* params, double dt )
+{
+	int substeps = (int)ceil( dt / params->substep - 1e-9 );
+	return substeps < 1 ? 1 : substeps;
 }
 
 static rbStatus rb_box2d_step( rbEngine* engine, const rbFlowState* flow, double t, double dt, rbError* error )
 {
 	assert( 0.0 < dt && dt <= engine->dt * ( 1.0 + 1e-12 ) );
 	int count = engine->state.count;
-	// Sub-steps of at most run.substep: the soft contacts' overlap under a load grows as h^2.
-	int substeps = (int)ceil( dt / engine->params.substep - 1e-9 );
-	substeps = substeps < 1 ? 1 : substeps;
+	int substeps = rb_box2d_substep_count( &engine->params, dt );
 	double h = dt / substeps;
 	double front = flow->front_radius;
 	const double* x = engine->state.x;

@@ -183,32 +183,11 @@ static rbStatus rb_options_parse( int argc, char** argv, rbOptions* options, rbE
 	return RB_OK;
 }
 
-// The parameters recorded in a trajectory to resume (/parameters@config).
-static rbStatus rb_options_load_recorded( const char* path, rbParams* params, rbError* error )
-{
-	char* config = NULL;
-	rbStatus status = rb_checkpoint_read_config( path, &config, error );
-	if ( status == RB_OK )
-	{
-		char name[RB_PATH_CAPACITY];
-		snprintf( name, sizeof( name ), "%s:/parameters/config", path );
-		FILE* stream = fmemopen( config, strlen( config ), "r" );
-		status = stream != NULL ? rb_params_load_stream( params, stream, name, error )
-								: rb_error_set( error, RB_ERR_RUNTIME, "raftbox: error: out of memory" );
-		if ( stream != NULL )
-		{
-			fclose( stream );
-		}
-	}
-	free( config );
-	return status;
-}
-
 // The parameters: the INI (or the recorded config), then --set, --engine and -o, validated.
 static rbStatus rb_options_params( const rbOptions* options, rbParams* params, rbError* error )
 {
 	*params = rb_params_default();
-	rbStatus status = options->resume != NULL ? rb_options_load_recorded( options->resume, params, error )
+	rbStatus status = options->resume != NULL ? rb_checkpoint_read_params( options->resume, params, error )
 											  : rb_params_load( params, options->input, error );
 	for ( int k = 0; status == RB_OK && k < options->override_count; ++k )
 	{

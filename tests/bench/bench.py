@@ -8,7 +8,12 @@
    and the frames (overlap check, HDF5) as fractions of it, from raftbox's "time split" line.
 2. Scaling with N: box2d at R_sys = 100, 200, 400 and 800 d (phi_init 0.3) to R_s = 0.1 R_sys;
    the wall time per particle-step should not grow with N.
-3. raftan analyze on a paper-size trajectory (python -m raftan.bench).
+3. Threads at R_sys = 200 d: a default.ini run at R_sys = 200 d interrupted at R_s = 0.5 R_sys, then
+   from its checkpoint, alternately REPEATS times, the same world stepped through b2World_Step
+   alone (tests/bench/box2d_replay.c) on Box2D's own single-thread path and on raftbox's task
+   pool with 1 and 2 threads, and raftbox --resume with --threads 1 and 2, each for the steps
+   left to the run's end (its last frame); medians and the 2-thread / 1-thread ratios.
+4. raftan analyze on a paper-size trajectory (python -m raftan.bench).
 With --default, also both engines on params/default.ini (the paper's 190 000 disks) to
 R_s = 0.1 R_sys, and a full default.ini box2d run (5 min target).
 """
@@ -16,7 +21,10 @@ from __future__ import annotations
 
 import argparse
 import os
+import json
 import re
+import shutil
+import signal
 import statistics
 import subprocess
 import sys
@@ -28,6 +36,7 @@ import h5py
 
 ROOT = Path(__file__).resolve().parents[2]
 RAFTBOX = ROOT / "raftbox"
+REPLAY = ROOT / "build" / "bench" / "box2d_replay"
 
 
 def timed_run(args: list[str]) -> tuple[float, float, str]:
@@ -120,17 +129,109 @@ def bench_default(threads: int, workdir: Path) -> None:
           f"{100 * r['frames_s'] / r['solver_s']:.0f}% of it")
 
 
+def interrupted_run(out: Path, args: list[str], frames: int) -> None:
+    """A raftbox run stopped by SIGINT once frames - 1 frames are complete, so that --resume
+    continues it for the steps of its last frame."""
+    process = subprocess.Popen([str(RAFTBOX), *args, "--set", f"run.frames={frames}", "--quiet", "--force",
+                                "-o", str(out)], stderr=subprocess.PIPE)
+    while process.poll() is None:
+        time.sleep(0.2)
+        try:
+            with h5py.File(out, "r", swmr=True, locking=False) as f:
+                complete = int(f["checkpoint"].attrs["frames_complete"])
+        except (OSError, KeyError):  # not created yet, or between two writes
+            continue
+        if complete >= frames - 1:
+            process.send_signal(signal.SIGINT)
+            break
+    _, stderr = process.communicate()
+    if process.returncode != 128 + signal.SIGINT:
+        sys.exit(f"bench: error: the run to interrupt ended with {process.returncode}: {stderr.decode().strip()}")
+
+
+# The replay's modes: Box2D's own single-thread path, then raftbox's pool (threads, Box2D workers).
+REPLAY_MODES = (("box2d",), ("1", "8"), ("2", "8"))
+
+
+def replay_name(mode: tuple[str, ...]) -> str:
+    if mode == ("box2d",):
+        return "Box2D alone, its own single thread"
+    return f"Box2D alone, raftbox's pool: {mode[0]} thread{'s' if mode[0] != '1' else ''}, workerCount {mode[1]}"
+
+
+def bench_threads(repeats: int, workdir: Path, checkpoint: Path | None) -> None:
+    if checkpoint is None:
+        checkpoint = workdir / "r200.h5"
+        print("\nthreads: running default.ini at R_sys = 200 d to R_s = 0.5 R_sys ...", file=sys.stderr, flush=True)
+        interrupted_run(checkpoint, [str(ROOT / "params" / "default.ini"), "--set", "system.radius=200",
+                                     "--set", "run.stop_front_fraction=0.5", "--threads", "2"], 200)
+    with h5py.File(checkpoint, "r") as f:
+        frame = int(f["checkpoint"].attrs["frames_complete"]) - 1
+        steps_left = int(f["parameters"].attrs["step_count"]) - int(f["particles/trajectory/position/step"][frame])
+        n = int(f["parameters"].attrs["particle_count"])
+    copy = workdir / "replay.h5"
+    results: dict[str, list[float]] = {}
+    profiles: dict[str, list[dict]] = {}
+    for k in range(repeats):
+        for mode in REPLAY_MODES:
+            shutil.copyfile(checkpoint, copy)
+            run = subprocess.run([str(REPLAY), str(copy), str(steps_left), *mode], capture_output=True, text=True)
+            if run.returncode != 0:
+                sys.exit(f"bench: error: box2d_replay {' '.join(mode)} failed: {run.stderr.strip()}")
+            record = json.loads(run.stdout)
+            name = replay_name(mode)
+            results.setdefault(name, []).append(record["seconds"])
+            profiles.setdefault(name, []).append(record)
+            print(f"  run {k + 1}/{repeats} {name}: {record['seconds']:.2f} s", file=sys.stderr)
+        for threads in (1, 2):
+            shutil.copyfile(checkpoint, copy)
+            wall, _, log = timed_run([str(RAFTBOX), "--resume", str(copy), "--threads", str(threads)])
+            split = TIME_SPLIT.search(log)
+            name = f"raftbox --resume, --threads {threads}"
+            results.setdefault(name, []).append(float(split.group(1)) if split else wall)
+            results.setdefault(f"{name}: inside b2World_Step", []).append(float(split.group(2)) if split else wall)
+            print(f"  run {k + 1}/{repeats} {name}: {wall:.2f} s wall", file=sys.stderr)
+    print(f"\nThreads at R_sys = 200 d from R_s = 0.5 R_sys ({n} disks, {steps_left} steps; median of {repeats} "
+          f"alternating runs; raftbox: its stepping time, frames and set-up excluded; load {os.getloadavg()[0]:.2f}):")
+    medians = {name: statistics.median(values) for name, values in results.items()}
+    for name, value in medians.items():
+        print(f"  {name:62s} {value:8.2f} s")
+    for label, one, two in (("Box2D alone, raftbox's pool", replay_name(("1", "8")), replay_name(("2", "8"))),
+                            ("raftbox", "raftbox --resume, --threads 1", "raftbox --resume, --threads 2"),
+                            ("raftbox, inside b2World_Step", "raftbox --resume, --threads 1: inside b2World_Step",
+                             "raftbox --resume, --threads 2: inside b2World_Step")):
+        print(f"  2 threads / 1 thread, {label}: {medians[one] / medians[two]:.2f} times")
+    print(f"  Box2D alone, its own single thread / raftbox's pool on 2 threads: "
+          f"{medians[replay_name(('box2d',))] / medians[replay_name(('2', '8'))]:.2f} times")
+    print("  Box2D's step profile (medians over the runs, ms per step):")
+    fields = [key for key in next(iter(profiles.values()))[0] if key.endswith("_ms")]
+    print(f"  {'':18s}" + "".join(f"{mode_label:>24s}" for mode_label in ("own 1 thread", *(
+        f"pool {m[0]}T {m[1]}W" for m in REPLAY_MODES[1:]))))
+    for key in fields:
+        values = [statistics.median(r[key] for r in rows) / steps_left for rows in profiles.values()]
+        if max(values) >= 0.05:
+            print(f"  {key[:-3]:18s}" + "".join(f"{v:24.2f}" for v in values))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--repeats", type=int, default=3, help="runs of each engine (default 3)")
     parser.add_argument("--threads", type=int, default=2, help="threads per run (default 2)")
     parser.add_argument("--ini", type=Path, default=ROOT / "params" / "quick.ini", help="fixed configuration")
     parser.add_argument("--default", action="store_true", help="also run params/default.ini in full")
+    parser.add_argument("--threads-only", action="store_true", help="run only the thread scaling at R_sys = 200 d")
+    parser.add_argument("--checkpoint", type=Path, default=None,
+                        help="for the thread scaling, an interrupted R_sys = 200 d run to start from (copied, "
+                             "never changed) instead of making one")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         workdir = Path(tmp)
+        if args.threads_only:
+            bench_threads(args.repeats, workdir, args.checkpoint)
+            return
         bench_engines(args.ini.resolve(), args.repeats, args.threads, workdir)
         bench_scaling(args.threads, workdir)
+        bench_threads(args.repeats, workdir, args.checkpoint)
         if args.default:
             bench_default(args.threads, workdir)
     print("\nraftan analyze on a paper-size trajectory:", flush=True)

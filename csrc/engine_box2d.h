@@ -1,0 +1,25 @@
+// The box2d engine's Box2D world, shared with tests/bench/box2d_replay.c, which steps the same
+// world through b2World_Step alone to measure Box2D's own thread scaling.
+#pragma once
+
+#include "flow.h"
+#include "params.h"
+#include "particles.h"
+#include "tasks.h"
+
+#include <box2d/types.h>
+
+// The wall and one disk per particle (bodies[i], user data i), at the state's positions,
+// velocities and angles; disks the front has passed (RB_PARTICLE_SWEPT) never sleep. pool NULL:
+// Box2D's own single-thread path (workerCount 1, no task callbacks); else worker_count workers
+// served by the pool (at most RB_TASKS_WORKERS).
+b2WorldId rb_box2d_world_create( const rbParams* params, const rbParticles* initial, rbTaskPool* pool,
+								 int worker_count, b2BodyId* bodies );
+
+// The force [k] and linear damping [1/tau] the engine gives a disk of mass m at (x, y) under the
+// attraction (fx, fy) before a step of sub-step h (the drag as damping, see engine_box2d.c).
+void rb_box2d_drive( const rbFlowState* flow, double h, double x, double y, double mass, double fx, double fy,
+					 b2Vec2* force, float* damping );
+
+// Box2D's sub-steps in a step of dt [tau].
+int rb_box2d_substep_count( const rbParams* params, double dt );
