@@ -128,22 +128,18 @@ static void rb_box2d_create_wall( b2WorldId world, const rbParams* params )
 	}
 }
 
-b2WorldId rb_box2d_world_create( const rbParams* params, const rbParticles* initial, rbTaskPool* pool,
-								 int worker_count, b2BodyId* bodies )
+b2WorldId rb_box2d_world_create( const rbParams* params, const rbParticles* initial, const b2WorldDef* tasks,
+								 b2BodyId* bodies )
 {
-	assert( pool == NULL || ( 1 <= worker_count && worker_count <= RB_TASKS_WORKERS ) );
 	b2SetLengthUnitsPerMeter( RB_BOX2D_LENGTH_UNITS );
 	b2WorldDef world_def = b2DefaultWorldDef();
 	world_def.gravity = ( b2Vec2 ){ 0.0f, 0.0f };
 	world_def.enableSleep = params->sleep;
 	world_def.maximumLinearSpeed = (float)RB_BOX2D_MAX_SPEED;
-	if ( pool != NULL )
-	{
-		world_def.workerCount = worker_count;
-		world_def.enqueueTask = rb_tasks_enqueue;
-		world_def.finishTask = rb_tasks_finish;
-		world_def.userTaskContext = pool;
-	}
+	world_def.workerCount = tasks->workerCount;
+	world_def.enqueueTask = tasks->enqueueTask;
+	world_def.finishTask = tasks->finishTask;
+	world_def.userTaskContext = tasks->userTaskContext;
 	b2WorldId world = b2CreateWorld( &world_def );
 
 	rb_box2d_create_wall( world, params );
@@ -227,7 +223,11 @@ static rbStatus rb_box2d_create( const rbEngineDef* def, rbEngine** out, rbError
 		return status;
 	}
 
-	engine->world = rb_box2d_world_create( &engine->params, initial, engine->tasks, RB_TASKS_WORKERS, engine->bodies );
+	b2WorldDef tasks = { .workerCount = RB_TASKS_WORKERS,
+						 .enqueueTask = rb_tasks_enqueue,
+						 .finishTask = rb_tasks_finish,
+						 .userTaskContext = engine->tasks };
+	engine->world = rb_box2d_world_create( &engine->params, initial, &tasks, engine->bodies );
 	for ( int i = 0; i < count; ++i )
 	{
 		engine->swept[i] = initial->flags[i] & RB_PARTICLE_SWEPT;

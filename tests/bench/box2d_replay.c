@@ -4,6 +4,8 @@
 // the checkpoint (the attraction and drag there, held fixed; not timed).
 //
 //   box2d_replay COPY.h5 STEPS box2d           Box2D's own single-thread path (no task callbacks)
+//   box2d_replay COPY.h5 STEPS tasks           the same, each task Box2D hands out run at once and
+//                                             timed: the work Box2D can spread over workers
 //   box2d_replay COPY.h5 STEPS THREADS WORKERS raftbox's task pool, Box2D's workerCount WORKERS
 //
 // COPY.h5 is opened for writing as --resume does, so pass a copy. Prints one JSON line: the
@@ -33,6 +35,28 @@ static const char* rb_replay_fields[] = { "step", "pairs", "collide", "solve", "
 _Static_assert( sizeof( rb_replay_fields ) / sizeof( rb_replay_fields[0] ) == RB_REPLAY_FIELD_COUNT,
 				"one name per b2Profile field" );
 
+// The tasks mode: Box2D's default (each task run at once on the caller), timed.
+static double rb_replay_task_seconds = 0.0;
+static long long rb_replay_task_count = 0;
+
+static void* rb_replay_enqueue( b2TaskCallback* task, int item_count, int min_range, void* task_context,
+								void* user_context )
+{
+	(void)min_range;
+	(void)user_context;
+	double started = rb_engine_clock();
+	task( 0, item_count, 0, task_context );
+	rb_replay_task_seconds += rb_engine_clock() - started;
+	rb_replay_task_count += 1;
+	return NULL;
+}
+
+static void rb_replay_finish( void* user_task, void* user_context )
+{
+	(void)user_task;
+	(void)user_context;
+}
+
 static int rb_replay_fail( const rbError* error )
 {
 	fprintf( stderr, "%s\n", error->message );
@@ -43,12 +67,13 @@ int main( int argc, char** argv )
 {
 	if ( argc != 4 && argc != 5 )
 	{
-		fprintf( stderr, "usage: box2d_replay COPY.h5 STEPS box2d|THREADS WORKERS\n" );
+		fprintf( stderr, "usage: box2d_replay COPY.h5 STEPS box2d|tasks|THREADS WORKERS\n" );
 		return 2;
 	}
 	const char* path = argv[1];
 	int steps = atoi( argv[2] );
-	bool own = strcmp( argv[3], "box2d" ) == 0;
+	bool timed = strcmp( argv[3], "tasks" ) == 0;
+	bool own = timed || strcmp( argv[3], "box2d" ) == 0;
 	int threads = own ? 1 : atoi( argv[3] );
 	int workers = own ? 1 : atoi( argv[4] );
 	if ( steps < 1 || threads < 1 || threads > RB_TASKS_WORKERS || workers < 1 || workers > RB_TASKS_WORKERS ||
@@ -115,7 +140,19 @@ int main( int argc, char** argv )
 	{
 		return rb_replay_fail( &error );
 	}
-	b2WorldId world = rb_box2d_world_create( &params, &state, pool, workers, bodies );
+	b2WorldDef tasks = { .workerCount = workers };
+	if ( pool != NULL )
+	{
+		tasks.enqueueTask = rb_tasks_enqueue;
+		tasks.finishTask = rb_tasks_finish;
+		tasks.userTaskContext = pool;
+	}
+	else if ( timed )
+	{
+		tasks.enqueueTask = rb_replay_enqueue;
+		tasks.finishTask = rb_replay_finish;
+	}
+	b2WorldId world = rb_box2d_world_create( &params, &state, &tasks, bodies );
 	double seconds = 0.0;
 	double profile[RB_REPLAY_FIELD_COUNT] = { 0 };
 	for ( int s = 0; s < steps; ++s )
@@ -142,8 +179,9 @@ int main( int argc, char** argv )
 	b2Counters counters = b2World_GetCounters( world );
 
 	printf( "{\"mode\": \"%s\", \"threads\": %d, \"workers\": %d, \"bodies\": %d, \"awake\": %d, \"steps\": %d, "
-			"\"dt\": %g, \"substeps\": %d, \"seconds\": %.6f",
-			own ? "box2d" : "pool", threads, workers, count, awake, steps, dt, substeps, seconds );
+			"\"dt\": %g, \"substeps\": %d, \"seconds\": %.6f, \"task_seconds\": %.6f, \"tasks\": %lld",
+			timed ? "tasks" : own ? "box2d" : "pool", threads, workers, count, awake, steps, dt, substeps, seconds,
+			rb_replay_task_seconds, rb_replay_task_count );
 	for ( size_t f = 0; f < RB_REPLAY_FIELD_COUNT; ++f )
 	{
 		printf( ", \"%s_ms\": %.3f", rb_replay_fields[f], profile[f] );
