@@ -150,13 +150,34 @@ def interrupted_run(out: Path, args: list[str], frames: int) -> None:
 
 
 # The replay's modes: Box2D's own single-thread path, then raftbox's pool (threads, Box2D workers).
-REPLAY_MODES = (("box2d",), ("1", "8"), ("2", "8"))
+REPLAY_MODES = (("box2d",), ("tasks",), ("1", "8"), ("2", "8"))
 
 
 def replay_name(mode: tuple[str, ...]) -> str:
     if mode == ("box2d",):
         return "Box2D alone, its own single thread"
+    if mode == ("tasks",):
+        return "Box2D alone, its own single thread, tasks timed"
     return f"Box2D alone, raftbox's pool: {mode[0]} thread{'s' if mode[0] != '1' else ''}, workerCount {mode[1]}"
+
+
+PAIR = "Box2D alone, its own single thread, two worlds at once"
+
+
+def replay_start(copy: Path, steps: int, mode: tuple[str, ...]) -> subprocess.Popen:
+    return subprocess.Popen([str(REPLAY), str(copy), str(steps), *mode], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def replay_result(process: subprocess.Popen, mode: tuple[str, ...]) -> dict:
+    stdout, stderr = process.communicate()
+    if process.returncode != 0:
+        sys.exit(f"bench: error: box2d_replay {' '.join(mode)} failed: {stderr.strip()}")
+    return json.loads(stdout)
+
+
+def replay(copy: Path, steps: int, mode: tuple[str, ...]) -> dict:
+    return replay_result(replay_start(copy, steps, mode), mode)
 
 
 def bench_threads(repeats: int, workdir: Path, checkpoint: Path | None) -> None:
@@ -173,16 +194,23 @@ def bench_threads(repeats: int, workdir: Path, checkpoint: Path | None) -> None:
     results: dict[str, list[float]] = {}
     profiles: dict[str, list[dict]] = {}
     for k in range(repeats):
-        for mode in REPLAY_MODES:
+        # The tasks' share is a ratio within one run: timed once.
+        for mode in REPLAY_MODES if k == 0 else [m for m in REPLAY_MODES if m != ("tasks",)]:
             shutil.copyfile(checkpoint, copy)
-            run = subprocess.run([str(REPLAY), str(copy), str(steps_left), *mode], capture_output=True, text=True)
-            if run.returncode != 0:
-                sys.exit(f"bench: error: box2d_replay {' '.join(mode)} failed: {run.stderr.strip()}")
-            record = json.loads(run.stdout)
+            record = replay(copy, steps_left, mode)
             name = replay_name(mode)
             results.setdefault(name, []).append(record["seconds"])
             profiles.setdefault(name, []).append(record)
             print(f"  run {k + 1}/{repeats} {name}: {record['seconds']:.2f} s", file=sys.stderr)
+        # Two independent single-thread replays at once: the throughput two cores give Box2D's
+        # work when nothing is shared, the most any 2-worker step could gain on this machine.
+        copies = [workdir / f"pair{j}.h5" for j in range(2)]
+        for path in copies:
+            shutil.copyfile(checkpoint, path)
+        pair = [replay_start(path, steps_left, ("box2d",)) for path in copies]
+        seconds = [replay_result(process, ("box2d",))["seconds"] for process in pair]
+        results.setdefault(PAIR, []).append(statistics.mean(seconds))
+        print(f"  run {k + 1}/{repeats} {PAIR}: {seconds[0]:.2f} s and {seconds[1]:.2f} s", file=sys.stderr)
         for threads in (1, 2):
             shutil.copyfile(checkpoint, copy)
             wall, _, log = timed_run([str(RAFTBOX), "--resume", str(copy), "--threads", str(threads)])
@@ -201,14 +229,21 @@ def bench_threads(repeats: int, workdir: Path, checkpoint: Path | None) -> None:
                             ("raftbox, inside b2World_Step", "raftbox --resume, --threads 1: inside b2World_Step",
                              "raftbox --resume, --threads 2: inside b2World_Step")):
         print(f"  2 threads / 1 thread, {label}: {medians[one] / medians[two]:.2f} times")
+    own = medians[replay_name(("box2d",))]
     print(f"  Box2D alone, its own single thread / raftbox's pool on 2 threads: "
-          f"{medians[replay_name(('box2d',))] / medians[replay_name(('2', '8'))]:.2f} times")
+          f"{own / medians[replay_name(('2', '8'))]:.2f} times")
+    print(f"  two worlds at once against one (throughput, the machine's ceiling for Box2D's work): "
+          f"{2 * own / medians[PAIR]:.2f} times")
+    tasks = [r["task_seconds"] / r["seconds"] for r in profiles[replay_name(("tasks",))]]
+    share = statistics.median(tasks)
+    print(f"  Box2D's work inside its tasks on one thread: {100 * share:.0f}% of b2World_Step, so two workers "
+          f"gain at most {1 / (1 - share / 2):.2f} times (Amdahl)")
     print("  Box2D's step profile (medians over the runs, ms per step):")
     fields = [key for key in next(iter(profiles.values()))[0] if key.endswith("_ms")]
-    print(f"  {'':18s}" + "".join(f"{mode_label:>24s}" for mode_label in ("own 1 thread", *(
-        f"pool {m[0]}T {m[1]}W" for m in REPLAY_MODES[1:]))))
+    print(f"  {'':18s}" + "".join(f"{mode_label:>24s}" for mode_label in ("own 1 thread", "own, tasks timed", *(
+        f"pool {m[0]}T {m[1]}W" for m in REPLAY_MODES[2:]))))
     for key in fields:
-        values = [statistics.median(r[key] for r in rows) / steps_left for rows in profiles.values()]
+        values = [statistics.median(r[key] for r in profiles[replay_name(mode)]) / steps_left for mode in REPLAY_MODES]
         if max(values) >= 0.05:
             print(f"  {key[:-3]:18s}" + "".join(f"{v:24.2f}" for v in values))
 
