@@ -18,9 +18,7 @@
 #include <box2d/types.h>
 
 // Box2D's workerCount; the most threads a run can use.
-#ifndef RB_TASKS_WORKERS
 #define RB_TASKS_WORKERS 8
-#endif
 
 typedef struct rbTaskPool rbTaskPool;
 
