@@ -1,6 +1,7 @@
 # raftbox and raftan. `make` builds ./raftbox (creating .venv with Box2D when needed),
 # `make demo` runs params/quick.ini, `make test` runs every test, `make bench` the benchmarks,
-# `make paper` the paper's study at R_sys = 200 d and its report (PAPER_DIR).
+# `make bench-lammps` raftbox against the same model in LAMMPS, `make paper` the paper's study at
+# R_sys = 200 d and its report (PAPER_DIR).
 
 PYTHON ?= python3
 VENV := .venv
@@ -28,7 +29,7 @@ C_TESTS := $(patsubst tests/c/%.c,build/tests/%,$(wildcard tests/c/test_*.c))
 TEST_LDFLAGS_test_output := -Wl,--wrap=calloc
 
 .PHONY: all deps venv demo paper test test-c test-python check-sanitize check-fuzz fuzz fuzz-merge check-valgrind \
-	bench bench-default estimator-figures readme-results fidelity-figures clean
+	bench bench-default bench-lammps estimator-figures readme-results fidelity-figures clean
 
 all: raftbox
 
@@ -181,6 +182,14 @@ bench: raftbox
 
 bench-default: raftbox
 	$(VENV_PY) tests/bench/bench.py --default
+
+# raftbox against the same model written in LAMMPS, side by side, and their agreement
+# (tests/bench/lammps, docs/performance.md#against-lammps); installs Debian's lammps when missing
+# (a benchmark's dependency, not CI's). BENCH_LAMMPS="--repeats 3 --addforce" for medians and
+# LAMMPS's usual set-up too.
+BENCH_LAMMPS ?=
+bench-lammps: raftbox
+	$(VENV_PY) tests/bench/lammps/bench_lammps.py $(BENCH_LAMMPS)
 
 # docs/estimators.md: the synthetic-truth study and N(t) of quick.ini and a 150 d raft.
 ESTIMATOR_RUNS := build/estimators

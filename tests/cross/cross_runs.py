@@ -185,8 +185,14 @@ def compare(runs: Runs, a: tuple[str, str], b: tuple[str, str]) -> tuple[list[di
     the issue's tolerances: t_sat and N relatively, on |A - B| / ((A + B) / 2). Ensemble rows carry ``se_a``, ``se_b`` (standard
     errors) and ``members`` (the number of seeds)."""
     seeds = tuple(s for s in runs.seeds(*a) if s in runs.seeds(*b))
-    ensemble_a, ensemble_b = runs.ensemble(*a, seeds), runs.ensemble(*b, seeds)
-    path_a, path_b = runs.path(*a), runs.path(*b)
+    return compare_files(runs.path(*a), runs.path(*b), runs.ensemble(*a, seeds), runs.ensemble(*b, seeds),
+                         len(seeds))
+
+
+def compare_files(path_a: Path, path_b: Path, ensemble_a: EnsembleResult, ensemble_b: EnsembleResult,
+                  members: int) -> tuple[list[dict], str]:
+    """compare()'s rows and message for the seed-1 trajectories ``path_a`` and ``path_b`` and
+    the ensembles (of ``members`` seeds each) they belong to."""
     command = [str(RAFTAN), "compare", "-q", "--json", "-", *COMPARE_OPTIONS, str(path_a), str(path_b)]
     result = subprocess.run(command, capture_output=True, text=True)
     # 0: within tolerance, 1: a difference exceeds it; a run without jamming is compared on
@@ -204,7 +210,7 @@ def compare(runs: Runs, a: tuple[str, str], b: tuple[str, str]) -> tuple[list[di
             row["pass"] = row["ok"] is True
     for row in compare_ensembles(ensemble_a, ensemble_b, ENSEMBLE_TOLERANCES):
         row["quantity"] = ENSEMBLE_NAMES[row["quantity"]]
-        row["members"] = len(seeds)
+        row["members"] = members
         row["pass"] = row["ok"] is True
         rows.append(row)
     return rows, message

@@ -14,7 +14,6 @@ LAMMPS (Debian's lammps, python3-lammps) is installed with apt-get when missing 
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import re
 import shutil
@@ -31,7 +30,9 @@ ROOT = HERE.parents[2]
 sys.path[:0] = [str(HERE), str(HERE.parent), str(ROOT / "tests" / "cross")]
 
 from bench import RAFTBOX, timed_run  # noqa: E402
-from cross_runs import COMPARE_OPTIONS, TOLERANCES  # noqa: E402
+from cross_runs import FIT_FROM, compare_files, table  # noqa: E402
+from raftan.analysis import Settings  # noqa: E402
+from raftan.ensemble import measure_ensemble  # noqa: E402
 from dump2h5md import convert  # noqa: E402
 from inputs import class_diameters, frame_steps, read_data_atoms, write_attraction  # noqa: E402
 
@@ -46,6 +47,10 @@ DT = 0.003
 CLASSES = 40
 SKIN = 0.2
 RANKS = 2
+# Open MPI's defaults pin each rank to a core and spin while waiting for messages: on a
+# machine shared with other work both cost the ranks their turns (measured: a 1 000-step run
+# from the t = 100 tau state took 12.3 s with the defaults, 6.3 s with these).
+MPI_OPTIONS = ["--bind-to", "none", "--mca", "mpi_yield_when_idle", "1"]
 LARGEST_OVERLAP = 0.01  # d, issue 19's accuracy
 
 
@@ -93,9 +98,9 @@ def lammps_inputs(run: Path, work: Path) -> dict[str, str]:
             "drag_prefactor": repr(math.sqrt(float(surfactant["phi_rcp"]) / phi_init)), "skin": repr(SKIN)}
 
 
-def lammps_run(variables: dict[str, str], setup: str, dump: Path) -> dict:
+def lammps_run(variables: dict[str, str], setup: str, dump: Path, ranks: int) -> dict:
     values = {**variables, "setup": setup, "dump": str(dump)}
-    command = ["mpirun", "--allow-run-as-root", "-np", str(RANKS), LMP, "-in", str(HERE / "in.raft"),
+    command = ["mpirun", "--allow-run-as-root", "-np", str(ranks), *MPI_OPTIONS, LMP, "-in", str(HERE / "in.raft"),
                "-log", "none", "-screen", "/dev/stderr", *[a for k, v in values.items() for a in ("-var", k, v)]]
     wall, _, log = timed_run(command)
     version = re.search(r"LAMMPS \((.*)\)", log)
@@ -104,24 +109,12 @@ def lammps_run(variables: dict[str, str], setup: str, dump: Path) -> dict:
             "loop": float(loop.group(1)) if loop else math.nan, "steps": int(variables["nsteps"])}
 
 
-def compare(a: Path, b: Path) -> list[dict]:
-    result = subprocess.run([str(RAFTAN), "compare", "-q", "--json", "-", *COMPARE_OPTIONS, str(a), str(b)],
-                            capture_output=True, text=True)
-    if result.returncode not in (0, 1):
-        sys.exit(f"bench-lammps: error: raftan compare: {result.stderr.strip()}")
-    rows = json.loads(result.stdout)["rows"]
-    for row in rows:
-        # N is judged relatively, as in tests/cross (COMPARE_OPTIONS leave it to the caller).
-        if row["quantity"] == "N" and row["a"] is not None and row["b"] is not None:
-            mean = 0.5 * (row["a"] + row["b"])
-            row["difference"] = abs(row["a"] - row["b"]) / mean if mean else 0.0
-            row["tolerance"], row["relative"] = TOLERANCES["N"], True
-            row["ok"] = row["difference"] <= row["tolerance"]
-    return rows
-
-
-def number(x) -> str:
-    return "-" if x is None else f"{x:.4g}"
+def agreement(a: Path, b: Path) -> str:
+    """tests/cross's comparison of trajectories A and B (one seed each): its table and
+    raftan's notes on what it could not measure."""
+    settings = Settings(fit_from=FIT_FROM)
+    rows, message = compare_files(a, b, measure_ensemble([a], settings), measure_ensemble([b], settings), 1)
+    return table(rows) + (f"\n{message}" if message else "")
 
 
 def main() -> None:
@@ -129,6 +122,10 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=1, help="alternating runs of each program (medians)")
     parser.add_argument("--addforce", action="store_true",
                         help="also LAMMPS's usual set-up: the drag from fix addforce and atom-style variables")
+    parser.add_argument("--ranks", type=int, default=RANKS, help="LAMMPS's MPI ranks")
+    parser.add_argument("--reference", action="store_true",
+                        help="also raftbox's reference engine (the same contact model as LAMMPS's, not timed) "
+                             "and its agreement with both")
     parser.add_argument("--keep", type=Path, help="keep the trajectories, LAMMPS inputs and dumps in this folder")
     args = parser.parse_args()
     install()
@@ -146,16 +143,20 @@ def main() -> None:
             if not variables:
                 variables = lammps_inputs(run, work)
             for setup in setups:
-                lammps[setup] = lammps_run(variables, setup, work / f"lammps-{setup}.bin")
+                lammps[setup] = lammps_run(variables, setup, work / f"lammps-{setup}.bin", args.ranks)
                 walls[setup].append(lammps[setup]["wall"])
                 print(f"  run {k + 1}/{args.repeats} LAMMPS {setup:10s} {walls[setup][-1]:7.2f} s", file=sys.stderr)
         with h5py.File(run, "r") as f:
             particles, steps = int(f["parameters"].attrs["particle_count"]), int(f["parameters"].attrs["step_count"])
             rb_overlap = float(f["observables/max_overlap/value"][:].max())
         converted = work / "lammps.h5"
-        lammps_overlap = convert(work / "lammps-python.bin", run, converted, dt=DT, ranks=RANKS,
+        lammps_overlap = convert(work / "lammps-python.bin", run, converted, dt=DT, ranks=args.ranks,
                                  engine_version=f"LAMMPS {lammps['python']['version']}")
-        rows = compare(run, converted)
+        agreement_table = agreement(run, converted)
+        if args.reference:
+            reference = work / "reference.h5"
+            subprocess.run([str(RAFTBOX), *RAFTBOX_ARGS, "--engine", "reference", "-o", str(reference)], check=True)
+            reference_tables = [agreement(reference, converted), agreement(run, reference)]
     finally:
         if args.keep is None:
             shutil.rmtree(work)
@@ -167,19 +168,19 @@ def main() -> None:
     print(f"{'program':34s} {'steps':>7s} {'wall [s]':>9s} {'/ raftbox':>10s} {'deepest overlap [d]':>20s}")
     print(f"{'raftbox box2d, 2 threads':34s} {steps:7d} {median['raftbox']:9.2f} {1.0:10.2f} {rb_overlap:20.4f}")
     for setup in setups:
-        name = f"LAMMPS {RANKS} ranks, {'fix python/invoke' if setup == 'python' else 'fix addforce'}"
+        name = f"LAMMPS {args.ranks} ranks, {'fix python/invoke' if setup == 'python' else 'fix addforce'}"
         overlap = f"{lammps_overlap:20.4f}" if setup == "python" else f"{'':20s}"
         print(f"{name:34s} {lammps[setup]['steps']:7d} {median[setup]:9.2f} "
               f"{median[setup] / median['raftbox']:10.2f} {overlap}")
     print(f"\nraftbox is {median['python'] / median['raftbox']:.2f} times faster than LAMMPS's fastest set-up "
           f"(fix python/invoke)" + (f", {median['addforce'] / median['raftbox']:.2f} times than fix addforce"
                                     if "addforce" in median else ""))
-    print("\nAgreement, A = raftbox, B = LAMMPS (fix python/invoke), tolerances of tests/cross:")
-    print(f"{'quantity':12s} {'A':>10s} {'B':>10s} {'difference':>10s} {'tolerance':>9s}")
-    for row in rows:
-        verdict = "" if row["ok"] is None else "  ok" if row["ok"] else "  EXCEEDS"
-        print(f"{row['quantity']:12s} {number(row['a']):>10s} {number(row['b']):>10s} {number(row['difference']):>10s} "
-              f"{number(row['tolerance']):>9s}{verdict}")
+    print("\nAgreement with tests/cross's comparison and tolerances, one seed (the _ens rows are judged on "
+          "four seeds there):")
+    print(f"A = raftbox box2d, B = LAMMPS (fix python/invoke)\n{agreement_table}")
+    if args.reference:
+        print(f"\nA = raftbox reference, B = LAMMPS (fix python/invoke)\n{reference_tables[0]}")
+        print(f"\nA = raftbox box2d, B = raftbox reference\n{reference_tables[1]}")
     if lammps_overlap > LARGEST_OVERLAP:
         print(f"LAMMPS's deepest overlap {lammps_overlap:.4f} d exceeds {LARGEST_OVERLAP} d")
 

@@ -19,12 +19,12 @@ def post_force(ptr, vflag):
     front_radius = _front * t ** 0.75
     speed = 0.75 * front_radius / t
     c = _drag / np.sqrt(t)
-    # Arrays of the local atoms; the atoms migrate between ranks, so taken afresh each call.
-    x = _lmp.numpy.extract_atom("x")[:, :2]
-    v = _lmp.numpy.extract_atom("v")[:, :2]
-    f = _lmp.numpy.extract_atom("f")[:, :2]
-    r = np.hypot(x[:, 0], x[:, 1])
-    inside = (r < front_radius) & (r > 0.0)
-    u_over_r = np.zeros_like(r)
-    u_over_r[inside] = speed / r[inside]
-    f += c * (u_over_r[:, None] * x - v)
+    # The local atoms' (N, 3) arrays, taken afresh each call (atoms migrate between ranks).
+    # Column by column: numpy is several times slower on the (N, 2) views, and on hypot and
+    # masked division, than on these 1-D ones (measured, 12 000 atoms).
+    x, v, f = (_lmp.numpy.extract_atom(name) for name in ("x", "v", "f"))
+    r = np.sqrt(x[:, 0] * x[:, 0] + x[:, 1] * x[:, 1])
+    # u / r inside the front; at r = 0, x = 0 and the tiny shift keeps u x / r at 0.
+    u_over_r = (r < front_radius) * (speed / (r + 1e-300))
+    f[:, 0] += c * (u_over_r * x[:, 0] - v[:, 0])
+    f[:, 1] += c * (u_over_r * x[:, 1] - v[:, 1])
