@@ -165,16 +165,17 @@ def main() -> None:
     median = {name: statistics.median(w) for name, w in walls.items()}
     print(f"\nraftbox against LAMMPS {lammps['python']['version']}: R_sys = 100 d, phi_init 0.3, seed 1, "
           f"{particles} disks, t_hat to R_s = 80 d (median of {args.repeats}; {uptime})")
-    print(f"{'program':34s} {'steps':>7s} {'wall [s]':>9s} {'/ raftbox':>10s} {'deepest overlap [d]':>20s}")
-    print(f"{'raftbox box2d, 2 threads':34s} {steps:7d} {median['raftbox']:9.2f} {1.0:10.2f} {rb_overlap:20.4f}")
-    for setup in setups:
-        name = f"LAMMPS {args.ranks} ranks, {'fix python/invoke' if setup == 'python' else 'fix addforce'}"
-        overlap = f"{lammps_overlap:20.4f}" if setup == "python" else f"{'':20s}"
-        print(f"{name:34s} {lammps[setup]['steps']:7d} {median[setup]:9.2f} "
-              f"{median[setup] / median['raftbox']:10.2f} {overlap}")
-    print(f"\nraftbox is {median['python'] / median['raftbox']:.2f} times faster than LAMMPS's fastest set-up "
-          f"(fix python/invoke)" + (f", {median['addforce'] / median['raftbox']:.2f} times than fix addforce"
-                                    if "addforce" in median else ""))
+    names = {"raftbox": "raftbox box2d, 2 threads", "python": f"LAMMPS {args.ranks} ranks, fix python/invoke",
+             "addforce": f"LAMMPS {args.ranks} ranks, fix addforce"}
+    overlaps = {"raftbox": f"{rb_overlap:.4f}", "python": f"{lammps_overlap:.4f}", "addforce": ""}
+    print(f"{'program':34s} {'steps':>7s} {'wall [s]':>9s} {'/ raftbox':>10s} {'deepest overlap [d]':>20s}  runs [s]")
+    for name, wall in median.items():
+        count = steps if name == "raftbox" else lammps[name]["steps"]
+        print(f"{names[name]:34s} {count:7d} {wall:9.2f} {wall / median['raftbox']:10.2f} {overlaps[name]:>20s}  "
+              + " ".join(f"{w:.2f}" for w in walls[name]))
+    fastest = min(setups, key=median.get)
+    print(f"\nraftbox is {median[fastest] / median['raftbox']:.2f} times faster than LAMMPS's fastest set-up "
+          f"({names[fastest]})")
     print("\nAgreement with tests/cross's comparison and tolerances, one seed (the _ens rows are judged on "
           "four seeds there):")
     print(f"A = raftbox box2d, B = LAMMPS (fix python/invoke)\n{agreement_table}")
