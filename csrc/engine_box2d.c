@@ -385,8 +385,7 @@ static void rb_box2d_enable_cluster( rbEngine* engine, int i, int* active_count 
 	while ( depth > 0 )
 	{
 		int k = stack[--depth];
-		b2Body_Enable( engine->bodies[k] );
-		b2Body_SetAwake( engine->bodies[k], true );
+		b2Body_Enable( engine->bodies[k] ); // into Box2D's awake set
 		engine->awake[k] = 1; // taken: the wake rule below must not add it twice
 		engine->active[( *active_count )++] = k;
 		int neighbours[RB_NEIGHBOUR_CAPACITY];
