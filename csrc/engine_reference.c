@@ -68,11 +68,8 @@ struct rbEngine
 	rbParticles state; // x, y, vx, vy at the current time; diameter and mass
 	rbParticles next;  // x, y, vx, vy being written by a step, swapped in after it
 	int* order;		   // order[k]: the caller's index of the disk stored at k
-	int* all;		   // 0 .. count-1, the list of particles rb_forces_attraction sums for
 	int* scratch_index;
 	double* scratch;
-	double* fx; // attraction [k]
-	double* fy;
 	rbCells cells;
 	long long step_count; // steps taken, for the sort schedule
 };
@@ -178,11 +175,8 @@ static void rb_reference_destroy( rbEngine* engine )
 		return;
 	}
 	free( engine->order );
-	free( engine->all );
 	free( engine->scratch_index );
 	free( engine->scratch );
-	free( engine->fx );
-	free( engine->fy );
 	rb_cells_destroy( &engine->cells );
 	rb_particles_destroy( &engine->state );
 	rb_particles_destroy( &engine->next );
@@ -218,13 +212,9 @@ static rbStatus rb_reference_create( const rbEngineDef* def, rbEngine** out, rbE
 	}
 	size_t capacity = count > 0 ? (size_t)count : 1;
 	engine->order = malloc( capacity * sizeof( int ) );
-	engine->all = malloc( capacity * sizeof( int ) );
 	engine->scratch_index = malloc( capacity * sizeof( int ) );
 	engine->scratch = malloc( capacity * sizeof( double ) );
-	engine->fx = calloc( capacity, sizeof( double ) );
-	engine->fy = calloc( capacity, sizeof( double ) );
-	if ( engine->order == NULL || engine->all == NULL || engine->scratch_index == NULL || engine->scratch == NULL ||
-		 engine->fx == NULL || engine->fy == NULL )
+	if ( engine->order == NULL || engine->scratch_index == NULL || engine->scratch == NULL )
 	{
 		rb_reference_destroy( engine );
 		return rb_error_set( error, RB_ERR_RUNTIME, "engine reference: error: out of memory for %d particles", count );
@@ -239,7 +229,6 @@ static rbStatus rb_reference_create( const rbEngineDef* def, rbEngine** out, rbE
 		engine->state.diameter[i] = engine->next.diameter[i] = initial->diameter[i];
 		engine->state.mass[i] = engine->next.mass[i] = initial->mass[i];
 		engine->order[i] = i;
-		engine->all[i] = i;
 		max_diameter = fmax( max_diameter, initial->diameter[i] );
 	}
 	// One grid serves both: the cell side d_max + range covers contacts (r < d_max) and attraction.
@@ -287,12 +276,14 @@ typedef struct rbReferenceTask
 	int first_bad[RB_TASKS_WORKERS]; // per block; count when none
 } rbReferenceTask;
 
-// The hot loop: contacts, wall and drag for particles [start, end). Kept whole: it is one
-// pass over each particle's pairs in cell order, and cut further it would read less clearly.
+// The hot loop: attraction, contacts, wall and drag for particles [start, end). Kept whole: it
+// is one pass over each particle's pairs in cell order (the attraction and the contacts share
+// the candidates, so they are visited once), and cut further it would read less clearly.
 static void rb_reference_block( int start_item, int end_item, uint32_t block, void* context )
 {
 	rbReferenceTask* task = context;
 	const rbEngine* engine = task->engine;
+	const rbForceDef* forces = &engine->forces;
 	const rbCells* cells = &engine->cells;
 	const double* x = engine->state.x;
 	const double* y = engine->state.y;
@@ -306,7 +297,7 @@ static void rb_reference_block( int start_item, int end_item, uint32_t block, vo
 	for ( int i = start_item; i < end_item; ++i )
 	{
 		double xi = x[i], yi = y[i], vxi = vx[i], vyi = vy[i], mi = mass[i];
-		double force_x = engine->fx[i], force_y = engine->fy[i];
+		double force_x = 0.0, force_y = 0.0;
 		// Same pairs, in the same order, as rb_cells_gather visits.
 		int start[3], end[3];
 		int rows = rb_cells_block( cells, cells->particle_cell[i], start, end );
@@ -318,15 +309,22 @@ static void rb_reference_block( int start_item, int end_item, uint32_t block, vo
 				double dx = x[j] - xi, dy = y[j] - yi;
 				double contact = 0.5 * ( diameter[i] + diameter[j] );
 				double r2 = dx * dx + dy * dy;
-				if ( r2 >= contact * contact || j == i || r2 == 0.0 )
+				// Most candidates are out of range: skip their square root. The margin leaves the
+				// decision to the exact gap test of rb_forces_attraction_at, as in forces.c.
+				double reach = contact + forces->range;
+				if ( r2 > reach * reach * ( 1.0 + 1e-9 ) || j == i || r2 == 0.0 )
 				{
 					continue;
 				}
 				double r = sqrt( r2 );
 				double nx = dx / r, ny = dy / r;
-				double normal_speed = ( vx[j] - vxi ) * nx + ( vy[j] - vyi ) * ny;
-				double reduced_mass = mi * mass[j] / ( mi + mass[j] );
-				double f = k * ( contact - r ) - gamma * reduced_mass * normal_speed;
+				double f = -rb_forces_attraction_at( forces, r - contact );
+				if ( r < contact )
+				{
+					double normal_speed = ( vx[j] - vxi ) * nx + ( vy[j] - vyi ) * ny;
+					double reduced_mass = mi * mass[j] / ( mi + mass[j] );
+					f += k * ( contact - r ) - gamma * reduced_mass * normal_speed;
+				}
 				force_x -= f * nx;
 				force_y -= f * ny;
 			}
@@ -373,8 +371,6 @@ static rbStatus rb_reference_step( rbEngine* engine, const rbFlowState* flow, do
 		rb_reference_sort( engine );
 	}
 	engine->step_count += 1;
-	rb_forces_attraction( &engine->forces, &engine->cells, &engine->state, engine->all, count, engine->fx, engine->fy,
-						  NULL, engine->pool );
 	rb_tasks_parallel_for( engine->pool, count, RB_REFERENCE_MIN_RANGE, rb_reference_block, &task );
 	int first_bad = count;
 	for ( int b = 0; b < RB_TASKS_WORKERS; ++b )

@@ -32,7 +32,8 @@ dt differs by 1 to 3% in t_sat, 0 to 6% in N, under 1 deg in alpha; box2d agains
 (half-mass runs saturate about 2 tau earlier in every subset, 1.5 standard errors),
 0 to 19% in N, 1.8 to 2.7 deg (lower) in alpha; seeds 1 to 4 give 7%, 11%, 1.8 deg.
 Four seeds is what the CI budget allows: three more reference runs (84 s each on one thread
-of the loaded machine, run in pairs) and nine more box2d runs, about 3 minutes.
+of the loaded machine, run in pairs, before the reference engine's single pair pass halved
+that) and nine more box2d runs, about 3 minutes.
 
 A miss on an ensemble of four fails, and so does a judged quantity left unmeasured. A miss on
 an ensemble of one (one realisation, the scatter above) is an expected failure, XFAIL with the
