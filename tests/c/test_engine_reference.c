@@ -213,6 +213,40 @@ static double model_front_speed( const rbParams* params, double t )
 	return 0.75 * params->K * sqrt( params->dgamma ) * pow( t, 0.75 ) / t;
 }
 
+// Apart by a gap g, a pair at rest is pulled together by the law's force F(g) (constant A, or
+// harmonic 2 A (1 - g / range)) and by nothing beyond the range: one step from rest gives
+// v = h F / m toward the partner, whatever the masses (no drag, no contact).
+static void separated_pair_feels_the_attraction_law_within_its_range( void** state )
+{
+	(void)state;
+	const char* laws[] = { "constant", "harmonic" };
+	const double fractions[] = { 0.3, 0.9, 1.01 }; // g / range
+	for ( int l = 0; l < 2; ++l )
+	{
+		for ( int g = 0; g < 3; ++g )
+		{
+			rbParams params = test_params();
+			snprintf( params.attraction_law, sizeof( params.attraction_law ), "%s", laws[l] );
+			double gap = fractions[g] * params.attraction_range;
+			double x[2] = { -0.5 - 0.5 * gap, 0.5 + 0.5 * gap }, v[2] = { 0.0, 0.0 }, m[2] = { 1.0, 0.7 };
+			rbParticles particles;
+			make_row( &particles, 2, x, v, m );
+			double dt = 0.0025;
+			rbEngine* engine = create( &params, &particles, dt, NULL );
+			rbError error;
+			assert_int_equal( step( engine, &params, 1.0, dt, &error ), RB_OK );
+			reference()->read_state( engine, &particles );
+			double force = fractions[g] >= 1.0 ? 0.0
+						   : l == 0	   ? params.attraction
+										   : 2.0 * params.attraction * ( 1.0 - fractions[g] );
+			assert_float_equal( particles.vx[0], dt * force / m[0], 1e-12 );
+			assert_float_equal( particles.vx[1], -dt * force / m[1], 1e-12 );
+			reference()->destroy( engine );
+			rb_particles_destroy( &particles );
+		}
+	}
+}
+
 // A light disk inside the front follows the backward-Euler relaxation onto the fluid velocity,
 // v_n = U (1 - (1 + h c / m)^-n), even for h c / m > 1 where explicit drag would oscillate.
 static void free_disk_relaxes_onto_the_fluid_implicitly( void** state )
@@ -590,6 +624,7 @@ int main( void )
 		cmocka_unit_test( registered_without_a_library ),
 		cmocka_unit_test( unknown_engine_names_where_and_lists_the_registered_ones ),
 		cmocka_unit_test( attracting_pair_settles_at_force_over_stiffness ),
+		cmocka_unit_test( separated_pair_feels_the_attraction_law_within_its_range ),
 		cmocka_unit_test( head_on_collision_has_the_dashpot_restitution ),
 		cmocka_unit_test( wall_bounce_has_the_dashpot_restitution ),
 		cmocka_unit_test( free_disk_relaxes_onto_the_fluid_implicitly ),
