@@ -21,7 +21,8 @@
 // within its speculative distance, below the cutoff, so a cluster is a union of whole islands.
 // It comes back whole (b2Body_Enable) as soon as an awake disk comes within attraction range of
 // any of its disks or the front reaches one, the moment a sleeper would be woken: the disks
-// are where they were, at rest, as a sleeping island's are.
+// are where they were, at rest, as a sleeping island's are. Disks that nothing acts on start
+// out of Box2D (rb_box2d_find_idle).
 #include "engine.h"
 #include "engine_box2d.h"
 
@@ -145,8 +146,8 @@ static void rb_box2d_create_wall( b2WorldId world, const rbParams* params )
 	}
 }
 
-b2WorldId rb_box2d_world_create( const rbParams* params, const rbParticles* initial, const b2WorldDef* tasks,
-								 b2BodyId* bodies )
+b2WorldId rb_box2d_world_create( const rbParams* params, const rbParticles* initial, const uint8_t* disabled,
+								 const b2WorldDef* tasks, b2BodyId* bodies )
 {
 	b2SetLengthUnitsPerMeter( RB_BOX2D_LENGTH_UNITS );
 	b2WorldDef world_def = b2DefaultWorldDef();
@@ -179,6 +180,7 @@ b2WorldId rb_box2d_world_create( const rbParams* params, const rbParticles* init
 		body_def.angularVelocity = (float)initial->angular_velocity[i];
 		// A resumed run goes on with the disks the front had already passed.
 		body_def.enableSleep = ( initial->flags[i] & RB_PARTICLE_SWEPT ) == 0;
+		body_def.isEnabled = disabled == NULL || disabled[i] == 0;
 		body_def.userData = (void*)(intptr_t)i;
 		bodies[i] = b2CreateBody( world, &body_def );
 		shape_def.density = (float)( initial->mass[i] / ( M_PI * radius * radius ) );
@@ -186,6 +188,46 @@ b2WorldId rb_box2d_world_create( const rbParams* params, const rbParticles* init
 		b2CreateCircleShape( bodies[i], &shape_def, &circle );
 	}
 	return world;
+}
+
+// Marks the disks that start out of Box2D (box2d.disable_resting): a resumed run's resting
+// clusters, as they were when it stopped, and every disk of the front's far side at rest with no
+// neighbour within attraction range. Nothing acts on such a disk (the fluid ahead of the front
+// is at rest, and it touches nothing) until a neighbour comes within range or the front
+// arrives, the moments the step brings it back: Box2D would only hold it, awake, until it fell
+// asleep. On the 1400 d dish at phi_init 0.3 that is most of the raft, which Box2D then never
+// holds all awake (docs/performance.md).
+static void rb_box2d_find_idle( rbEngine* engine, const rbParticles* initial )
+{
+	int count = initial->count;
+	const double* x = engine->state.x;
+	const double* y = engine->state.y;
+	const double* diameter = engine->state.diameter;
+	rb_cells_build( &engine->cells, x, y, count );
+	for ( int i = 0; i < count; ++i )
+	{
+		if ( initial->flags[i] & RB_PARTICLE_DISABLED )
+		{
+			engine->disabled[i] = 1;
+			continue;
+		}
+		bool at_rest = initial->vx[i] == 0.0 && initial->vy[i] == 0.0 && initial->angular_velocity[i] == 0.0;
+		bool on_wall = hypot( x[i], y[i] ) + 0.5 * diameter[i] >= engine->params.radius;
+		if ( at_rest == false || on_wall || ( initial->flags[i] & RB_PARTICLE_SWEPT ) )
+		{
+			continue;
+		}
+		int neighbours[RB_NEIGHBOUR_CAPACITY];
+		int found = rb_cells_gather( &engine->cells, x, y, i, engine->cutoff, neighbours, RB_NEIGHBOUR_CAPACITY );
+		bool alone = true;
+		for ( int n = 0; n < found && alone; ++n )
+		{
+			int j = neighbours[n];
+			double gap = hypot( x[j] - x[i], y[j] - y[i] ) - 0.5 * ( diameter[i] + diameter[j] );
+			alone = rb_forces_attraction_at( &engine->forces, gap ) == 0.0;
+		}
+		engine->disabled[i] = alone;
+	}
 }
 
 static rbStatus rb_box2d_create( const rbEngineDef* def, rbEngine** out, rbError* error )
@@ -246,21 +288,18 @@ static rbStatus rb_box2d_create( const rbEngineDef* def, rbEngine** out, rbError
 						 .enqueueTask = rb_tasks_enqueue,
 						 .finishTask = rb_tasks_finish,
 						 .userTaskContext = engine->tasks };
-	engine->world = rb_box2d_world_create( &engine->params, initial, &tasks, engine->bodies );
+	if ( engine->params.disable_resting )
+	{
+		rb_box2d_find_idle( engine, initial );
+	}
+	engine->world = rb_box2d_world_create( &engine->params, initial, engine->disabled, &tasks, engine->bodies );
 	for ( int i = 0; i < count; ++i )
 	{
 		engine->swept[i] = initial->flags[i] & RB_PARTICLE_SWEPT;
 		// Box2D's positions, in float, from the first step on.
 		engine->state.x[i] = (float)initial->x[i];
 		engine->state.y[i] = (float)initial->y[i];
-		engine->awake[i] = 1;
-		// A resumed run's resting clusters stay out of Box2D, as they were when it stopped.
-		if ( engine->params.disable_resting && ( initial->flags[i] & RB_PARTICLE_DISABLED ) )
-		{
-			b2Body_Disable( engine->bodies[i] );
-			engine->disabled[i] = 1;
-			engine->awake[i] = 0;
-		}
+		engine->awake[i] = engine->disabled[i] == 0;
 	}
 	*out = engine;
 	return RB_OK;

@@ -9,12 +9,15 @@
 
 #include <box2d/types.h>
 
+#include <stdint.h>
+
 // The wall and one disk per particle (bodies[i], user data i), at the state's positions,
-// velocities and angles; disks the front has passed (RB_PARTICLE_SWEPT) never sleep. tasks says
-// how Box2D runs its tasks (workerCount, enqueueTask, finishTask, userTaskContext); the rest of
-// the world definition is the engine's.
-b2WorldId rb_box2d_world_create( const rbParams* params, const rbParticles* initial, const b2WorldDef* tasks,
-								 b2BodyId* bodies );
+// velocities and angles; disks the front has passed (RB_PARTICLE_SWEPT) never sleep, and those
+// with disabled[i] != 0 are created out of Box2D (disabled NULL: none). tasks says how Box2D
+// runs its tasks (workerCount, enqueueTask, finishTask, userTaskContext); the rest of the
+// world definition is the engine's.
+b2WorldId rb_box2d_world_create( const rbParams* params, const rbParticles* initial, const uint8_t* disabled,
+								 const b2WorldDef* tasks, b2BodyId* bodies );
 
 // The force [k] and linear damping [1/tau] the engine gives a disk of mass m at (x, y) under the
 // attraction (fx, fy) before a step of sub-step h (the drag as damping, see engine_box2d.c).

@@ -152,7 +152,7 @@ int main( int argc, char** argv )
 		tasks.enqueueTask = rb_replay_enqueue;
 		tasks.finishTask = rb_replay_finish;
 	}
-	b2WorldId world = rb_box2d_world_create( &params, &state, &tasks, bodies );
+	b2WorldId world = rb_box2d_world_create( &params, &state, NULL, &tasks, bodies );
 	double seconds = 0.0;
 	double profile[RB_REPLAY_FIELD_COUNT] = { 0 };
 	for ( int s = 0; s < steps; ++s )
