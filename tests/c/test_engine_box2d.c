@@ -1,0 +1,142 @@
+// Unit tests of the box2d engine's resting disks out of Box2D (box2d.disable_resting): which
+// disks start out, and that taking them out changes nothing against the same run without it.
+#include "engine.h"
+#include "flow.h"
+#include "params.h"
+#include "particles.h"
+#include "tasks.h"
+
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+static const rbEngineClass* box2d( void )
+{
+	const rbEngineClass* engine_class = rb_engine_find( "box2d" );
+	assert_non_null( engine_class );
+	return engine_class;
+}
+
+// Unit disks at rest at the given centres (d), in a dish of R_sys = 20 d.
+static void make_disks( rbParticles* particles, int count, const double ( *centre )[2] )
+{
+	assert_int_equal( rb_particles_create( particles, count, NULL ), RB_OK );
+	for ( int i = 0; i < count; ++i )
+	{
+		particles->x[i] = centre[i][0];
+		particles->y[i] = centre[i][1];
+		particles->diameter[i] = 1.0;
+		particles->mass[i] = 1.0;
+	}
+}
+
+static rbParams test_params( bool disable_resting )
+{
+	rbParams params = rb_params_default();
+	params.radius = 20.0;
+	params.disable_resting = disable_resting;
+	return params;
+}
+
+// Steps from t_start to t_end under the model's flow at each step's midpoint, as the run does.
+static void run( rbEngine* engine, const rbParams* params, double t_start, double t_end, double dt )
+{
+	rbFlow flow = rb_flow_make( params );
+	rbError error;
+	for ( double t = t_start; t < t_end - 1e-12; t += dt )
+	{
+		rbFlowState state = rb_flow_state( &flow, t + 0.5 * dt );
+		assert_int_equal( box2d()->step( engine, &state, t, dt, &error ), RB_OK );
+	}
+}
+
+static rbEngine* create( const rbParams* params, const rbParticles* particles, rbTaskPool* pool )
+{
+	rbEngineDef def = { .params = params, .initial = particles, .dt = 0.1, .thread_count = 1, .pool = pool };
+	rbEngine* engine = NULL;
+	rbError error;
+	assert_int_equal( box2d()->create( &def, &engine, &error ), RB_OK );
+	return engine;
+}
+
+// Far ahead of the front (R_s is a few d here), a disk with no neighbour within the attraction
+// range starts out of Box2D; a pair 0.05 d apart (range 0.1 d) attracts and stays in, and so
+// does a lone disk against the wall or a moving one.
+static void only_disks_nothing_acts_on_start_out( void** state )
+{
+	(void)state;
+	rbTaskPool* pool = NULL;
+	assert_int_equal( rb_tasks_create( &pool, 1, NULL ), RB_OK );
+	rbParams params = test_params( true );
+	const double centre[][2] = { { -12.0, 0.0 }, { 12.0, 0.0 }, { 13.05, 0.0 }, { 0.0, 19.5 }, { 0.0, -12.0 },
+								 { 12.0, 12.0 } };
+	rbParticles particles;
+	make_disks( &particles, 6, centre );
+	particles.vx[4] = 0.01;
+	rbEngine* engine = create( &params, &particles, pool );
+	box2d()->read_state( engine, &particles );
+	const bool out[] = { true, false, false, false, false, true };
+	for ( int i = 0; i < 6; ++i )
+	{
+		assert_int_equal( ( particles.flags[i] & RB_PARTICLE_DISABLED ) != 0, out[i] );
+	}
+	box2d()->destroy( engine );
+	rb_particles_destroy( &particles );
+	rb_tasks_destroy( pool );
+}
+
+// A disk drifts toward a lone disk that started out of Box2D: the lone disk comes back when
+// the other comes within range and is pulled, and both end where the same run without the
+// option puts them.
+static void a_lone_disk_comes_back_when_a_neighbour_arrives( void** state )
+{
+	(void)state;
+	rbTaskPool* pool = NULL;
+	assert_int_equal( rb_tasks_create( &pool, 1, NULL ), RB_OK );
+	const double centre[][2] = { { 10.0, 0.0 }, { 11.4, 0.0 } };
+	double final[2][2][2];
+	for ( int option = 0; option < 2; ++option )
+	{
+		rbParams params = test_params( option == 1 );
+		rbParticles particles;
+		make_disks( &particles, 2, centre );
+		// The drag (c = 1.7 k tau / d at t = 1 tau) stops it after about 0.6 d: past the 0.4 d gap.
+		particles.vx[1] = -1.0;
+		rbEngine* engine = create( &params, &particles, pool );
+		box2d()->read_state( engine, &particles );
+		assert_int_equal( ( particles.flags[0] & RB_PARTICLE_DISABLED ) != 0, option == 1 );
+		run( engine, &params, 1.0, 6.0, 0.1 );
+		box2d()->read_state( engine, &particles );
+		// It came back and was pulled (the pair, at rest by the end, may be out again).
+		assert_true( particles.x[0] < centre[0][0] - 0.05 );
+		for ( int i = 0; i < 2; ++i )
+		{
+			final[option][i][0] = particles.x[i];
+			final[option][i][1] = particles.y[i];
+		}
+		// The pair has met: in contact, held by the attraction.
+		assert_true( fabs( particles.x[1] - particles.x[0] ) < 1.0 + params.attraction_range );
+		box2d()->destroy( engine );
+		rb_particles_destroy( &particles );
+	}
+	for ( int i = 0; i < 2; ++i )
+	{
+		assert_float_equal( final[1][i][0], final[0][i][0], 1e-5 );
+		assert_float_equal( final[1][i][1], final[0][i][1], 1e-5 );
+	}
+	rb_tasks_destroy( pool );
+}
+
+int main( void )
+{
+	const struct CMUnitTest tests[] = {
+		cmocka_unit_test( only_disks_nothing_acts_on_start_out ),
+		cmocka_unit_test( a_lone_disk_comes_back_when_a_neighbour_arrives ),
+	};
+	return cmocka_run_group_tests( tests, NULL, NULL );
+}
