@@ -13,16 +13,17 @@
 // and a body put back to sleep loses its velocity. A sleeper outside the front is woken when an
 // awake disk comes within attraction range.
 //
-// Resting clusters (box2d.disable_resting). A sleeping island still costs Box2D its own solver
-// set, its contacts and its broad-phase proxies: about 1.3 KB per island, and the 1400 d dish
-// has some 900 000 of them ahead of the front. Every RB_BOX2D_DISABLE_INTERVAL steps a cluster
-// (disks linked by gaps within the attraction cutoff) that is asleep, ahead of the front and out
-// of reach of every awake disk leaves Box2D (b2Body_Disable). Box2D's islands link only gaps
-// within its speculative distance, below the cutoff, so a cluster is a union of whole islands.
-// It comes back whole (b2Body_Enable) as soon as an awake disk comes within attraction range of
-// any of its disks or the front reaches one, the moment a sleeper would be woken: the disks
-// are where they were, at rest, as a sleeping island's are. Disks that nothing acts on start
-// out of Box2D (rb_box2d_find_idle).
+// Resting clusters (box2d.disable_resting). A sleeping island costs Box2D a solver set of its
+// own, about 1.3 KB, and on the 1400 d dish some 900 000 far-field islands fall asleep within a
+// step or two at t = 1 tau, 1.2 GB at once. So under the option Box2D's sleep is off and the
+// engine takes resting disks out itself: a disk rests once its centre has moved slower than
+// box2d.sleep_velocity for RB_BOX2D_TIME_TO_REST (Box2D's own rule and time to sleep), and every
+// RB_BOX2D_DISABLE_INTERVAL steps, or as soon as 1% of the disks have come to rest, each cluster
+// (disks linked by gaps within the attraction cutoff) whose disks all rest, and that no other
+// disk is within the cutoff of, leaves Box2D (b2Body_Disable). It comes back whole
+// (b2Body_Enable) as soon as an awake disk comes within attraction range of any of its disks or
+// the front reaches one, the moment a sleeper would be woken: the disks are where they were, at
+// rest. Disks that nothing acts on start out (rb_box2d_find_idle).
 #include "engine.h"
 #include "engine_box2d.h"
 
@@ -57,6 +58,10 @@
 #define RB_BOX2D_MIN_RANGE 512		 // fewest bodies per block of the force loop
 #define RB_BOX2D_WALL_SEGMENT 0.25	 // wall segment length [d]: chords sag by R (pi/n)^2 / 2 < 1e-4 d
 #define RB_BOX2D_DISABLE_INTERVAL 25 // steps between two searches for resting clusters
+#define RB_BOX2D_TIME_TO_REST 0.5	 // [tau] below box2d.sleep_velocity this long, a disk rests (Box2D's time to sleep)
+// ... or sooner, once this fraction of the disks has come to rest since the last search: on the
+// dish most of the far field does so within a step or two, at t = 1 tau.
+#define RB_BOX2D_DISABLE_RESTED_FRACTION 0.01
 
 struct rbEngine
 {
@@ -73,8 +78,10 @@ struct rbEngine
 	uint8_t* in_range; // attracted by an awake disk this step
 	uint8_t* swept;	   // the front has passed it: never sleeps again
 	uint8_t* disabled; // out of Box2D (box2d.disable_resting)
+	float* rest_time;  // how long the disk's centre has moved slower than box2d.sleep_velocity [tau]
 	int* cluster;	   // union-find parents of the resting clusters, then the enabling stack
 	long long step_count;
+	int came_to_rest; // disks that reached RB_BOX2D_TIME_TO_REST since the last search
 	int* active;	   // awake or woken this step
 	double* fx;		   // attraction [k]
 	double* fy;
@@ -115,6 +122,7 @@ static void rb_box2d_destroy( rbEngine* engine )
 	free( engine->in_range );
 	free( engine->swept );
 	free( engine->disabled );
+	free( engine->rest_time );
 	free( engine->cluster );
 	free( engine->active );
 	free( engine->fx );
@@ -179,7 +187,8 @@ b2WorldId rb_box2d_world_create( const rbParams* params, const rbParticles* init
 		body_def.rotation = b2MakeRot( (float)initial->angle[i] );
 		body_def.angularVelocity = (float)initial->angular_velocity[i];
 		// A resumed run goes on with the disks the front had already passed.
-		body_def.enableSleep = ( initial->flags[i] & RB_PARTICLE_SWEPT ) == 0;
+		// Under box2d.disable_resting the engine, not Box2D, takes resting disks out (no sleep).
+		body_def.enableSleep = ( initial->flags[i] & RB_PARTICLE_SWEPT ) == 0 && params->disable_resting == false;
 		body_def.isEnabled = disabled == NULL || disabled[i] == 0;
 		body_def.userData = (void*)(intptr_t)i;
 		bodies[i] = b2CreateBody( world, &body_def );
@@ -265,12 +274,13 @@ static rbStatus rb_box2d_create( const rbEngineDef* def, rbEngine** out, rbError
 	engine->in_range = malloc( (size_t)count );
 	engine->swept = calloc( (size_t)count, 1 );
 	engine->disabled = calloc( (size_t)count, 1 );
+	engine->rest_time = calloc( (size_t)count, sizeof( float ) );
 	engine->cluster = malloc( (size_t)count * sizeof( int ) );
 	engine->active = malloc( (size_t)count * sizeof( int ) );
 	engine->fx = calloc( (size_t)count, sizeof( double ) );
 	engine->fy = calloc( (size_t)count, sizeof( double ) );
 	if ( engine->bodies == NULL || engine->awake == NULL || engine->in_range == NULL || engine->swept == NULL ||
-		 engine->disabled == NULL || engine->cluster == NULL || engine->active == NULL ||
+		 engine->disabled == NULL || engine->rest_time == NULL || engine->cluster == NULL || engine->active == NULL ||
 		 engine->fx == NULL || engine->fy == NULL )
 	{
 		rb_box2d_destroy( engine );
@@ -360,8 +370,15 @@ static int rb_box2d_cluster_root( int* parent, int i )
 	return i;
 }
 
-// Disables every resting cluster: linked by gaps within the cutoff, asleep (or already out),
-// ahead of the front and out of reach of every awake or swept disk.
+// A disk at rest for the disable pass: out of Box2D already, or ahead of the front and slower
+// than box2d.sleep_velocity for the last RB_BOX2D_TIME_TO_REST.
+static bool rb_box2d_resting( const rbEngine* engine, int i )
+{
+	return engine->disabled[i] || ( engine->swept[i] == 0 && engine->rest_time[i] >= RB_BOX2D_TIME_TO_REST );
+}
+
+// Disables every resting cluster: disks linked by gaps within the cutoff, all resting, and out
+// of reach of every other disk.
 static void rb_box2d_disable_resting( rbEngine* engine )
 {
 	int count = engine->state.count;
@@ -377,7 +394,7 @@ static void rb_box2d_disable_resting( rbEngine* engine )
 	memset( moving, 0, (size_t)(unsigned)count );
 	for ( int i = 0; i < count; ++i )
 	{
-		if ( engine->awake[i] || engine->swept[i] )
+		if ( rb_box2d_resting( engine, i ) == false )
 		{
 			continue;
 		}
@@ -386,7 +403,7 @@ static void rb_box2d_disable_resting( rbEngine* engine )
 		for ( int n = 0; n < found; ++n )
 		{
 			int j = neighbours[n];
-			if ( engine->awake[j] || engine->swept[j] )
+			if ( rb_box2d_resting( engine, j ) == false )
 			{
 				moving[i] = 1;
 				continue;
@@ -404,12 +421,11 @@ static void rb_box2d_disable_resting( rbEngine* engine )
 	}
 	for ( int i = 0; i < count; ++i )
 	{
-		bool resting = engine->awake[i] == 0 && engine->swept[i] == 0 && engine->disabled[i] == 0;
-		if ( resting && moving[rb_box2d_cluster_root( parent, i )] == 0 )
+		if ( engine->disabled[i] == 0 && rb_box2d_resting( engine, i ) && moving[rb_box2d_cluster_root( parent, i )] == 0 )
 		{
-			// Box2D wakes the disk's touching neighbours: all in this cluster, and disabled next.
 			b2Body_Disable( engine->bodies[i] );
 			engine->disabled[i] = 1;
+			engine->awake[i] = 0;
 		}
 	}
 }
@@ -426,6 +442,7 @@ static void rb_box2d_enable_cluster( rbEngine* engine, int i, int* active_count 
 		int k = stack[--depth];
 		b2Body_Enable( engine->bodies[k] ); // into Box2D's awake set
 		engine->awake[k] = 1; // taken: the wake rule below must not add it twice
+		engine->rest_time[k] = 0.0f;
 		engine->active[( *active_count )++] = k;
 		int neighbours[RB_NEIGHBOUR_CAPACITY];
 		int found = rb_cells_gather( &engine->cells, engine->state.x, engine->state.y, k, engine->cutoff, neighbours,
@@ -453,9 +470,11 @@ static rbStatus rb_box2d_step( rbEngine* engine, const rbFlowState* flow, double
 	const double* y = engine->state.y;
 
 	rb_cells_build( &engine->cells, x, y, count );
-	if ( engine->params.disable_resting && engine->step_count % RB_BOX2D_DISABLE_INTERVAL == 0 )
+	if ( engine->params.disable_resting && ( engine->step_count % RB_BOX2D_DISABLE_INTERVAL == 0 ||
+											 engine->came_to_rest > RB_BOX2D_DISABLE_RESTED_FRACTION * count ) )
 	{
 		rb_box2d_disable_resting( engine );
+		engine->came_to_rest = 0;
 	}
 	engine->step_count += 1;
 
@@ -507,6 +526,14 @@ static rbStatus rb_box2d_step( rbEngine* engine, const rbFlowState* flow, double
 		const b2BodyMoveEvent* event = events.moveEvents + e;
 		int i = (int)(intptr_t)event->userData;
 		assert( 0 <= i && i < count );
+		if ( engine->params.disable_resting )
+		{
+			double dx = event->transform.p.x - engine->state.x[i], dy = event->transform.p.y - engine->state.y[i];
+			bool slow = dx * dx + dy * dy < engine->params.sleep_velocity * engine->params.sleep_velocity * dt * dt;
+			float rested = slow ? engine->rest_time[i] + (float)dt : 0.0f;
+			engine->came_to_rest += engine->rest_time[i] < RB_BOX2D_TIME_TO_REST && rested >= RB_BOX2D_TIME_TO_REST;
+			engine->rest_time[i] = rested;
+		}
 		engine->state.x[i] = event->transform.p.x;
 		engine->state.y[i] = event->transform.p.y;
 		engine->awake[i] = event->fellAsleep == false;

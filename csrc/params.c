@@ -108,7 +108,7 @@ static const rbParamInfo rb_param_table[] = {
 	{ "box2d", "sleep_velocity", RB_TYPE_DOUBLE, RB_FIELD( sleep_velocity ), 0.0, 10.0, false, NULL, "d/tau",
 	  "speed below which a body may fall asleep" },
 	{ "box2d", "disable_resting", RB_TYPE_BOOL, RB_FIELD( disable_resting ), 0, 0, false, NULL, "-",
-	  "take sleeping clusters the front has not reached out of Box2D (memory); back in when disturbed" },
+	  "take resting clusters the front has not reached out of Box2D (memory; Box2D's sleep off); back in when disturbed" },
 	{ "reference", "stiffness", RB_TYPE_DOUBLE, RB_FIELD( stiffness ), 0.0, 1.0e9, true, NULL, "k/d",
 	  "normal spring constant of a contact" },
 	{ "reference", "damping", RB_TYPE_DOUBLE, RB_FIELD( damping ), 0.0, 1.0e6, false, NULL, "1/tau",

@@ -1,5 +1,5 @@
 // Unit tests of the box2d engine's resting disks out of Box2D (box2d.disable_resting): which
-// disks start out, and that taking them out changes nothing against the same run without it.
+// disks start out, and how far taking them out moves a run from the exact one.
 #include "engine.h"
 #include "flow.h"
 #include "params.h"
@@ -91,8 +91,8 @@ static void only_disks_nothing_acts_on_start_out( void** state )
 }
 
 // A disk drifts toward a lone disk that started out of Box2D: the lone disk comes back when
-// the other comes within range and is pulled, and both end where the same run without the
-// option puts them.
+// the other comes within range and is pulled, and the pair, taken out again once at rest, ends
+// within the rest criterion's bound of the exact run (no sleep, nothing taken out).
 static void a_lone_disk_comes_back_when_a_neighbour_arrives( void** state )
 {
 	(void)state;
@@ -103,6 +103,7 @@ static void a_lone_disk_comes_back_when_a_neighbour_arrives( void** state )
 	for ( int option = 0; option < 2; ++option )
 	{
 		rbParams params = test_params( option == 1 );
+		params.sleep = option == 1; // the exact dynamics to compare with: no sleep, nothing out
 		rbParticles particles;
 		make_disks( &particles, 2, centre );
 		// The drag (c = 1.7 k tau / d at t = 1 tau) stops it after about 0.6 d: past the 0.4 d gap.
@@ -124,10 +125,16 @@ static void a_lone_disk_comes_back_when_a_neighbour_arrives( void** state )
 		box2d()->destroy( engine );
 		rb_particles_destroy( &particles );
 	}
+	// Once out, a disk that moved slower than v_sleep for RB_BOX2D_TIME_TO_REST would still have
+	// drifted at most v_sleep m / c under the drag c (the drag's decay; c falls with t, so take it
+	// at the end): the bound of the approximation. Box2D's own sleep makes the same kind of error.
+	rbParams params = test_params( true );
+	rbFlow flow = rb_flow_make( &params );
+	double bound = params.sleep_velocity * 1.0 / rb_flow_drag_coefficient( &flow, 6.0 );
 	for ( int i = 0; i < 2; ++i )
 	{
-		assert_float_equal( final[1][i][0], final[0][i][0], 1e-5 );
-		assert_float_equal( final[1][i][1], final[0][i][1], 1e-5 );
+		assert_true( fabs( final[1][i][0] - final[0][i][0] ) < bound );
+		assert_float_equal( final[1][i][1], final[0][i][1], 1e-6 );
 	}
 	rb_tasks_destroy( pool );
 }
