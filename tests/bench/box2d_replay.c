@@ -57,6 +57,26 @@ static void rb_replay_finish( void* user_task, void* user_context )
 	(void)user_context;
 }
 
+// VmHWM of /proc/self/status [KB], or -1 where there is none.
+static long rb_replay_peak_rss_kb( void )
+{
+	FILE* status = fopen( "/proc/self/status", "r" );
+	long peak = -1;
+	char line[256];
+	while ( status != NULL && fgets( line, sizeof( line ), status ) != NULL )
+	{
+		if ( sscanf( line, "VmHWM: %ld", &peak ) == 1 )
+		{
+			break;
+		}
+	}
+	if ( status != NULL )
+	{
+		fclose( status );
+	}
+	return peak;
+}
+
 static int rb_replay_fail( const rbError* error )
 {
 	fprintf( stderr, "%s\n", error->message );
@@ -193,7 +213,11 @@ int main( int argc, char** argv )
 	{
 		printf( "%s%d", c == 0 ? "" : ", ", counters.colorCounts[c] );
 	}
-	printf( "], \"islands\": %d, \"contacts\": %d}\n", counters.islandCount, counters.contactCount );
+	// Box2D's own allocations (its int counter, read unsigned: the dish passes 2 GiB) and step
+	// arena, and the process's peak resident memory: the memory breakdown of docs/performance.md.
+	printf( "], \"islands\": %d, \"contacts\": %d, \"box2d_bytes\": %u, \"arena_bytes\": %u, \"peak_rss_kb\": %ld}\n",
+			counters.islandCount, counters.contactCount, (unsigned)counters.byteCount, (unsigned)counters.stackUsed,
+			rb_replay_peak_rss_kb() );
 
 	b2DestroyWorld( world );
 	rb_tasks_destroy( pool );
