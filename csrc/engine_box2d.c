@@ -204,8 +204,9 @@ b2WorldId rb_box2d_world_create( const rbParams* params, const rbParticles* init
 // neighbour within attraction range. Nothing acts on such a disk (the fluid ahead of the front
 // is at rest, and it touches nothing) until a neighbour comes within range or the front
 // arrives, the moments the step brings it back: Box2D would only hold it, awake, until it fell
-// asleep. On the 1400 d dish at phi_init 0.3 that is most of the raft, which Box2D then never
-// holds all awake (docs/performance.md).
+// asleep. That is about a fifth of a relaxed raft at phi_init 0.3 (the relaxation leaves most
+// disks within range of a neighbour): on the dish, 0.45 GB less in Box2D's first, all-awake
+// steps (docs/performance.md).
 static void rb_box2d_find_idle( rbEngine* engine, const rbParticles* initial )
 {
 	int count = initial->count;

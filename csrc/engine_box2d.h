@@ -12,7 +12,8 @@
 #include <stdint.h>
 
 // The wall and one disk per particle (bodies[i], user data i), at the state's positions,
-// velocities and angles; disks the front has passed (RB_PARTICLE_SWEPT) never sleep, and those
+// velocities and angles; disks the front has passed (RB_PARTICLE_SWEPT) never sleep, nor does
+// any disk under box2d.disable_resting (the engine takes resting disks out itself), and those
 // with disabled[i] != 0 are created out of Box2D (disabled NULL: none). tasks says how Box2D
 // runs its tasks (workerCount, enqueueTask, finishTask, userTaskContext); the rest of the
 // world definition is the engine's.
