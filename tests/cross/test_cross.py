@@ -82,7 +82,7 @@ def test_results_do_not_depend_on_dt_or_mass(runs, engine, variant):
 
 
 def test_disabling_resting_clusters_changes_nothing(runs):
-    """box2d.disable_resting takes sleeping clusters ahead of the front out of Box2D and brings
+    """box2d.disable_resting takes resting clusters ahead of the front out of Box2D and brings
     them back when disturbed: the same physics as the base runs, with disks really taken out
     (the checkpoints' RB_PARTICLE_DISABLED bit, 2, counted at the end of each run)."""
     for seed in runs.seeds("box2d", "disable_resting"):
