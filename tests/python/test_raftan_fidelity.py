@@ -172,3 +172,48 @@ def test_phase_diagram_draws_the_boundary_between_the_points(study):
     ax = figure_phase(rows, plan).axes[0]
     line = next(l for l in ax.get_lines() if l.get_label().startswith("cracked"))
     np.testing.assert_allclose(line.get_xdata(), np.repeat([math.sqrt(72), math.sqrt(18)], 2))
+
+
+def test_previous_table_stands_for_the_points_no_folder_holds(study):
+    """A table written earlier keeps its finished points once their folders are gone; a
+    folder still wins over the table, and a table of another study is refused."""
+    runner = CliRunner()
+    base = ["fidelity", str(study / "study.toml"), str(study / "fid"), str(study / "repro")]
+    assert runner.invoke(main, base + ["-o", str(study / "first"), "--no-measures"]
+                         ).exit_code == 0
+    first = {r["point"]: r for r in csv.DictReader(open(study / "first" / "results.csv"))}
+    # The dgamma 6 folders are lost; a harmonic seed-2 folder appears that the table lacks.
+    import shutil
+    for folder in (study / "fid" / "points").glob("dgamma=6,*"):
+        shutil.rmtree(folder)
+    _point(study / "fid", "harmonic,seed=2", {"system.radius": "200",
+                                              "surfactant.dgamma": "3",
+                                              "system.phi_init": "0.3", "system.seed": "2",
+                                              "forces.attraction_law": "harmonic"}, 5, 0.68)
+    out = study / "first"
+    res = runner.invoke(main, base + ["-o", str(out), "--no-measures", "--force",
+                                      "--previous", str(out / "results.csv")])
+    assert res.exit_code == 0, res.output
+    rows = {r["point"]: r for r in csv.DictReader(open(out / "results.csv"))}
+    for seed, (N, phi) in enumerate(TRUTH[(6, 0.3)], 1):
+        row = rows[f"dgamma=6,phi_init=0.3,seed={seed}"]
+        assert row["status"] == "ok" and float(row["phi_star"]) == phi
+        assert float(row["N"]) == N
+        assert row["source"] == first[row["point"]]["source"]
+    assert float(rows["harmonic,seed=2"]["phi_star"]) == 0.68
+    assert sum(r["status"] == "missing" for r in rows.values()) == 4
+    assert "| 6 | 0.3 | 2 | 0.760 ± 0.014 |" in (out / "table.md").read_text()
+    # Without the table the lost points are missing again.
+    res = runner.invoke(main, base + ["-o", str(study / "bare"), "--no-measures"])
+    bare = list(csv.DictReader(open(study / "bare" / "results.csv")))
+    assert sum(r["status"] == "missing" for r in bare) == 8
+    # A table whose point names other grid values is another study's.
+    wrong = study / "wrong.csv"
+    text = (out / "results.csv").read_text().replace(
+        '"dgamma=6,phi_init=0.3,seed=1",,6.0', '"dgamma=6,phi_init=0.3,seed=1",,12.0', 1)
+    assert text != (out / "results.csv").read_text()
+    wrong.write_text(text)
+    res = runner.invoke(main, base + ["-o", str(study / "w"), "--no-measures",
+                                      "--previous", str(wrong)])
+    assert res.exit_code == 2 and "surfactant.dgamma" in res.output
+    assert not (study / "w").exists()

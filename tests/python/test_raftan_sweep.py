@@ -492,6 +492,35 @@ def test_rerun_redoes_only_the_deleted_point(tiny_file, cluster, tmp_path):
     assert len(table(out)) == 4
 
 
+def test_points_measured_elsewhere_are_not_run(local_run, tiny_file, tmp_path):
+    """--skip-measured: a committed table's finished points are not run again in a new
+    folder (its run folders gone); a point it lists as failed is, and results.csv holds
+    only this folder's points."""
+    out, _ = local_run
+    rows = table(out)
+    redo = "phi_init=0.45,seed=2"
+    committed = tmp_path / "committed.csv"
+    with open(committed, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows({**r, "status": "failed" if r["point"] == redo else r["status"]}
+                    for r in rows)
+    fresh = tmp_path / "fresh"
+    plan = sweep_cli(tiny_file, "-o", fresh, "--dry-run", "--skip-measured", committed
+                     ).stdout.splitlines()
+    assert sorted(ln.split("\t")[1] for ln in plan) == ["run", "skip", "skip", "skip"]
+    res = sweep_cli(tiny_file, "-o", fresh, "--workers", "1", "--skip-measured", committed)
+    assert "3 measured elsewhere, 1 to run" in res.stderr
+    assert [r["point"] for r in table(fresh)] == [redo]
+    assert {p.name for p in (fresh / "points").iterdir()} == {redo}
+    again = sweep_cli(tiny_file, "-o", fresh, "--skip-measured", committed)
+    assert "all complete or measured elsewhere (3): nothing to run" in again.stderr
+    bad = write(tmp_path / "bad.csv", "a,b\n1,2\n")
+    res = sweep_cli(tiny_file, "-o", tmp_path / "never", "--skip-measured", bad, check=False)
+    assert res.returncode == 2 and "not a results table" in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1 and not (tmp_path / "never").exists()
+
+
 def test_changed_parameters_refused(local_run, tiny_file, tmp_path):
     """The same folder names with another [set] value: refused before anything runs."""
     out, _ = local_run

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 from pathlib import Path
 
 import click
@@ -21,9 +22,14 @@ OUTPUTS = ("results.csv", "table.md", "phase_diagram.png", "vs_dgamma.png", "var
 @click.option("--no-measures", is_flag=True, default=False, show_default="off",
               help="Leave out the band measures (no run.h5 is read): raftan analyze's "
                    "values only.")
+@click.option("--previous", "previous", type=click.Path(dir_okay=False), default=None,
+              help="An earlier results.csv of this study (e.g. the committed "
+                   "docs/fidelity/results.csv): its finished rows stand for the planned "
+                   "points no folder holds, so a study whose run folders are gone keeps "
+                   "what it measured. It may be the one -o replaces (read first).")
 @force_option
 def fidelity(study_file: str, folders: tuple[str, ...], outdir: str, no_measures: bool,
-             force: bool) -> None:
+             previous: str | None, force: bool) -> None:
     """Tabulate and plot the fidelity study STUDY.toml (docs/fidelity.md) from the sweep
     folders DIR... it ran into: the first is the study's own, the others (e.g. the 200 d
     reproduction study) stand for the planned points whose configuration they hold (the
@@ -31,11 +37,13 @@ def fidelity(study_file: str, folders: tuple[str, ...], outdir: str, no_measures
     analyze's values the band measures of each point's last frame and of t*: the uncracked
     band's Voronoi packing, the mean crack depth over W, the cracked fraction of the
     perimeter (raftan.bandmeasures). Works on a study still running: planned points not
-    finished are "missing" in the table and the figures.
+    finished are "missing" in the table and the figures. With --previous, a point no
+    folder holds keeps its row of an earlier table.
 
     Exit status: 0, or 2 on bad input (nothing written).
     """
-    from ..fidelity.study import collect, load_plan, save_figures, write_markdown, write_table
+    from ..fidelity.study import (collect, load_plan, read_previous, save_figures,
+                                  write_markdown, write_table)
 
     try:
         plan = load_plan(study_file)
@@ -49,8 +57,14 @@ def fidelity(study_file: str, folders: tuple[str, ...], outdir: str, no_measures
     # A sweep folder's own results.csv is an input too: -o into it never replaces it.
     guard_outputs([out / n for n in OUTPUTS], force=force,
                   inputs=[study_file, *folders, *(r / "results.csv" for r in roots)])
+    earlier = None
+    if previous is not None:
+        try:
+            earlier = read_previous(plan, previous)
+        except (OSError, ValueError, csv.Error) as exc:
+            fail(f"--previous {previous}: {getattr(exc, 'strerror', None) or exc}")
     rows = collect(plan, roots, measures=not no_measures,
-                   log=lambda m: click.echo(m, err=True))
+                   log=lambda m: click.echo(m, err=True), previous=earlier)
     try:
         out.mkdir(parents=True, exist_ok=True)
         write_table(out / "results.csv", rows)

@@ -8,7 +8,7 @@ from pathlib import Path
 import click
 
 from ..sweep.study import build_series, write_summary
-from ..sweep.run import check_folder, plan, run_sweep
+from ..sweep.run import check_folder, measured_points, plan, run_sweep
 from ..sweep.file import RaftboxKeys, SweepError, find_raftbox, load_sweep
 from ._util import fail, force_option
 from .options import check_run_options, run_options
@@ -23,10 +23,16 @@ from .options import check_run_options, run_options
 @run_options
 @click.option("--dry-run", is_flag=True, default=False, show_default="off",
               help="Check the sweep file and list every point with what it needs; run nothing.")
+@click.option("--skip-measured", "measured_in", multiple=True,
+              type=click.Path(dir_okay=False),
+              help="A results table (raftan sweep's or raftan fidelity's results.csv, e.g. "
+                   "a committed one): the points it lists as finished are not run here, "
+                   "so a study whose run folders are gone runs only what it still lacks. "
+                   "Repeatable.")
 @force_option
 def sweep(sweep_file: str, outdir: str, scheduler: str | None, workers: int | None,
-          threads: int, raftbox_opt: str | None, dry_run: bool, quiet: bool,
-          force: bool) -> None:
+          threads: int, raftbox_opt: str | None, dry_run: bool, measured_in: tuple[str, ...],
+          quiet: bool, force: bool) -> None:
     """Run the parameter study of SWEEP.toml: each point of its grid is run by raftbox
     (--set section.key=value over the base INI) and analysed; writes DIR/results.csv (one
     row per point), DIR/summary.csv (means and standard deviations over seeds) and the
@@ -39,14 +45,18 @@ def sweep(sweep_file: str, outdir: str, scheduler: str | None, workers: int | No
     try:
         raftbox = find_raftbox(raftbox_opt)
         spec = load_sweep(sweep_file, RaftboxKeys.from_raftbox(raftbox))
-        check_folder(spec, outdir, [sweep_file, spec.base, raftbox], force)
+        measured = frozenset().union(*(measured_points(p) for p in measured_in))
+        check_folder(spec, outdir, [sweep_file, spec.base, raftbox, *measured_in], force)
         if dry_run:
             for point, _, state in plan(spec, Path(outdir).resolve()):
-                click.echo(f"{point.name}\t{state.todo}\t{state.why}")
+                if state.todo != "done" and point.name in measured:
+                    click.echo(f"{point.name}\tskip\tfinished in --skip-measured")
+                else:
+                    click.echo(f"{point.name}\t{state.todo}\t{state.why}")
             return
         outcome = run_sweep(spec, outdir, raftbox, scheduler=scheduler, workers=workers,
                             threads=threads, progress=not quiet and sys.stderr.isatty(),
-                            log=lambda m: click.echo(m, err=True))
+                            log=lambda m: click.echo(m, err=True), measured=measured)
     except SweepError as exc:
         fail(str(exc))
     series = build_series(outcome.rows, [k for k, _ in spec.grid])
@@ -62,8 +72,9 @@ def sweep(sweep_file: str, outdir: str, scheduler: str | None, workers: int | No
     status = [r["status"] for r in outcome.rows]
     counts = ", ".join(f"{status.count(s)} {s}" for s in ("ok", "not_jammed", "failed")
                        if status.count(s))
+    elsewhere = f", {outcome.elsewhere} measured elsewhere" if outcome.elsewhere else ""
     click.echo(f"raftan sweep: {outcome.total} points ({counts}); ran {outcome.ran}, "
-               f"{outcome.skipped} already complete; wrote {', '.join(files)}")
+               f"{outcome.skipped} already complete{elsewhere}; wrote {', '.join(files)}")
     if outcome.failed or status.count("failed"):
         failed = [r["point"] for r in outcome.rows if r["status"] == "failed"]
         click.echo(f"raftan: {len(failed)} points failed (see their point.json): "

@@ -6,7 +6,9 @@ its [centre] and [variants.NAME]) and the folders its points ran into: the sweep
 folder, and other sweeps' folders whose points are the same configurations (the 200 d
 reproduction study's points at dgamma 3 and 6: the same overrides). A point is read from
 its folder (point.json, analysis.json, run.h5) as soon as it is finished, so a study still
-running gives its partial table: a planned point without a finished folder is "missing".
+running gives its partial table: a planned point without a finished folder is "missing",
+unless an earlier table of the study (its results.csv) has it finished: run folders are
+scratch, the committed table is what a study accumulates across machines and sessions.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ from ..sweep.run import _read_json
 from ..sweep.study import Stat
 from .bandmeasures import BandMeasures, band_measures
 
-__all__ = ["Plan", "load_plan", "read_point", "collect", "cracked_boundary", "cells",
+__all__ = ["Plan", "load_plan", "read_point", "read_previous", "collect", "cracked_boundary", "cells",
            "write_table", "write_markdown", "save_figures", "MEASURES", "FINISHED"]
 
 DGAMMA, PHI, SEED = "surfactant.dgamma", "system.phi_init", "system.seed"
@@ -165,10 +167,38 @@ def _expected_overrides(plan: Plan, p: dict[str, Any]) -> dict[str, str]:
     return {**plan.common, **own, DGAMMA: str(p[DGAMMA]), PHI: str(p[PHI]), SEED: str(p[SEED])}
 
 
+def read_previous(plan: Plan, path: str | Path) -> dict[str, dict[str, Any]]:
+    """The finished rows of an earlier results.csv of this study (:func:`write_table`), by
+    point name, numbers as floats. ValueError when a row's point is not planned, or names
+    other grid values than the plan's point of that name (a table of another study)."""
+    planned = {p["point"]: p for p in plan.points()}
+    out = {}
+    with open(path, newline="") as fh:
+        reader = csv.DictReader(fh)
+        if not reader.fieldnames or "point" not in reader.fieldnames:
+            raise ValueError("not a results.csv of raftan fidelity (no point column)")
+        for row in reader:
+            want = planned.get(row["point"])
+            if want is None:
+                raise ValueError(f"point {row['point']!r} is not planned by this study")
+            for key in (DGAMMA, PHI, SEED):
+                if _num(row.get(key)) != float(want[key]):
+                    raise ValueError(f"point {row['point']!r} has {key} = {row.get(key)}, "
+                                     f"the study plans {want[key]:g}")
+            if row.get("status") not in FINISHED:
+                continue
+            out[row["point"]] = {k: (v if k in ("status", "source", "variant", "point")
+                                     else _num(v)) for k, v in row.items()}
+    return out
+
+
 def collect(plan: Plan, folders: list[Path], measures: bool = True,
-            log=lambda m: None) -> list[dict[str, Any]]:
+            log=lambda m: None, previous: dict[str, dict[str, Any]] | None = None
+            ) -> list[dict[str, Any]]:
     """One row per planned point: the first folder (in ``folders`` order) holding a finished
-    point with the same overrides, else status "missing"."""
+    point with the same overrides, else the point's row in ``previous`` (finished rows of an
+    earlier table, :func:`read_previous`: a study whose run folders are gone keeps what it
+    measured), else status "missing"."""
     found: list[dict[str, Any]] = []
     for root in folders:
         for folder in sorted((root / "points").glob("*")):
@@ -181,7 +211,7 @@ def collect(plan: Plan, folders: list[Path], measures: bool = True,
         want = _expected_overrides(plan, p)
         hit = next((r for r in found if _same(r["overrides"], want)), None)
         if hit is None:
-            rows.append({**p, "status": "missing"})
+            rows.append({**p, **(previous or {}).get(p["point"], {"status": "missing"})})
             continue
         if measures:
             log(f"raftan fidelity: measuring {hit['source']}")

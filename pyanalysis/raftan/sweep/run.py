@@ -409,6 +409,7 @@ class SweepOutcome:
 
     total: int = 0
     skipped: int = 0
+    elsewhere: int = 0
     ran: int = 0
     failed: int = 0
     rows: list[dict[str, Any]] = field(default_factory=list)
@@ -446,6 +447,21 @@ def _cpu_count() -> int:
         return os.cpu_count() or 1
 
 
+def measured_points(path: str | os.PathLike) -> set[str]:
+    """The names of the points a results.csv (raftan sweep's or raftan fidelity's, with
+    columns ``point`` and ``status``) lists as finished; SweepError if it is no such table."""
+    try:
+        with open(path, newline="") as fh:
+            reader = csv.DictReader(fh)
+            if not {"point", "status"} <= set(reader.fieldnames or ()):
+                raise SweepError(f"{path}: not a results table (needs the columns point "
+                                 "and status)")
+            return {r["point"] for r in reader if r["status"] in FINISHED}
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise SweepError(f"{path}: cannot read ({getattr(exc, 'strerror', None) or exc})"
+                         ) from None
+
+
 def plan(sweep: Sweep, outdir: Path) -> Iterator[tuple[Point, Path, PointState]]:
     """Every point with its folder and state (raises SweepError on a mismatched folder)."""
     for point in sweep.points():
@@ -455,8 +471,12 @@ def plan(sweep: Sweep, outdir: Path) -> Iterator[tuple[Point, Path, PointState]]
 
 def run_sweep(sweep: Sweep, outdir: str | os.PathLike, raftbox: str, *,
               scheduler: str | None = None, workers: int | None = None, threads: int = 1,
-              progress: bool = True, log: Callable[[str], None] = print) -> SweepOutcome:
+              progress: bool = True, log: Callable[[str], None] = print,
+              measured: frozenset[str] = frozenset()) -> SweepOutcome:
     """Run every incomplete point of ``sweep`` into ``outdir`` and write results.csv.
+
+    Points named in ``measured`` (finished elsewhere, :func:`measured_points`) are not run
+    unless ``outdir`` already holds them complete; results.csv lists only this folder's.
 
     Points run on the Dask scheduler at ``scheduler`` (tcp://HOST:PORT), or on a
     LocalCluster of ``workers`` single-threaded worker processes (default: the machine's
@@ -472,7 +492,7 @@ def run_sweep(sweep: Sweep, outdir: str | os.PathLike, raftbox: str, *,
         write_json(marker, outdir / MARKER)
     try:
         return _run_locked(sweep, outdir, raftbox, states, scheduler, workers, threads,
-                           progress, log)
+                           progress, log, measured)
     finally:
         lock.release()
 
@@ -492,11 +512,12 @@ def _remove_partials(todo: list[State]) -> None:
 
 def _run_locked(sweep: Sweep, outdir: Path, raftbox: str, states: list[State],
                 scheduler: str | None, workers: int | None, threads: int, progress: bool,
-                log: Callable[[str], None]) -> SweepOutcome:
+                log: Callable[[str], None], measured: frozenset[str]) -> SweepOutcome:
     out = SweepOutcome(total=len(states))
     columns = result_columns(sweep)
-    todo = [(p, f, s) for p, f, s in states if s.todo != "done"]
-    out.skipped = out.total - len(todo)
+    out.elsewhere = sum(s.todo != "done" and p.name in measured for p, _, s in states)
+    todo = [(p, f, s) for p, f, s in states if s.todo != "done" and p.name not in measured]
+    out.skipped = out.total - len(todo) - out.elsewhere
     _remove_partials(todo)
     rows = {p.name: point_row(sweep, p, f) for p, f, s in states if s.todo == "done"}
 
@@ -504,10 +525,14 @@ def _run_locked(sweep: Sweep, outdir: Path, raftbox: str, states: list[State],
         return [rows[p.name] for p, _, _ in states if p.name in rows]
 
     if not todo:
-        log(f"raftan sweep: {out.total} points, all complete: nothing to run")
+        log(f"raftan sweep: {out.total} points, all complete"
+            f"{f' or measured elsewhere ({out.elsewhere})' if out.elsewhere else ''}: "
+            "nothing to run")
     else:
-        log(f"raftan sweep: {out.total} points, {out.skipped} complete, {len(todo)} to run "
-            f"({sum(s.todo == 'analyse' for _, _, s in todo)} only to analyse)")
+        elsewhere = f", {out.elsewhere} measured elsewhere" if out.elsewhere else ""
+        log(f"raftan sweep: {out.total} points, {out.skipped} complete{elsewhere}, "
+            f"{len(todo)} to run ({sum(s.todo == 'analyse' for _, _, s in todo)} only to "
+            "analyse)")
         _submit(sweep, raftbox, todo, scheduler, workers, threads, progress, log, out, rows,
                 lambda: write_results(outdir / "results.csv", columns, table()))
         _remove_partials(todo)
@@ -562,10 +587,11 @@ def _submit(sweep: Sweep, raftbox: str, todo: list[State], scheduler: str | None
         futures = {client.submit(run_point, job, key=key, pure=False): key
                    for key, (_, _, job) in jobs.items()}
         count_executing = _executing_counter(set(jobs))
-        bar = tqdm(total=out.total, initial=out.skipped, desc="points", unit="point",
+        bar = tqdm(total=out.total, initial=out.skipped + out.elsewhere, desc="points",
+                   unit="point",
                    file=sys.stderr, disable=not progress,
                    ncols=shutil.get_terminal_size().columns)
-        done = out.skipped
+        done = out.skipped + out.elsewhere
         pending = as_completed(futures)
         running: int | str = 0
         last_poll = 0.0
