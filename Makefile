@@ -98,12 +98,14 @@ readme-results: $(STAMP)
 	$(VENV_PY) -m raftan.reproduce.readme $(PAPER_DOCS)/report.json README.md
 
 # docs/fidelity/: the fidelity study's table and figures (docs/fidelity.md) from its sweep
-# folder and the paper study's (its dgamma 3 and 6 points are grid points of the study);
+# folder and the paper study's (its dgamma 3 and 6 points are grid points of the study),
+# and, for the points neither holds, the committed table's rows (run folders do not outlive
+# a machine; `raftan sweep ... --skip-measured docs/fidelity/results.csv` runs the rest);
 # a study still running gives the partial table. FORCE=--force replaces docs/fidelity/.
 FIDELITY_DIR ?= study-fidelity
 fidelity-figures:
 	$(VENV)/bin/raftan fidelity params/study-fidelity.toml $(FIDELITY_DIR) $(PAPER_DIR) \
-		-o docs/fidelity $(FORCE)
+		--previous docs/fidelity/results.csv -o docs/fidelity $(FORCE)
 
 test-c: $(C_TESTS)
 	@for t in $(C_TESTS); do echo "== $$t"; $$t || exit 1; done
