@@ -28,8 +28,8 @@ from ..sweep.run import _read_json
 from ..sweep.study import Stat
 from .bandmeasures import BandMeasures, band_measures
 
-__all__ = ["Plan", "load_plan", "read_point", "read_previous", "collect", "cracked_boundary", "cells",
-           "write_table", "write_markdown", "save_figures", "MEASURES", "FINISHED"]
+__all__ = ["Plan", "load_plan", "read_point", "read_previous", "collect", "cracked_boundary",
+           "cells", "write_table", "write_markdown", "save_figures", "MEASURES", "FINISHED"]
 
 DGAMMA, PHI, SEED = "surfactant.dgamma", "system.phi_init", "system.seed"
 FINISHED = ("ok", "not_jammed")
