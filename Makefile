@@ -80,7 +80,7 @@ demo: raftbox
 	./raftbox --force params/quick.ini -o demo.h5
 	$(VENV)/bin/raftan analyze demo.h5
 
-# The paper's claims measured (docs/reproduce.md): about 4 hours on 2 cores (measured), resumable
+# The paper's claims measured (docs/reproduce.md): 1 to 4 hours on 2 cores (measured), resumable
 # (rerun to finish an interrupted study; FORCE=--force replaces an existing report).
 PAPER_DIR ?= paper-200
 # The committed copy of its report, which the README's results table is generated from.
