@@ -4,6 +4,7 @@ its table and figures on a hand-built study folder (raftan.fidelity, raftan fide
 import csv
 import json
 import math
+import shutil
 
 import numpy as np
 import pytest
@@ -183,7 +184,6 @@ def test_previous_table_stands_for_the_points_no_folder_holds(study):
                          ).exit_code == 0
     first = {r["point"]: r for r in csv.DictReader(open(study / "first" / "results.csv"))}
     # The dgamma 6 folders are lost; a harmonic seed-2 folder appears that the table lacks.
-    import shutil
     for folder in (study / "fid" / "points").glob("dgamma=6,*"):
         shutil.rmtree(folder)
     _point(study / "fid", "harmonic,seed=2", {"system.radius": "200",

@@ -8,7 +8,7 @@ from pathlib import Path
 import click
 
 from ..sweep.study import build_series, write_summary
-from ..sweep.run import check_folder, measured_points, plan, run_sweep
+from ..sweep.run import check_folder, measured_elsewhere, measured_points, plan, run_sweep
 from ..sweep.file import RaftboxKeys, SweepError, find_raftbox, load_sweep
 from ._util import fail, force_option
 from .options import check_run_options, run_options
@@ -49,7 +49,7 @@ def sweep(sweep_file: str, outdir: str, scheduler: str | None, workers: int | No
         check_folder(spec, outdir, [sweep_file, spec.base, raftbox, *measured_in], force)
         if dry_run:
             for point, _, state in plan(spec, Path(outdir).resolve()):
-                if state.todo != "done" and point.name in measured:
+                if measured_elsewhere(point, state, measured):
                     click.echo(f"{point.name}\tskip\tfinished in --skip-measured")
                 else:
                     click.echo(f"{point.name}\t{state.todo}\t{state.why}")

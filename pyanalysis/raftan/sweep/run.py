@@ -462,6 +462,11 @@ def measured_points(path: str | os.PathLike) -> set[str]:
                          ) from None
 
 
+def measured_elsewhere(point: Point, state: PointState, measured: frozenset[str]) -> bool:
+    """A point not complete here that ``measured`` (:func:`measured_points`) names: not run."""
+    return state.todo != "done" and point.name in measured
+
+
 def plan(sweep: Sweep, outdir: Path) -> Iterator[tuple[Point, Path, PointState]]:
     """Every point with its folder and state (raises SweepError on a mismatched folder)."""
     for point in sweep.points():
@@ -515,8 +520,9 @@ def _run_locked(sweep: Sweep, outdir: Path, raftbox: str, states: list[State],
                 log: Callable[[str], None], measured: frozenset[str]) -> SweepOutcome:
     out = SweepOutcome(total=len(states))
     columns = result_columns(sweep)
-    out.elsewhere = sum(s.todo != "done" and p.name in measured for p, _, s in states)
-    todo = [(p, f, s) for p, f, s in states if s.todo != "done" and p.name not in measured]
+    out.elsewhere = sum(measured_elsewhere(p, s, measured) for p, _, s in states)
+    todo = [(p, f, s) for p, f, s in states
+            if s.todo != "done" and not measured_elsewhere(p, s, measured)]
     out.skipped = out.total - len(todo) - out.elsewhere
     _remove_partials(todo)
     rows = {p.name: point_row(sweep, p, f) for p, f, s in states if s.todo == "done"}
