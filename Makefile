@@ -17,7 +17,7 @@ CC ?= cc
 CFLAGS ?= -O2 -g
 # -ffp-contract=off: no fused multiply-adds, so a seed gives the same run on every x86-64.
 # Recursive (=): pkg-config runs after `make deps` has installed the libraries.
-RB_CFLAGS = -std=c17 -D_DEFAULT_SOURCE -Wall -Wextra -ffp-contract=off \
+RB_CFLAGS = -std=c17 -D_DEFAULT_SOURCE -Wall -Wextra -ffp-contract=off -Ibuild \
 	-I$(BOX2D)/include $(shell pkg-config --cflags gsl hdf5 inih 2>/dev/null)
 RB_LIBS = $(BOX2D)/lib64/libbox2d.a $(shell pkg-config --libs gsl hdf5 inih 2>/dev/null) -lm -pthread
 
@@ -28,7 +28,7 @@ C_TESTS := $(patsubst tests/c/%.c,build/tests/%,$(wildcard tests/c/test_*.c))
 # test_output fails chosen allocations to reach the out-of-memory paths (its __wrap_calloc).
 TEST_LDFLAGS_test_output := -Wl,--wrap=calloc
 
-.PHONY: all deps venv demo paper test test-c test-python check-sanitize check-fuzz fuzz fuzz-merge check-valgrind \
+.PHONY: always all deps venv demo paper test test-c test-python check-sanitize check-fuzz fuzz fuzz-merge check-valgrind \
 	bench bench-default bench-lammps estimator-figures readme-results fidelity-figures clean
 
 all: raftbox
@@ -64,6 +64,18 @@ $(BOX2D)/.stamp: $(STAMP)
 	test -f $$site/lib64/libbox2d.a || { echo "error: pyb2d3 in $(VENV) has no lib64/libbox2d.a" >&2; exit 1; }; \
 	ln -sfn $$site/include $(BOX2D)/include; ln -sfn $$site/lib64 $(BOX2D)/lib64
 	@touch $@
+
+# The commit raftbox is built from (git describe, "-dirty" when tracked files differ from it;
+# "unknown" outside a git checkout), written into every trajectory. The header is rewritten only
+# when the id changes, so an unchanged tree rebuilds nothing.
+build/build_id.h: always
+	@mkdir -p build
+	@id=$$(git describe --always --dirty --abbrev=12 2>/dev/null || echo unknown); \
+	printf '#define RB_BUILD "%s"\n' "$$id" > $@.new; \
+	if cmp -s $@.new $@; then rm -f $@.new; else mv $@.new $@; fi
+always:
+
+build/run.o build/main.o build/san/run.o build/san/main.o: build/build_id.h
 
 build/%.o: csrc/%.c $(HEADERS) $(BOX2D)/.stamp
 	@mkdir -p build

@@ -288,6 +288,49 @@ rbStatus rb_checkpoint_read_params( const char* path, rbParams* params, rbError*
 }
 
 // Reads frame's state from its slot into state (already created for the right count).
+// A run resumed by another build than the one that wrote it says so in
+// /parameters@raftbox_build: "A, resumed by B" (a file from before the attribute gets "unknown,
+// resumed by B"). Resumes by the build named last change nothing.
+static herr_t rb_checkpoint_record_build( hid_t file, const char* build )
+{
+	hid_t parameters = H5Gopen2( file, "parameters", H5P_DEFAULT );
+	hid_t type = rb_h5_string_type();
+	char* recorded = NULL;
+	herr_t status = 0;
+	if ( H5Aexists( parameters, "raftbox_build" ) > 0 )
+	{
+		hid_t attribute = H5Aopen( parameters, "raftbox_build", H5P_DEFAULT );
+		status = H5Aread( attribute, type, &recorded );
+		H5Aclose( attribute );
+	}
+	const char* history = recorded != NULL ? recorded : "unknown";
+	const char* last = strrchr( history, ' ' );
+	last = last != NULL ? last + 1 : history;
+	if ( status >= 0 && strcmp( last, build ) != 0 )
+	{
+		size_t size = strlen( history ) + strlen( ", resumed by " ) + strlen( build ) + 1;
+		char* updated = malloc( size );
+		if ( updated == NULL )
+		{
+			status = -1;
+		}
+		else
+		{
+			snprintf( updated, size, "%s, resumed by %s", history, build );
+			if ( recorded != NULL )
+			{
+				status = H5Adelete( parameters, "raftbox_build" );
+			}
+			status |= rb_h5_string( parameters, "raftbox_build", updated );
+			free( updated );
+		}
+	}
+	H5free_memory( recorded );
+	H5Tclose( type );
+	H5Gclose( parameters );
+	return status;
+}
+
 static herr_t rb_checkpoint_read_state( rbOutput* output, long long frame, rbParticles* state,
 										rbCheckpoint* checkpoint )
 {
@@ -319,8 +362,8 @@ static herr_t rb_checkpoint_read_state( rbOutput* output, long long frame, rbPar
 	return status;
 }
 
-rbStatus rb_checkpoint_resume( rbOutput** out, const char* path, rbParticles* state, rbCheckpoint* checkpoint,
-							   rbError* error )
+rbStatus rb_checkpoint_resume( rbOutput** out, const char* path, const char* build, rbParticles* state,
+							   rbCheckpoint* checkpoint, rbError* error )
 {
 	H5Eset_auto2( H5E_DEFAULT, NULL, NULL );
 	memset( state, 0, sizeof( *state ) );
@@ -397,6 +440,7 @@ rbStatus rb_checkpoint_resume( rbOutput** out, const char* path, rbParticles* st
 		status |= rb_h5_update_long( output->checkpoint, "resume_count", resume_count + 1 );
 		status |= rb_checkpoint_update_reason( output->checkpoint, "running" );
 		status |= rb_checkpoint_writer( output->checkpoint, false );
+		status |= rb_checkpoint_record_build( file, build );
 		status |= H5Fstart_swmr_write( file );
 		status |= rb_output_identify( output );
 		if ( status < 0 )

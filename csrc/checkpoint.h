@@ -27,6 +27,7 @@ rbStatus rb_checkpoint_read_params( const char* path, rbParams* params, rbError*
 
 // Reopens an interrupted run for writing: reads the checkpoint into state (created here, with
 // diameters and masses), cuts every time series back to the complete frames and resumes SWMR
-// writing. RB_ERR_INPUT when the run completed or has no complete frame.
-rbStatus rb_checkpoint_resume( rbOutput** output, const char* path, rbParticles* state, rbCheckpoint* checkpoint,
-							   rbError* error );
+// writing; build, the resuming raftbox's, is added to /parameters@raftbox_build when it is not the
+// last build named there. RB_ERR_INPUT when the run completed or has no complete frame.
+rbStatus rb_checkpoint_resume( rbOutput** output, const char* path, const char* build, rbParticles* state,
+							   rbCheckpoint* checkpoint, rbError* error );

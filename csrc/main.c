@@ -1,6 +1,7 @@
 // raftbox: command line. Parses options, resolves the parameters and runs the simulation.
 // Exit codes: 0 success, 1 runtime failure, 2 bad input (nothing run, no file written),
 // 128 + N when signal N (SIGINT 130, SIGTERM 143) stopped the run cleanly.
+#include "build_id.h"
 #include "engine.h"
 #include "checkpoint.h"
 #include "params.h"
@@ -215,7 +216,7 @@ static rbStatus rb_options_params( const rbOptions* options, rbParams* params, r
 
 static void rb_print_version( void )
 {
-	printf( "raftbox %s\n", RB_VERSION );
+	printf( "raftbox %s (build %s)\n", RB_VERSION, RB_BUILD );
 	const char* names = rb_engine_names();
 	char name[64];
 	for ( const char* start = names; *start != '\0'; )

@@ -2,6 +2,8 @@
 // write frames on a log or linear schedule and report progress.
 #include "run.h"
 
+#include "build_id.h"
+
 #include "cells.h"
 #include "engine.h"
 #include "flow.h"
@@ -309,7 +311,7 @@ static rbStatus rb_run_prepare_state( rbRun* run, rbError* error )
 	rbStatus status;
 	if ( run->resume )
 	{
-		status = rb_checkpoint_resume( &run->output, run->path, &run->state, &run->checkpoint, error );
+		status = rb_checkpoint_resume( &run->output, run->path, RB_BUILD, &run->state, &run->checkpoint, error );
 		if ( status != RB_OK )
 		{
 			return status;
@@ -455,6 +457,7 @@ static rbStatus rb_run_open( rbRun* run, rbError* error )
 	rb_engine_find( "box2d" )->describe( box2d_version, sizeof( box2d_version ) );
 	rbRunInfo info = {
 		.raftbox_version = RB_VERSION,
+		.raftbox_build = RB_BUILD,
 		.engine_version = engine_version,
 		.box2d_version = box2d_version,
 		.t_start = run->t_start,

@@ -436,6 +436,7 @@ class Analysis:
             "engine": traj.parameters.get("engine", traj.param("run", "engine")),
             "seed": traj.parameters.get("seed"),
             "raftbox_version": traj.parameters.get("raftbox_version"),
+            "raftbox_build": traj.parameters.get("raftbox_build"),
             "R_sys": R_sys,
             "phi_init": phi_init,
             "phi_rcp": traj.phi_rcp,

@@ -76,6 +76,7 @@ static rbRunInfo run_info( void )
 {
 	rbRunInfo info = {
 		.raftbox_version = "test",
+		.raftbox_build = "build-a",
 		.engine_version = "none",
 		.box2d_version = "none",
 		.t_start = 0.5,
@@ -156,7 +157,7 @@ static void resume_restores_the_last_frame_exactly( void** state )
 	rbOutput* output = NULL;
 	rbParticles resumed;
 	rbCheckpoint checkpoint;
-	assert_int_equal( rb_checkpoint_resume( &output, path, &resumed, &checkpoint, &error ), RB_OK );
+	assert_int_equal( rb_checkpoint_resume( &output, path, "build-a", &resumed, &checkpoint, &error ), RB_OK );
 	assert_int_equal( checkpoint.frame_count, 3 );
 	assert_int_equal( checkpoint.step, 4 );
 	assert_float_equal( checkpoint.time, 0.5 + 0.2 * 2, 0.0 );
@@ -216,13 +217,53 @@ static void resume_cuts_partial_frames( void** state )
 	rbOutput* output = NULL;
 	rbParticles resumed;
 	rbCheckpoint checkpoint;
-	assert_int_equal( rb_checkpoint_resume( &output, path, &resumed, &checkpoint, &error ), RB_OK );
+	assert_int_equal( rb_checkpoint_resume( &output, path, "build-a", &resumed, &checkpoint, &error ), RB_OK );
 	assert_int_equal( checkpoint.frame_count, 2 );
 	assert_int_equal( rb_output_close( output, false, "interrupted by test", &error ), RB_OK );
 	file = H5Fopen( path, H5F_ACC_RDONLY, H5P_DEFAULT );
 	assert_int_equal( frames_of( file, "particles/trajectory/position/value" ), 2 );
 	H5Fclose( file );
 	rb_particles_destroy( &resumed );
+	rb_particles_destroy( &written );
+}
+
+static void read_build( hid_t file, char* build, size_t size )
+{
+	hid_t attribute = H5Aopen_by_name( file, "parameters", "raftbox_build", H5P_DEFAULT, H5P_DEFAULT );
+	assert_true( attribute >= 0 );
+	hid_t type = H5Aget_type( attribute );
+	char* text = NULL;
+	assert_true( H5Aread( attribute, type, &text ) >= 0 );
+	snprintf( build, size, "%s", text );
+	H5free_memory( text );
+	H5Tclose( type );
+	H5Aclose( attribute );
+}
+
+// The file names the build that wrote it and each other build that resumed it, in order.
+static void resumes_by_other_builds_are_recorded( void** state )
+{
+	(void)state;
+	rbParticles written;
+	write_run( 2, &written );
+	const char* resumers[3] = { "build-a", "build-b", "build-b" };
+	const char* expected[3] = { "build-a", "build-a, resumed by build-b", "build-a, resumed by build-b" };
+	for ( int i = 0; i < 3; ++i )
+	{
+		rbError error;
+		rbOutput* output = NULL;
+		rbParticles resumed;
+		rbCheckpoint checkpoint;
+		assert_int_equal( rb_checkpoint_resume( &output, path, resumers[i], &resumed, &checkpoint, &error ), RB_OK );
+		assert_int_equal( rb_output_close( output, false, "interrupted by test", &error ), RB_OK );
+		rb_particles_destroy( &resumed );
+		hid_t file = H5Fopen( path, H5F_ACC_RDONLY, H5P_DEFAULT );
+		assert_true( file >= 0 );
+		char build[128];
+		read_build( file, build, sizeof( build ) );
+		H5Fclose( file );
+		assert_string_equal( build, expected[i] );
+	}
 	rb_particles_destroy( &written );
 }
 
@@ -237,7 +278,7 @@ static void resume_refuses_what_it_cannot_continue( void** state )
 	char* config = NULL;
 
 	write_run( 0, &written );
-	assert_int_equal( rb_checkpoint_resume( &output, path, &resumed, &checkpoint, &error ), RB_ERR_INPUT );
+	assert_int_equal( rb_checkpoint_resume( &output, path, "build-a", &resumed, &checkpoint, &error ), RB_ERR_INPUT );
 	assert_contains( error.message, "no complete frame" );
 	rb_particles_destroy( &written );
 
@@ -297,7 +338,7 @@ static void resume_out_of_memory_frees_what_it_allocated( void** state )
 	rbCheckpoint checkpoint;
 	rbError error;
 	fail_calloc_count = COUNT; // the particle arrays, allocated after the output's buffers
-	rbStatus status = rb_checkpoint_resume( &output, path, &resumed, &checkpoint, &error );
+	rbStatus status = rb_checkpoint_resume( &output, path, "build-a", &resumed, &checkpoint, &error );
 	fail_calloc_count = 0;
 	assert_int_equal( status, RB_ERR_RUNTIME );
 	assert_contains( error.message, "out of memory for 7 particles" );
@@ -322,6 +363,7 @@ int main( void )
 	const struct CMUnitTest tests[] = {
 		cmocka_unit_test_teardown( resume_restores_the_last_frame_exactly, remove_path ),
 		cmocka_unit_test_teardown( resume_cuts_partial_frames, remove_path ),
+		cmocka_unit_test_teardown( resumes_by_other_builds_are_recorded, remove_path ),
 		cmocka_unit_test_teardown( resume_refuses_what_it_cannot_continue, remove_path ),
 		cmocka_unit_test_teardown( a_replaced_or_removed_output_is_lost, remove_path ),
 		cmocka_unit_test_teardown( resume_out_of_memory_frees_what_it_allocated, remove_path ),

@@ -12,6 +12,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import h5py
 import numpy as np
 import pytest
 from click.testing import CliRunner
@@ -248,6 +249,10 @@ def test_tiny_study_end_to_end(tmp_path):
     page = (out / "report.html").read_text()
     assert page.count("data:image/png;base64,") == len(pngs)
     assert len((out / "results.csv").read_text().splitlines()) == 5
+    trajectory = next(out.rglob("*.h5"))
+    with h5py.File(trajectory, "r") as f:
+        version, build = (f["parameters"].attrs[k] for k in ("raftbox_version", "raftbox_build"))
+    assert f"runs by raftbox {version} (build {build})" in md
     # An existing report needs --force, checked before anything runs.
     before = (out / "report.md").stat().st_mtime_ns
     again = CliRunner().invoke(main, ["reproduce", study, "-o", str(out), "--no-run"])

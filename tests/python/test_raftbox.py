@@ -308,6 +308,23 @@ def test_print_defaults_is_a_complete_valid_ini(tmp_path):
             assert lines[k - 1].startswith("; ") and "[" in lines[k - 1], line
 
 
+def _git_describe() -> str:
+    """The build id as git names this checkout now, independently of the Makefile's rule."""
+    try:
+        described = subprocess.run(["git", "describe", "--always", "--dirty", "--abbrev=12"],
+                                   capture_output=True, text=True, cwd=ROOT, timeout=60)
+    except FileNotFoundError:
+        return "unknown"
+    return described.stdout.strip() if described.returncode == 0 else "unknown"
+
+
+def test_trajectory_names_the_commit_it_was_built_from(quick):
+    with h5py.File(quick, "r") as f:
+        build = str(f["parameters"].attrs["raftbox_build"])
+    assert build == _git_describe()
+    assert f"(build {build})" in run("--version").stdout
+
+
 def test_help_and_version():
     result = run("--help")
     assert result.returncode == 0 and "--set SECTION.KEY=VALUE" in result.stdout and "Exit status" in result.stdout

@@ -30,6 +30,14 @@ def _source_commit() -> str:
     return out.stdout.strip() if out.returncode == 0 else "unknown"
 
 
+def _build_of(parameters: dict) -> str:
+    """A run's raftbox as "0.2.0 (build fe64a0d3ef84)", or its version alone when the file is
+    older than the build record."""
+    version = str(parameters.get("raftbox_version"))
+    build = parameters.get("raftbox_build")
+    return f"{version} (build {build})" if build else version
+
+
 def _cpu() -> str:
     """The processor's model name and the core count, for quoting timings."""
     model = platform.processor() or "unknown processor"
@@ -59,8 +67,7 @@ def build_report(sweep: Sweep, outdir: str | Path) -> Report:
              f"raftan {__version__} at commit {_source_commit()} on {platform.node()} "
              f"({_cpu()}, {platform.system()}), "
              f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; runs by raftbox "
-             + ", ".join(sorted({str(r.doc.get("parameters", {}).get("raftbox_version"))
-                                 for r in runs if r.doc})),
+             + ", ".join(sorted({_build_of(r.doc.get("parameters", {})) for r in runs if r.doc})),
              f"crack counts from analysis.json cracks.{sweep.report.n_series}; per-run "
              f"figures show the runs at the φ_init nearest {sweep.report.phi_init_shown:g}"]
     return Report(title="The paper's claims, measured", about=about,
