@@ -287,7 +287,6 @@ rbStatus rb_checkpoint_read_params( const char* path, rbParams* params, rbError*
 	return status;
 }
 
-// Reads frame's state from its slot into state (already created for the right count).
 // A run resumed by another build than the one that wrote it says so in
 // /parameters@raftbox_build: "A, resumed by B" (a file from before the attribute gets "unknown,
 // resumed by B"). Resumes by the build named last change nothing.
@@ -331,6 +330,7 @@ static herr_t rb_checkpoint_record_build( hid_t file, const char* build )
 	return status;
 }
 
+// Reads frame's state from its slot into state (already created for the right count).
 static herr_t rb_checkpoint_read_state( rbOutput* output, long long frame, rbParticles* state,
 										rbCheckpoint* checkpoint )
 {

@@ -264,6 +264,22 @@ static void resumes_by_other_builds_are_recorded( void** state )
 		H5Fclose( file );
 		assert_string_equal( build, expected[i] );
 	}
+	// A file from before the build record.
+	hid_t file = H5Fopen( path, H5F_ACC_RDWR, H5P_DEFAULT );
+	assert_true( H5Adelete_by_name( file, "parameters", "raftbox_build", H5P_DEFAULT ) >= 0 );
+	H5Fclose( file );
+	rbError error;
+	rbOutput* output = NULL;
+	rbParticles resumed;
+	rbCheckpoint checkpoint;
+	assert_int_equal( rb_checkpoint_resume( &output, path, "build-c", &resumed, &checkpoint, &error ), RB_OK );
+	assert_int_equal( rb_output_close( output, false, "interrupted by test", &error ), RB_OK );
+	rb_particles_destroy( &resumed );
+	file = H5Fopen( path, H5F_ACC_RDONLY, H5P_DEFAULT );
+	char build[128];
+	read_build( file, build, sizeof( build ) );
+	H5Fclose( file );
+	assert_string_equal( build, "unknown, resumed by build-c" );
 	rb_particles_destroy( &written );
 }
 
