@@ -240,6 +240,22 @@ static void read_build( hid_t file, char* build, size_t size )
 	H5Aclose( attribute );
 }
 
+// Resumes the run at path as build, closes it, and reads back /parameters@raftbox_build.
+static void resume_as( const char* build, char* recorded, size_t size )
+{
+	rbError error;
+	rbOutput* output = NULL;
+	rbParticles resumed;
+	rbCheckpoint checkpoint;
+	assert_int_equal( rb_checkpoint_resume( &output, path, build, &resumed, &checkpoint, &error ), RB_OK );
+	assert_int_equal( rb_output_close( output, false, "interrupted by test", &error ), RB_OK );
+	rb_particles_destroy( &resumed );
+	hid_t file = H5Fopen( path, H5F_ACC_RDONLY, H5P_DEFAULT );
+	assert_true( file >= 0 );
+	read_build( file, recorded, size );
+	H5Fclose( file );
+}
+
 // The file names the build that wrote it and each other build that resumed it, in order.
 static void resumes_by_other_builds_are_recorded( void** state )
 {
@@ -248,37 +264,17 @@ static void resumes_by_other_builds_are_recorded( void** state )
 	write_run( 2, &written );
 	const char* resumers[3] = { "build-a", "build-b", "build-b" };
 	const char* expected[3] = { "build-a", "build-a, resumed by build-b", "build-a, resumed by build-b" };
+	char build[128];
 	for ( int i = 0; i < 3; ++i )
 	{
-		rbError error;
-		rbOutput* output = NULL;
-		rbParticles resumed;
-		rbCheckpoint checkpoint;
-		assert_int_equal( rb_checkpoint_resume( &output, path, resumers[i], &resumed, &checkpoint, &error ), RB_OK );
-		assert_int_equal( rb_output_close( output, false, "interrupted by test", &error ), RB_OK );
-		rb_particles_destroy( &resumed );
-		hid_t file = H5Fopen( path, H5F_ACC_RDONLY, H5P_DEFAULT );
-		assert_true( file >= 0 );
-		char build[128];
-		read_build( file, build, sizeof( build ) );
-		H5Fclose( file );
+		resume_as( resumers[i], build, sizeof( build ) );
 		assert_string_equal( build, expected[i] );
 	}
 	// A file from before the build record.
 	hid_t file = H5Fopen( path, H5F_ACC_RDWR, H5P_DEFAULT );
 	assert_true( H5Adelete_by_name( file, "parameters", "raftbox_build", H5P_DEFAULT ) >= 0 );
 	H5Fclose( file );
-	rbError error;
-	rbOutput* output = NULL;
-	rbParticles resumed;
-	rbCheckpoint checkpoint;
-	assert_int_equal( rb_checkpoint_resume( &output, path, "build-c", &resumed, &checkpoint, &error ), RB_OK );
-	assert_int_equal( rb_output_close( output, false, "interrupted by test", &error ), RB_OK );
-	rb_particles_destroy( &resumed );
-	file = H5Fopen( path, H5F_ACC_RDONLY, H5P_DEFAULT );
-	char build[128];
-	read_build( file, build, sizeof( build ) );
-	H5Fclose( file );
+	resume_as( "build-c", build, sizeof( build ) );
 	assert_string_equal( build, "unknown, resumed by build-c" );
 	rb_particles_destroy( &written );
 }
