@@ -15,11 +15,16 @@
    left to the run's end (its last frame); medians and the 2-thread / 1-thread ratios.
 4. raftan analyze on a paper-size trajectory (python -m raftan.bench).
 With --default, also both engines on params/default.ini (the paper's 190 000 disks) to
-R_s = 0.1 R_sys, and a full default.ini box2d run (5 min target).
+R_s = 0.1 R_sys, and two full default.ini box2d runs (5 min target): on today's schedule and on
+the cheapest schedule of docs/performance.md's lever table at the 0.01 d overlap bound
+(CHEAPEST_SCHEDULE, which already crosses it at times), whose time inside b2World_Step bounds
+from below what Box2D alone needs for this run on this machine; from each, Box2D's cost law
+carried on to the dish (params/experiment.ini). --default-only runs only that last part.
 """
 from __future__ import annotations
 
 import argparse
+import configparser
 import os
 import json
 import re
@@ -33,6 +38,7 @@ import time
 from pathlib import Path
 
 import h5py
+import numpy as np
 
 ROOT = Path(__file__).resolve().parents[2]
 RAFTBOX = ROOT / "raftbox"
@@ -53,6 +59,11 @@ def timed_run(args: list[str]) -> tuple[float, float, str]:
     return wall, usage.ru_maxrss / 1024.0, stderr
 
 
+DEEPEST_OVERLAP = re.compile(r"wrote .*deepest overlap ([0-9.e+-]+) d")
+# Steps of 0.15 tau in 8 sub-steps of 0.019 tau: the cheapest schedule of the lever table in
+# docs/performance.md at the 0.01 d bound (it reaches 0.009 d at 400 d and, at a snap, 0.027 d
+# at 200 d; steps of 0.2 tau overshoot it further, fewer sub-steps overload the contacts).
+CHEAPEST_SCHEDULE = ("--set", "run.dt=0.15", "--set", "run.substep=0.019")
 TIME_SPLIT = re.compile(r"time split: steps ([0-9.e+]+) s = contact solver ([0-9.e+]+) s \+ model forces, cells "
                         r"and wake rules ([0-9.e+]+) s .*; frames ([0-9.e+]+) s")
 
@@ -64,7 +75,11 @@ def engine_run(ini: Path, engine: str, out: Path, threads: int, extra: tuple[str
         parameters = f["parameters"].attrs
         n, steps = int(parameters["particle_count"]), int(parameters["step_count"])
         t_end, dt = float(parameters["t_end"]), float(parameters["dt"])
-    result = {"wall": wall, "rss": rss, "n": n, "steps": steps, "t_end": t_end, "dt": dt, "rate": n * steps / wall}
+    result = {"wall": wall, "rss": rss, "n": n, "steps": steps, "t_end": t_end, "dt": dt, "rate": n * steps / wall,
+              "log": log}
+    overlap = DEEPEST_OVERLAP.search(log)
+    if overlap:
+        result["overlap"] = float(overlap.group(1))
     split = TIME_SPLIT.search(log)
     if split:
         result.update(zip(("step_s", "solver_s", "model_s", "frames_s"), map(float, split.groups())))
@@ -117,16 +132,82 @@ def bench_scaling(threads: int, workdir: Path) -> None:
               f"{r['solver_s'] / r['wall']:11.2f} {r['rss']:15.0f} {1024 * r['rss'] / r['n']:12.2f}", flush=True)
 
 
-def bench_default(threads: int, workdir: Path) -> None:
+PROGRESS = re.compile(r"raftbox: t = ([0-9.e+]+) tau  R_s = ([0-9.e+]+) d  step (\d+)/\d+ .* ETA")
+PROGRESS_INTERVAL = 30.0  # seconds between raftbox's progress lines in a log (csrc/run.c)
+
+
+def box2d_cost_law(log: str, solver_share: float, late_fraction: float = 0.25) -> tuple[float, float, float, float]:
+    """Box2D's wall time per step against R_s over the late part of a run, from its progress lines.
+
+    A line comes once PROGRESS_INTERVAL seconds have passed, at the next step, so the steps
+    between two lines give the wall time per step (slightly under, as the interval is slightly
+    over); solver_share, the run's Box2D time over its stepping and frames, turns it into
+    Box2D's. Fits cost = c_last (R_s / R_last)^p to the lines with R_s >= late_fraction R_last.
+    Returns (c_last [s per step], p, R_last [d], t_last [tau]) at the last progress line;
+    ValueError when the log has fewer than 4 progress lines.
+    """
+    lines = [tuple(map(float, m.groups())) for m in PROGRESS.finditer(log)]
+    if len(lines) < 4:
+        raise ValueError(f"{len(lines)} progress lines, too few for a cost law (a run of under 2 minutes)")
+    t, front, step = (np.array(column) for column in zip(*lines))
+    cost = solver_share * PROGRESS_INTERVAL / np.diff(step)
+    mid_front = 0.5 * (front[1:] + front[:-1])
+    late = mid_front >= late_fraction * front[-1]
+    p, log_c = np.polyfit(np.log(mid_front[late] / front[-1]), np.log(cost[late]), 1)
+    return float(np.exp(log_c)), float(p), float(front[-1]), float(t[-1])
+
+
+def dish_box2d_hours(run: dict, log: str, dish_front: float) -> tuple[float, float]:
+    """A lower estimate of Box2D's own time for the dish (R_s up to dish_front d), hours.
+
+    The dish is default.ini with R_sys = 1400 d: up to default.ini's final R_s its band is the
+    same physics, and Box2D steps it beside a far field (asleep or out of Box2D) that can only
+    add, so default.ini's measured Box2D time stands for that part. Beyond the run's end the
+    cost law of box2d_cost_law carries the per-step cost on, at steps of the run's largest dt
+    (the front rule binds only in the first tau), with the front's R_s ~ t^(3/4).
+    Returns (hours, the law's exponent p).
+    """
+    c_last, p, front_last, t_last = box2d_cost_law(log, run["solver_s"] / (run["step_s"] + run["frames_s"]))
+    front_end = front_last * (run["t_end"] / t_last) ** 0.75
+    c_end = c_last * (front_end / front_last) ** p
+    x_max = (dish_front / front_end) ** (4.0 / 3.0)  # t_dish / t_end
+    exponent = 0.75 * p + 1.0
+    later = c_end / run["dt"] * run["t_end"] * (x_max ** exponent - 1.0) / exponent
+    return (run["solver_s"] + later) / 3600.0, p
+
+
+def bench_default(threads: int, workdir: Path, engines: bool = True) -> None:
     # The reference engine integrates every disk at its 0.0025 tau step: the whole default.ini
     # run would take it about an hour, so the engines are compared on its first R_s = 0.1 R_sys.
-    bench_engines(ROOT / "params" / "default.ini", 1, threads, workdir, ("--set", "run.stop_front_fraction=0.1"))
-    r = engine_run(ROOT / "params" / "default.ini", "box2d", workdir / "default.h5", threads)
-    print(f"\ndefault.ini (box2d, {threads} threads): {r['n']} particles, {r['steps']} steps to t = "
-          f"{r['t_end']:.0f} tau in {r['wall'] / 60:.1f} min, {r['rate']:.3e} particle-steps/s, "
-          f"peak RSS {r['rss']:.0f} MiB ({1024 * r['rss'] / r['n']:.2f} KiB per particle); Box2D alone "
-          f"{r['solver_s']:.0f} s, model {100 * r['model_s'] / r['solver_s']:.0f}% and frames "
-          f"{100 * r['frames_s'] / r['solver_s']:.0f}% of it")
+    if engines:
+        bench_engines(ROOT / "params" / "default.ini", 1, threads, workdir, ("--set", "run.stop_front_fraction=0.1"))
+    print(f"\ndefault.ini in full (box2d, {threads} threads), today's schedule and the cheapest at the 0.01 d bound:")
+    print(f"{'schedule':34s} {'steps':>6s} {'wall [min]':>10s} {'Box2D alone [s]':>15s} {'model':>6s} "
+          f"{'frames':>6s} {'peak RSS [MiB]':>14s} {'deepest overlap [d]':>19s}")
+    runs = {}
+    for name, extra in (("default (dt 0.1 tau, 8 sub-steps)", ()),
+                        ("dt 0.15 tau, 8 sub-steps of 0.019", CHEAPEST_SCHEDULE)):
+        r = runs[name] = engine_run(ROOT / "params" / "default.ini", "box2d", workdir / "default.h5", threads, extra)
+        print(f"{name:34s} {r['steps']:6d} {r['wall'] / 60:10.2f} {r['solver_s']:15.0f} "
+              f"{100 * r['model_s'] / r['solver_s']:5.0f}% {100 * r['frames_s'] / r['solver_s']:5.0f}% "
+              f"{r['rss']:14.0f} {r['overlap']:19.4f}", flush=True)
+    cheapest = runs["dt 0.15 tau, 8 sub-steps of 0.019"]
+    verdict = "exceeds" if cheapest["solver_s"] > 300 else "is within"
+    print(f"{cheapest['n']} particles to t = {cheapest['t_end']:.0f} tau. 5-minute target: Box2D alone, on the "
+          f"cheapest schedule at the overlap bound, takes {cheapest['solver_s']:.0f} s, which {verdict} 300 s "
+          f"before raftbox's own work")
+    dish = configparser.ConfigParser(inline_comment_prefixes=(";",), comment_prefixes=(";",))
+    dish.read(ROOT / "params" / "experiment.ini")
+    dish_radius = dish.getfloat("system", "radius")
+    dish_front = dish_radius * dish.getfloat("run", "stop_front_fraction")
+    for name, r in runs.items():
+        try:
+            hours, p = dish_box2d_hours(r, r["log"], dish_front)
+        except ValueError as error:
+            print(f"the dish: no estimate from {name}: {error}")
+            continue
+        print(f"the dish (params/experiment.ini, R_sys = {dish_radius:.0f} d to R_s = {dish_front:.0f} d): Box2D alone "
+              f"by the cost law of {name} (per step ~ R_s^{p:.2f} from R_s = R_end / 4 on) {hours:.1f} h (target 3 h)")
 
 
 def interrupted_run(out: Path, args: list[str], frames: int) -> None:
@@ -254,6 +335,8 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=2, help="threads per run (default 2)")
     parser.add_argument("--ini", type=Path, default=ROOT / "params" / "quick.ini", help="fixed configuration")
     parser.add_argument("--default", action="store_true", help="also run params/default.ini in full")
+    parser.add_argument("--default-only", action="store_true",
+                        help="run only the two full default.ini runs (about 20 minutes)")
     parser.add_argument("--threads-only", action="store_true", help="run only the thread scaling at R_sys = 200 d")
     parser.add_argument("--checkpoint", type=Path, default=None,
                         help="for the thread scaling, an interrupted R_sys = 200 d run to start from (copied, "
@@ -261,6 +344,9 @@ def main() -> None:
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         workdir = Path(tmp)
+        if args.default_only:
+            bench_default(args.threads, workdir, engines=False)
+            return
         if args.threads_only:
             bench_threads(args.repeats, workdir, args.checkpoint)
             return
