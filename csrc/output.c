@@ -19,8 +19,9 @@
 
 const char* const rb_state_names[RB_STATE_COUNT] = { "position", "velocity", "angle", "angular_velocity", "flags" };
 
-// An extendable dataset of frames x shape, chunked and (for particle data) compressed.
-static hid_t rb_h5_series_dataset( hid_t group, const char* name, hid_t type, int rank, const hsize_t* shape )
+// An extendable dataset of frames x shape, chunked and, for particle data if asked, compressed.
+static hid_t rb_h5_series_dataset( hid_t group, const char* name, hid_t type, int rank, const hsize_t* shape,
+								   bool compress )
 {
 	hsize_t dims[3] = { 0 }, max_dims[3] = { H5S_UNLIMITED }, chunk[3] = { RB_CHUNK_FRAMES };
 	for ( int k = 0; k < rank; ++k )
@@ -35,7 +36,7 @@ static hid_t rb_h5_series_dataset( hid_t group, const char* name, hid_t type, in
 	hid_t space = H5Screate_simple( rank + 1, dims, max_dims );
 	hid_t properties = H5Pcreate( H5P_DATASET_CREATE );
 	H5Pset_chunk( properties, rank + 1, chunk );
-	if ( rank > 0 )
+	if ( rank > 0 && compress )
 	{
 		H5Pset_shuffle( properties );
 		H5Pset_deflate( properties, 1 );
@@ -46,7 +47,8 @@ static hid_t rb_h5_series_dataset( hid_t group, const char* name, hid_t type, in
 	return dataset;
 }
 
-static int rb_output_series( hid_t parent, const char* name, int particle_count, int rank, rbSeries* series )
+static int rb_output_series( hid_t parent, const char* name, int particle_count, int rank, bool compress,
+							 rbSeries* series )
 {
 	hid_t group = rb_h5_group( parent, name );
 	if ( group < 0 )
@@ -55,9 +57,10 @@ static int rb_output_series( hid_t parent, const char* name, int particle_count,
 	}
 	hsize_t shape[2] = { (hsize_t)particle_count, 3 };
 	series->rank = rank;
-	series->step = rb_h5_series_dataset( group, "step", H5T_NATIVE_LLONG, 0, NULL );
-	series->time = rb_h5_series_dataset( group, "time", H5T_NATIVE_DOUBLE, 0, NULL );
-	series->value = rb_h5_series_dataset( group, "value", rank > 0 ? H5T_IEEE_F32LE : H5T_IEEE_F64LE, rank, shape );
+	series->step = rb_h5_series_dataset( group, "step", H5T_NATIVE_LLONG, 0, NULL, false );
+	series->time = rb_h5_series_dataset( group, "time", H5T_NATIVE_DOUBLE, 0, NULL, false );
+	series->value =
+		rb_h5_series_dataset( group, "value", rank > 0 ? H5T_IEEE_F32LE : H5T_IEEE_F64LE, rank, shape, compress );
 	H5Gclose( group );
 	return series->step < 0 || series->time < 0 || series->value < 0 ? -1 : 0;
 }
@@ -334,16 +337,18 @@ rbStatus rb_output_create( rbOutput** out, const char* path, const rbParams* par
 	hid_t particles_group = rb_h5_group( output->file, "particles" );
 	hid_t trajectory = rb_h5_group( particles_group, "trajectory" );
 	failed |= rb_output_box( trajectory );
-	failed |= rb_output_series( trajectory, "position", particles->count, 2, output->series + RB_SERIES_POSITION );
-	failed |= rb_output_series( trajectory, "velocity", particles->count, 2, output->series + RB_SERIES_VELOCITY );
+	failed |= rb_output_series( trajectory, "position", particles->count, 2, params->compress,
+								output->series + RB_SERIES_POSITION );
+	failed |= rb_output_series( trajectory, "velocity", particles->count, 2, params->compress,
+								output->series + RB_SERIES_VELOCITY );
 	failed |= rb_output_static( trajectory, "diameter", particles->count, particles->diameter ) < 0;
 	failed |= rb_output_static( trajectory, "mass", particles->count, particles->mass ) < 0;
 	H5Gclose( trajectory );
 	H5Gclose( particles_group );
 	hid_t observables = rb_h5_group( output->file, "observables" );
-	failed |= rb_output_series( observables, "front_radius", 0, 0, output->series + RB_SERIES_FRONT );
-	failed |= rb_output_series( observables, "drag_coefficient", 0, 0, output->series + RB_SERIES_DRAG );
-	failed |= rb_output_series( observables, "max_overlap", 0, 0, output->series + RB_SERIES_OVERLAP );
+	failed |= rb_output_series( observables, "front_radius", 0, 0, false, output->series + RB_SERIES_FRONT );
+	failed |= rb_output_series( observables, "drag_coefficient", 0, 0, false, output->series + RB_SERIES_DRAG );
+	failed |= rb_output_series( observables, "max_overlap", 0, 0, false, output->series + RB_SERIES_OVERLAP );
 	H5Gclose( observables );
 	failed |= rb_output_parameters( output->file, params, info, particles->count );
 	failed |= rb_checkpoint_layout( output->file, particles->count );

@@ -8,7 +8,7 @@
 
 #define RB_NAME_CAPACITY 32
 #define RB_PATH_CAPACITY 4096
-#define RB_PARAM_CAPACITY 32 // keys in the table, at most
+#define RB_PARAM_CAPACITY 40 // keys in the table, at most
 
 // Every physical field is in the natural units of docs/model.md: length d (mean diameter),
 // force k (attraction strength), time tau = (mu rho d^6 / k^2)^(1/3), mass k tau^2 / d.
@@ -44,6 +44,7 @@ typedef struct rbParams
 	int frames;							 // number of frames written, first and last included [-]
 	char frame_spacing[RB_NAME_CAPACITY]; // log | linear spacing of frames in time
 	char output[RB_PATH_CAPACITY];		 // trajectory file (H5MD); -o overrides it
+	bool compress;						 // deflate the frames' positions and velocities [-]
 
 	// [box2d]
 	bool sleep;			   // let Box2D put resting islands to sleep [-]

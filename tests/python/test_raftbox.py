@@ -178,6 +178,24 @@ def test_set_overrides_any_key(tmp_path):
         np.testing.assert_allclose(f["observables/front_radius/value"][:], 0.94 * math.sqrt(6) * time ** 0.75)
 
 
+def test_uncompressed_frames_hold_the_same_trajectory(tmp_path):
+    ini = write_ini(tmp_path / "tiny.ini", TINY)
+    files = {}
+    for compress in ("true", "false"):
+        files[compress] = tmp_path / f"{compress}.h5"
+        result = run(str(ini), "-o", str(files[compress]), "--quiet", "--threads", "1", "--set", "run.frames=8",
+                     "--set", f"run.compress={compress}")
+        assert result.returncode == 0, result.stderr
+    with h5py.File(files["true"], "r") as deflated, h5py.File(files["false"], "r") as plain:
+        for series in ("position", "velocity"):
+            a, b = (f[f"particles/trajectory/{series}/value"] for f in (deflated, plain))
+            assert a.compression == "gzip" and a.shuffle
+            assert b.compression is None and not b.shuffle
+            np.testing.assert_array_equal(a[()], b[()])
+            assert np.count_nonzero(b[()]) > 0
+        assert plain["parameters/run"].attrs["compress"] == 0 and deflated["parameters/run"].attrs["compress"] == 1
+
+
 def _first_frame(path: Path) -> tuple[np.ndarray, np.ndarray, float]:
     with h5py.File(path, "r") as f:
         return (f["particles/trajectory/position/value"][0, :, :2].astype(float),

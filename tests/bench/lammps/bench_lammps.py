@@ -3,6 +3,8 @@
 1. raftbox (box2d, 2 threads) on params/default.ini at R_sys = 100 d from t_hat to
    R_s = 0.8 R_sys; its frame 0 is LAMMPS's initial state (raftan export --format lammps-data,
    one atom type per diameter class).
+   raftbox is run twice each time, writing its frames uncompressed (run.compress = false, as
+   LAMMPS's binary dump) and deflated (its default).
 2. LAMMPS (in.raft, 2 MPI ranks) on that state to the same end time, dumping at raftbox's
    frame times; the drag and flow through fix python/invoke (the fastest set-up measured),
    and with --addforce also through fix addforce and atom-style variables.
@@ -39,6 +41,9 @@ from inputs import class_diameters, frame_steps, read_data_atoms, write_attracti
 RAFTAN = ROOT / ".venv" / "bin" / "raftan"
 RAFTBOX_ARGS = [str(ROOT / "params" / "default.ini"), "--set", "system.radius=100",
                 "--set", "run.stop_front_fraction=0.8", "--threads", "2", "--quiet", "--force"]
+# LAMMPS writes its frames as an uncompressed binary dump; raftbox is timed writing them
+# uncompressed too (run.compress = false), and with its default deflated frames beside it.
+RAFTBOX_FRAMES = {"raftbox": ["--set", "run.compress=false"], "raftbox_deflate": []}
 PACKAGES = ("lammps", "python3-lammps", "python3-numpy", "openmpi-bin")
 LMP = "/usr/bin/lmp"
 # The contact time step: a seventeenth of the lightest pair's contact period (m_red = 0.32 at
@@ -134,12 +139,13 @@ def main() -> None:
     work.mkdir(parents=True, exist_ok=True)
     try:
         run = work / "raftbox.h5"
-        walls: dict[str, list[float]] = {"raftbox": [], **{s: [] for s in setups}}
+        walls: dict[str, list[float]] = {**{r: [] for r in RAFTBOX_FRAMES}, **{s: [] for s in setups}}
         lammps: dict[str, dict] = {}
         variables: dict[str, str] = {}
         for k in range(args.repeats):
-            walls["raftbox"].append(timed_run([str(RAFTBOX), *RAFTBOX_ARGS, "-o", str(run)])[0])
-            print(f"  run {k + 1}/{args.repeats} raftbox          {walls['raftbox'][-1]:7.2f} s", file=sys.stderr)
+            for name, frames in RAFTBOX_FRAMES.items():
+                walls[name].append(timed_run([str(RAFTBOX), *RAFTBOX_ARGS, *frames, "-o", str(run)])[0])
+                print(f"  run {k + 1}/{args.repeats} {name:16s} {walls[name][-1]:7.2f} s", file=sys.stderr)
             if not variables:
                 variables = lammps_inputs(run, work)
             for setup in setups:
@@ -165,17 +171,20 @@ def main() -> None:
     median = {name: statistics.median(w) for name, w in walls.items()}
     print(f"\nraftbox against LAMMPS {lammps['python']['version']}: R_sys = 100 d, phi_init 0.3, seed 1, "
           f"{particles} disks, t_hat to R_s = 80 d (median of {args.repeats}; {uptime})")
-    names = {"raftbox": "raftbox box2d, 2 threads", "python": f"LAMMPS {args.ranks} ranks, fix python/invoke",
+    names = {"raftbox": "raftbox box2d, 2 threads, uncompressed", "raftbox_deflate": "raftbox, deflated frames (default)",
+             "python": f"LAMMPS {args.ranks} ranks, fix python/invoke",
              "addforce": f"LAMMPS {args.ranks} ranks, fix addforce"}
-    overlaps = {"raftbox": f"{rb_overlap:.4f}", "python": f"{lammps_overlap:.4f}", "addforce": ""}
-    print(f"{'program':34s} {'steps':>7s} {'wall [s]':>9s} {'/ raftbox':>10s} {'deepest overlap [d]':>20s}  runs [s]")
+    overlaps = {"raftbox": f"{rb_overlap:.4f}", "raftbox_deflate": f"{rb_overlap:.4f}",
+                "python": f"{lammps_overlap:.4f}", "addforce": ""}
+    print(f"{'program':40s} {'steps':>7s} {'wall [s]':>9s} {'/ raftbox':>10s} {'deepest overlap [d]':>20s}  runs [s]")
     for name, wall in median.items():
-        count = steps if name == "raftbox" else lammps[name]["steps"]
-        print(f"{names[name]:34s} {count:7d} {wall:9.2f} {wall / median['raftbox']:10.2f} {overlaps[name]:>20s}  "
+        count = steps if name in RAFTBOX_FRAMES else lammps[name]["steps"]
+        print(f"{names[name]:40s} {count:7d} {wall:9.2f} {wall / median['raftbox']:10.2f} {overlaps[name]:>20s}  "
               + " ".join(f"{w:.2f}" for w in walls[name]))
     fastest = min(setups, key=median.get)
     print(f"\nraftbox is {median[fastest] / median['raftbox']:.2f} times faster than LAMMPS's fastest set-up "
-          f"({names[fastest]})")
+          f"({names[fastest]}), both writing uncompressed frames; {median[fastest] / median['raftbox_deflate']:.2f} "
+          f"times with raftbox's default deflated frames")
     print("\nAgreement with tests/cross's comparison and tolerances, one seed (the _ens rows are judged on "
           "four seeds there):")
     print(f"A = raftbox box2d, B = LAMMPS (fix python/invoke)\n{agreement_table}")
