@@ -336,7 +336,7 @@ def main() -> None:
     parser.add_argument("--ini", type=Path, default=ROOT / "params" / "quick.ini", help="fixed configuration")
     parser.add_argument("--default", action="store_true", help="also run params/default.ini in full")
     parser.add_argument("--default-only", action="store_true",
-                        help="run only the two full default.ini runs (about 20 minutes)")
+                        help="run only the two full default.ini runs (about 25 minutes on 2 cores)")
     parser.add_argument("--threads-only", action="store_true", help="run only the thread scaling at R_sys = 200 d")
     parser.add_argument("--checkpoint", type=Path, default=None,
                         help="for the thread scaling, an interrupted R_sys = 200 d run to start from (copied, "
