@@ -185,13 +185,13 @@ def bench_default(threads: int, workdir: Path, engines: bool = True) -> None:
     print(f"{'schedule':34s} {'steps':>6s} {'wall [min]':>10s} {'Box2D alone [s]':>15s} {'model':>6s} "
           f"{'frames':>6s} {'peak RSS [MiB]':>14s} {'deepest overlap [d]':>19s}")
     runs = {}
-    for name, extra in (("default (dt 0.1 tau, 8 sub-steps)", ()),
-                        ("dt 0.15 tau, 8 sub-steps of 0.019", CHEAPEST_SCHEDULE)):
+    cheapest_name = "dt 0.15 tau, 8 sub-steps of 0.019"
+    for name, extra in (("default (dt 0.1 tau, 8 sub-steps)", ()), (cheapest_name, CHEAPEST_SCHEDULE)):
         r = runs[name] = engine_run(ROOT / "params" / "default.ini", "box2d", workdir / "default.h5", threads, extra)
         print(f"{name:34s} {r['steps']:6d} {r['wall'] / 60:10.2f} {r['solver_s']:15.0f} "
               f"{100 * r['model_s'] / r['solver_s']:5.0f}% {100 * r['frames_s'] / r['solver_s']:5.0f}% "
               f"{r['rss']:14.0f} {r['overlap']:19.4f}", flush=True)
-    cheapest = runs["dt 0.15 tau, 8 sub-steps of 0.019"]
+    cheapest = runs[cheapest_name]
     verdict = "exceeds" if cheapest["solver_s"] > 300 else "is within"
     print(f"{cheapest['n']} particles to t = {cheapest['t_end']:.0f} tau. 5-minute target: Box2D alone, on the "
           f"cheapest schedule at the overlap bound, takes {cheapest['solver_s']:.0f} s, which {verdict} 300 s "
