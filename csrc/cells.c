@@ -11,6 +11,7 @@ rbStatus rb_cells_create( rbCells* cells, double extent, double cell_size, int c
 	assert( extent > 0.0 && cell_size > 0.0 && capacity >= 0 );
 	memset( cells, 0, sizeof( *cells ) );
 	cells->cell_size = cell_size;
+	cells->inverse_size = 1.0 / cell_size;
 	cells->side = (int)ceil( 2.0 * extent / cell_size );
 	if ( cells->side < 1 )
 	{
@@ -22,7 +23,10 @@ rbStatus rb_cells_create( rbCells* cells, double extent, double cell_size, int c
 	cells->cell_start = calloc( cell_count + 1, sizeof( int ) );
 	cells->cell_particle = malloc( ( capacity > 0 ? capacity : 1 ) * sizeof( int ) );
 	cells->particle_cell = malloc( ( capacity > 0 ? capacity : 1 ) * sizeof( int ) );
-	if ( cells->cell_start == NULL || cells->cell_particle == NULL || cells->particle_cell == NULL )
+	cells->slot_x = malloc( ( capacity > 0 ? capacity : 1 ) * sizeof( double ) );
+	cells->slot_y = malloc( ( capacity > 0 ? capacity : 1 ) * sizeof( double ) );
+	if ( cells->cell_start == NULL || cells->cell_particle == NULL || cells->particle_cell == NULL ||
+		 cells->slot_x == NULL || cells->slot_y == NULL )
 	{
 		rb_cells_destroy( cells );
 		return rb_error_set( error, RB_ERR_RUNTIME, "cells: error: out of memory for a %d x %d grid", cells->side,
@@ -36,13 +40,17 @@ void rb_cells_destroy( rbCells* cells )
 	free( cells->cell_start );
 	free( cells->cell_particle );
 	free( cells->particle_cell );
+	free( cells->slot_x );
+	free( cells->slot_y );
 	memset( cells, 0, sizeof( *cells ) );
 }
 
+// Positions outside the grid, and the grid's own edge, go to the border cells. A negative
+// offset truncates to 0 as floor would after the clamp.
 static inline int rb_cells_coordinate( const rbCells* cells, double position )
 {
-	int c = (int)floor( ( position - cells->origin ) / cells->cell_size );
-	return c < 0 ? 0 : ( c >= cells->side ? cells->side - 1 : c );
+	double offset = ( position - cells->origin ) * cells->inverse_size;
+	return offset < (double)cells->side ? ( offset > 0.0 ? (int)offset : 0 ) : cells->side - 1;
 }
 
 void rb_cells_build( rbCells* cells, const double* x, const double* y, int count )
@@ -50,11 +58,12 @@ void rb_cells_build( rbCells* cells, const double* x, const double* y, int count
 	assert( count <= cells->capacity );
 	int cell_count = cells->side * cells->side;
 	int* start = cells->cell_start;
+	int* particle_cell = cells->particle_cell;
 	memset( start, 0, ( (size_t)cell_count + 1 ) * sizeof( int ) );
 	for ( int i = 0; i < count; ++i )
 	{
 		int cell = rb_cells_coordinate( cells, y[i] ) * cells->side + rb_cells_coordinate( cells, x[i] );
-		cells->particle_cell[i] = cell;
+		particle_cell[i] = cell;
 		start[cell + 1] += 1;
 	}
 	for ( int c = 0; c < cell_count; ++c )
@@ -62,17 +71,18 @@ void rb_cells_build( rbCells* cells, const double* x, const double* y, int count
 		start[c + 1] += start[c];
 	}
 	// Filling each cell from its end keeps the sort stable with one cursor array: start itself.
+	int* cell_particle = cells->cell_particle;
+	double* slot_x = cells->slot_x;
+	double* slot_y = cells->slot_y;
 	for ( int i = count - 1; i >= 0; --i )
 	{
-		int cell = cells->particle_cell[i];
-		int slot = --start[cell + 1];
-		cells->cell_particle[slot] = i;
+		int slot = --start[particle_cell[i] + 1];
+		cell_particle[slot] = i;
+		slot_x[slot] = x[i];
+		slot_y[slot] = y[i];
 	}
 	// After the loop start[c + 1] holds the first slot of cell c; shift back to offsets.
-	for ( int c = 0; c < cell_count; ++c )
-	{
-		start[c] = start[c + 1];
-	}
+	memmove( start, start + 1, (size_t)cell_count * sizeof( int ) );
 	start[cell_count] = count;
 }
 
@@ -89,9 +99,9 @@ int rb_cells_gather( const rbCells* cells, const double* x, const double* y, int
 	{
 		for ( int slot = start[r]; slot < end[r]; ++slot )
 		{
+			double dx = cells->slot_x[slot] - xi, dy = cells->slot_y[slot] - yi;
 			int j = cells->cell_particle[slot];
-			double dx = x[j] - xi, dy = y[j] - yi;
-			if ( j != i && dx * dx + dy * dy < cutoff2 )
+			if ( dx * dx + dy * dy < cutoff2 && j != i )
 			{
 				// Disks of diameter >= 0.5 d cannot crowd more than a few dozen centres into the cutoff.
 				assert( found < capacity );

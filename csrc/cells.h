@@ -7,12 +7,17 @@
 typedef struct rbCells
 {
 	double cell_size; // [d]
+	double inverse_size; // 1 / cell_size [1/d]: the build multiplies instead of dividing
 	double origin;	  // lower-left corner of the grid, on both axes [d]
 	int side;		  // cells per axis
 	int capacity;	  // particles the arrays hold
 	int* cell_start;  // side*side + 1 offsets into cell_particle
 	int* cell_particle; // particle indices sorted by cell
 	int* particle_cell; // cell of each particle
+	// Positions in cell_particle's order: the neighbour loops read a row of the 3 x 3 block
+	// contiguously instead of gathering x[j], y[j] through the index.
+	double* slot_x; // [d]
+	double* slot_y; // [d]
 } rbCells;
 
 // Covers [-extent, extent]^2; positions outside are clamped into the border cells.
@@ -41,6 +46,7 @@ static inline int rb_cells_block( const rbCells* cells, int cell, int start[3], 
 }
 
 // Writes into neighbours the indices j != i whose centre lies within cutoff of particle i's
-// (cutoff <= cell_size); returns how many, at most capacity.
+// (cutoff <= cell_size); returns how many, at most capacity. x and y are the positions the
+// list was built from.
 int rb_cells_gather( const rbCells* cells, const double* x, const double* y, int i, double cutoff, int* neighbours,
 					 int capacity );

@@ -73,7 +73,7 @@ struct rbEngine
 	b2WorldId world;
 	b2BodyId* bodies;
 
-	rbParticles state; // positions from Box2D's move events; velocities filled by read_state
+	rbParticles state; // positions from Box2D's move events, the angles as created; velocities filled by read_state
 	uint8_t* awake;	   // Box2D's view after the last step
 	uint8_t* in_range; // attracted by an awake disk this step
 	uint8_t* swept;	   // the front has passed it: never sleeps again
@@ -268,6 +268,7 @@ static rbStatus rb_box2d_create( const rbEngineDef* def, rbEngine** out, rbError
 		engine->state.y[i] = initial->y[i];
 		engine->state.diameter[i] = initial->diameter[i];
 		engine->state.mass[i] = initial->mass[i];
+		engine->state.angle[i] = initial->angle[i];
 		max_diameter = fmax( max_diameter, initial->diameter[i] );
 	}
 	engine->bodies = calloc( (size_t)count, sizeof( b2BodyId ) );
@@ -550,6 +551,9 @@ static rbStatus rb_box2d_step( rbEngine* engine, const rbFlowState* flow, double
 static void rb_box2d_read_state( rbEngine* engine, rbParticles* state )
 {
 	assert( state->count == engine->state.count );
+	// Frictionless disks are created with fixed rotation (rb_box2d_world_create): their angle
+	// stays as created and they never spin, so two of the three body lookups are saved.
+	bool fixed_rotation = engine->params.friction == 0.0;
 	for ( int i = 0; i < state->count; ++i )
 	{
 		b2Vec2 v = b2Body_GetLinearVelocity( engine->bodies[i] );
@@ -557,8 +561,16 @@ static void rb_box2d_read_state( rbEngine* engine, rbParticles* state )
 		state->y[i] = engine->state.y[i];
 		state->vx[i] = v.x;
 		state->vy[i] = v.y;
-		state->angle[i] = b2Rot_GetAngle( b2Body_GetRotation( engine->bodies[i] ) );
-		state->angular_velocity[i] = b2Body_GetAngularVelocity( engine->bodies[i] );
+		if ( fixed_rotation )
+		{
+			state->angle[i] = engine->state.angle[i];
+			state->angular_velocity[i] = 0.0;
+		}
+		else
+		{
+			state->angle[i] = b2Rot_GetAngle( b2Body_GetRotation( engine->bodies[i] ) );
+			state->angular_velocity[i] = b2Body_GetAngularVelocity( engine->bodies[i] );
+		}
 		state->flags[i] = ( engine->swept[i] ? RB_PARTICLE_SWEPT : 0 ) | ( engine->disabled[i] ? RB_PARTICLE_DISABLED : 0 );
 	}
 }

@@ -47,12 +47,23 @@ static void rb_forces_attraction_block( int start_item, int end_item, uint32_t b
 	const rbAttractionTask* task = context;
 	const rbForceDef* def = task->def;
 	const rbCells* cells = task->cells;
-	const double* x = task->particles->x;
-	const double* y = task->particles->y;
-	const double* diameter = task->particles->diameter;
+	const double* restrict x = task->particles->x;
+	const double* restrict y = task->particles->y;
+	const double* restrict diameter = task->particles->diameter;
+	const double* restrict slot_x = cells->slot_x;
+	const double* restrict slot_y = cells->slot_y;
+	const int* restrict cell_particle = cells->cell_particle;
+	const int* restrict list = task->list;
+	double* restrict fx = task->fx;
+	double* restrict fy = task->fy;
+	uint8_t* in_range = task->in_range;
+	double range = def->range;
+	// Most candidates lie beyond every pair's reach, which the cell side bounds: that test needs
+	// neither the candidate's index nor its diameter.
+	double farthest2 = cells->cell_size * cells->cell_size * ( 1.0 + 1e-9 );
 	for ( int k = start_item; k < end_item; ++k )
 	{
-		int i = task->list[k];
+		int i = list[k];
 		double xi = x[i], yi = y[i];
 		double sum_x = 0.0, sum_y = 0.0;
 		int start[3], end[3];
@@ -61,34 +72,38 @@ static void rb_forces_attraction_block( int start_item, int end_item, uint32_t b
 		{
 			for ( int slot = start[row]; slot < end[row]; ++slot )
 			{
-				int j = cells->cell_particle[slot];
-				double dx = x[j] - xi, dy = y[j] - yi;
+				double dx = slot_x[slot] - xi, dy = slot_y[slot] - yi;
 				double r2 = dx * dx + dy * dy;
-				// Most candidates are out of range: skip their square root. The margin keeps the
-				// decision to the exact gap test below.
-				double reach = 0.5 * ( diameter[i] + diameter[j] ) + def->range;
-				if ( r2 > reach * reach * ( 1.0 + 1e-9 ) || j == i || r2 == 0.0 )
+				if ( r2 > farthest2 || r2 == 0.0 )
+				{
+					continue;
+				}
+				int j = cell_particle[slot];
+				double contact = 0.5 * ( diameter[i] + diameter[j] );
+				double reach = contact + range;
+				// The rest skip their square root too when out of this pair's reach; the margin
+				// leaves the decision to the exact gap test.
+				if ( r2 > reach * reach * ( 1.0 + 1e-9 ) )
 				{
 					continue;
 				}
 				double distance = sqrt( r2 );
-				double gap = distance - 0.5 * ( diameter[i] + diameter[j] );
-				double magnitude = rb_forces_attraction_at( def, gap );
+				double magnitude = rb_forces_attraction_at( def, distance - contact );
 				if ( magnitude == 0.0 )
 				{
 					continue;
 				}
 				sum_x += magnitude * dx / distance;
 				sum_y += magnitude * dy / distance;
-				if ( task->in_range != NULL )
+				if ( in_range != NULL )
 				{
 					// Several blocks may mark the same neighbour: the same byte, written atomically.
-					__atomic_store_n( task->in_range + j, (uint8_t)1, __ATOMIC_RELAXED );
+					__atomic_store_n( in_range + j, (uint8_t)1, __ATOMIC_RELAXED );
 				}
 			}
 		}
-		task->fx[i] = sum_x;
-		task->fy[i] = sum_y;
+		fx[i] = sum_x;
+		fy[i] = sum_y;
 	}
 }
 
@@ -114,17 +129,28 @@ static void rb_forces_overlap_block( int start, int end, uint32_t block, void* c
 	rbOverlapTask* task = context;
 	const rbParticles* particles = task->particles;
 	double deepest = 0.0;
+	const rbCells* cells = task->cells;
+	// No pair overlaps beyond the largest contact distance, which the cell side bounds.
+	double farthest2 = cells->cell_size * cells->cell_size;
 	for ( int i = start; i < end; ++i )
 	{
-		int neighbours[RB_NEIGHBOUR_CAPACITY];
-		int count = rb_cells_gather( task->cells, particles->x, particles->y, i, task->cells->cell_size, neighbours,
-									 RB_NEIGHBOUR_CAPACITY );
-		for ( int n = 0; n < count; ++n )
+		double xi = particles->x[i], yi = particles->y[i];
+		int slot_start[3], slot_end[3];
+		int rows = rb_cells_block( cells, cells->particle_cell[i], slot_start, slot_end );
+		for ( int row = 0; row < rows; ++row )
 		{
-			int j = neighbours[n];
-			double dx = particles->x[j] - particles->x[i], dy = particles->y[j] - particles->y[i];
-			double overlap = 0.5 * ( particles->diameter[i] + particles->diameter[j] ) - sqrt( dx * dx + dy * dy );
-			deepest = overlap > deepest ? overlap : deepest;
+			for ( int slot = slot_start[row]; slot < slot_end[row]; ++slot )
+			{
+				double dx = cells->slot_x[slot] - xi, dy = cells->slot_y[slot] - yi;
+				double r2 = dx * dx + dy * dy;
+				int j = cells->cell_particle[slot];
+				if ( r2 >= farthest2 || j == i )
+				{
+					continue;
+				}
+				double overlap = 0.5 * ( particles->diameter[i] + particles->diameter[j] ) - sqrt( r2 );
+				deepest = overlap > deepest ? overlap : deepest;
+			}
 		}
 	}
 	task->deepest[block] = deepest;

@@ -99,6 +99,8 @@ static void cells_sort_every_particle_once( void** state )
 		for ( int s = cells.cell_start[c]; s < cells.cell_start[c + 1]; ++s )
 		{
 			assert_int_equal( cells.particle_cell[cells.cell_particle[s]], c );
+			assert_true( cells.slot_x[s] == x[cells.cell_particle[s]] );
+			assert_true( cells.slot_y[s] == y[cells.cell_particle[s]] );
 			seen[cells.cell_particle[s]] += 1;
 		}
 	}
@@ -109,10 +111,29 @@ static void cells_sort_every_particle_once( void** state )
 	rb_cells_destroy( &cells );
 }
 
+// Cell k of an axis holds [origin + k size, origin + (k + 1) size): a point on an edge belongs to
+// the cell above it, points beyond the grid to its border cells.
+static void cells_hold_their_half_open_squares( void** state )
+{
+	(void)state;
+	rbCells cells;
+	assert_int_equal( rb_cells_create( &cells, 2.0, 0.5, 6, NULL ), RB_OK ); // 8 x 8 cells from -2
+	double x[6] = { -2.0, -1.5, 0.0, 1.9999, 2.0, -7.0 };
+	double y[6] = { -2.0, -1.4999, 0.5, 1.5, 9.0, -2.5 };
+	int column[6] = { 0, 1, 4, 7, 7, 0 }, row[6] = { 0, 1, 5, 7, 7, 0 };
+	rb_cells_build( &cells, x, y, 6 );
+	for ( int i = 0; i < 6; ++i )
+	{
+		assert_int_equal( cells.particle_cell[i], row[i] * cells.side + column[i] );
+	}
+	rb_cells_destroy( &cells );
+}
+
 int main( void )
 {
 	const struct CMUnitTest tests[] = {
 		cmocka_unit_test( cells_match_brute_force_sparse ),
+		cmocka_unit_test( cells_hold_their_half_open_squares ),
 		cmocka_unit_test( cells_match_brute_force_dense ),
 		cmocka_unit_test( cells_match_brute_force_small_grid ),
 		cmocka_unit_test( cells_sort_every_particle_once ),
