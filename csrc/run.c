@@ -613,16 +613,10 @@ static rbStatus rb_run_close( rbRun* run, rbStatus status, rbError* error, bool*
 	return status;
 }
 
-static void rb_run_summary( const rbRun* run )
+// Where the wall time of the steps and frames went, for the engines that time their contacts.
+static void rb_run_time_split( const rbRun* run )
 {
-	long long step_count = run->schedule.step_count;
-	double elapsed = rb_engine_clock() - run->progress.started;
-	fprintf( stderr,
-			 "raftbox: wrote %s: %d frames of %d particles, R_s = %.4g d at t = %.4g tau, deepest overlap "
-			 "%.2e d, %.3g particle-steps/s\n",
-			 run->path, run->frame, run->state.count, rb_flow_front_radius( &run->flow, run->t ), run->t, run->deepest,
-			 (double)run->state.count * (double)( step_count - run->first_step ) / fmax( elapsed, 1e-9 ) );
-	if ( run->engine_class->contact_seconds != NULL )
+	if ( run->engine_class->contact_seconds != NULL && run->engine != NULL )
 	{
 		double contacts = run->engine_class->contact_seconds( run->engine );
 		double model = run->step_seconds - contacts;
@@ -632,6 +626,18 @@ static void rb_run_summary( const rbRun* run )
 				 run->step_seconds, contacts, model, 100.0 * model / fmax( contacts, 1e-9 ), run->frame_seconds,
 				 100.0 * run->frame_seconds / fmax( contacts, 1e-9 ) );
 	}
+}
+
+static void rb_run_summary( const rbRun* run )
+{
+	long long step_count = run->schedule.step_count;
+	double elapsed = rb_engine_clock() - run->progress.started;
+	fprintf( stderr,
+			 "raftbox: wrote %s: %d frames of %d particles, R_s = %.4g d at t = %.4g tau, deepest overlap "
+			 "%.2e d, %.3g particle-steps/s\n",
+			 run->path, run->frame, run->state.count, rb_flow_front_radius( &run->flow, run->t ), run->t, run->deepest,
+			 (double)run->state.count * (double)( step_count - run->first_step ) / fmax( elapsed, 1e-9 ) );
+	rb_run_time_split( run );
 }
 
 // Finish: the output closed with the outcome, the summary or what the file keeps.
@@ -655,6 +661,11 @@ static rbStatus rb_run_finish( rbRun* run, rbStatus status, rbError* error )
 	}
 	else if ( had_output && run->frame > 0 && lost == false )
 	{
+		// A stopped run is often a measurement cut short: its split covers the steps it made.
+		if ( status == RB_INTERRUPTED && run->def->quiet == false )
+		{
+			rb_run_time_split( run );
+		}
 		// The frames written so far stay in the file: they show what went wrong, and an
 		// interrupted run goes on from the last of them.
 		size_t length = strlen( error->message );

@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import os
 import random
+import re
 import signal
 import subprocess
 import time
@@ -177,6 +178,18 @@ def test_signal_finishes_the_frame_closes_and_exits_128_plus_n(tmp_path, signum,
     np.testing.assert_allclose(time_, t_start + (t_end - t_start) * np.arange(frames) / 199, rtol=1e-12)
     assert np.all(np.diff(step) > 0)
     assert np.all(np.abs(position[:, :, :2]).max(axis=(1, 2)) > 1.0)
+
+
+def test_interrupted_run_reports_the_time_split_of_the_steps_it_made(tmp_path):
+    out = tmp_path / "run.h5"
+    result = interrupt([str(QUICK), *[a for a in BUSY if a != "--quiet"], "-o", str(out)], out, 5, signal.SIGTERM)
+    assert result.returncode == 143, result.stderr
+    lines = result.stderr.splitlines()
+    split = [line for line in lines if line.startswith("raftbox: time split: steps ")]
+    assert len(split) == 1 and lines[-1].startswith("run: interrupted by SIGTERM"), result.stderr
+    steps, solver = (float(v) for v in re.match(r"raftbox: time split: steps (\S+) s = contact solver (\S+) s",
+                                                  split[0]).groups())
+    assert 0.0 < solver < steps
 
 
 def test_sigkill_at_20_random_moments_leaves_readable_files(tmp_path):
