@@ -172,8 +172,10 @@ static void rb_progress_report( rbProgress* progress, double t, double front, lo
 	char eta[32], spent[32];
 	rb_run_format_duration( rate > 0.0 ? (double)( step_count - step ) / rate : NAN, eta, sizeof( eta ) );
 	rb_run_format_duration( elapsed, spent, sizeof( spent ) );
-	fprintf( stderr, "%st = %.4g tau  R_s = %.4g d  step %lld/%lld  frame %d/%d  %.0f steps/s  %s %s%s",
-			 progress->terminal ? "\r\033[K" : "raftbox: ", t, front, step, step_count, frame, frame_count, rate,
+	// At least two digits: late in a large run the rate is a few steps a second.
+	int decimals = rate < 10.0 ? 2 : ( rate < 100.0 ? 1 : 0 );
+	fprintf( stderr, "%st = %.4g tau  R_s = %.4g d  step %lld/%lld  frame %d/%d  %.*f steps/s  %s %s%s",
+			 progress->terminal ? "\r\033[K" : "raftbox: ", t, front, step, step_count, frame, frame_count, decimals, rate,
 			 final ? "elapsed" : "ETA", final ? spent : eta, progress->terminal && final == false ? "" : "\n" );
 	fflush( stderr );
 }
