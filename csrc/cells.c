@@ -3,6 +3,7 @@
 
 #include <assert.h>
 #include <math.h>
+#include <stdbool.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -10,6 +11,7 @@ rbStatus rb_cells_create( rbCells* cells, double extent, double cell_size, int c
 {
 	assert( extent > 0.0 && cell_size > 0.0 && capacity >= 0 );
 	memset( cells, 0, sizeof( *cells ) );
+	cells->high = -1; // nothing touched yet
 	cells->cell_size = cell_size;
 	cells->inverse_size = 1.0 / cell_size;
 	cells->side = (int)ceil( 2.0 * extent / cell_size );
@@ -45,28 +47,31 @@ void rb_cells_destroy( rbCells* cells )
 	memset( cells, 0, sizeof( *cells ) );
 }
 
-// Positions outside the grid, and the grid's own edge, go to the border cells. A negative
-// offset truncates to 0 as floor would after the clamp.
-static inline int rb_cells_coordinate( const rbCells* cells, double position )
-{
-	double offset = ( position - cells->origin ) * cells->inverse_size;
-	return offset < (double)cells->side ? ( offset > 0.0 ? (int)offset : 0 ) : cells->side - 1;
-}
-
-void rb_cells_build( rbCells* cells, const double* x, const double* y, int count )
+// The sort itself; whole: cell_start over every cell, else over the occupied range only.
+static void rb_cells_sort( rbCells* cells, const double* x, const double* y, const int* list, int count, bool whole )
 {
 	assert( count <= cells->capacity );
 	int cell_count = cells->side * cells->side;
 	int* start = cells->cell_start;
 	int* particle_cell = cells->particle_cell;
-	memset( start, 0, ( (size_t)cell_count + 1 ) * sizeof( int ) );
-	for ( int i = 0; i < count; ++i )
+	// Between builds cell_start is zero outside [low, high + 1]: clearing that range clears it all.
+	memset( start + cells->low, 0, (size_t)( cells->high - cells->low + 2 ) * sizeof( int ) );
+	int low = whole ? 0 : cell_count, high = whole ? cell_count - 1 : -1;
+	for ( int k = 0; k < count; ++k )
 	{
-		int cell = rb_cells_coordinate( cells, y[i] ) * cells->side + rb_cells_coordinate( cells, x[i] );
+		int i = list != NULL ? list[k] : k;
+		int cell = rb_cells_at( cells, x[i], y[i] );
 		particle_cell[i] = cell;
 		start[cell + 1] += 1;
+		low = cell < low ? cell : low;
+		high = cell > high ? cell : high;
 	}
-	for ( int c = 0; c < cell_count; ++c )
+	if ( high < low )
+	{
+		low = 0;
+		high = -1;
+	}
+	for ( int c = low; c <= high; ++c )
 	{
 		start[c + 1] += start[c];
 	}
@@ -74,16 +79,29 @@ void rb_cells_build( rbCells* cells, const double* x, const double* y, int count
 	int* cell_particle = cells->cell_particle;
 	double* slot_x = cells->slot_x;
 	double* slot_y = cells->slot_y;
-	for ( int i = count - 1; i >= 0; --i )
+	for ( int k = count - 1; k >= 0; --k )
 	{
+		int i = list != NULL ? list[k] : k;
 		int slot = --start[particle_cell[i] + 1];
 		cell_particle[slot] = i;
 		slot_x[slot] = x[i];
 		slot_y[slot] = y[i];
 	}
 	// After the loop start[c + 1] holds the first slot of cell c; shift back to offsets.
-	memmove( start, start + 1, (size_t)cell_count * sizeof( int ) );
-	start[cell_count] = count;
+	memmove( start + low, start + low + 1, (size_t)( high - low + 1 ) * sizeof( int ) );
+	start[high + 1] = count;
+	cells->low = low;
+	cells->high = high;
+}
+
+void rb_cells_build( rbCells* cells, const double* x, const double* y, int count )
+{
+	rb_cells_sort( cells, x, y, NULL, count, true );
+}
+
+void rb_cells_build_list( rbCells* cells, const double* x, const double* y, const int* list, int count )
+{
+	rb_cells_sort( cells, x, y, list, count, false );
 }
 
 int rb_cells_gather( const rbCells* cells, const double* x, const double* y, int i, double cutoff, int* neighbours,
@@ -93,7 +111,7 @@ int rb_cells_gather( const rbCells* cells, const double* x, const double* y, int
 	double xi = x[i], yi = y[i];
 	double cutoff2 = cutoff * cutoff;
 	int start[3], end[3];
-	int rows = rb_cells_block( cells, cells->particle_cell[i], start, end );
+	int rows = rb_cells_block( cells, rb_cells_at( cells, xi, yi ), start, end );
 	int found = 0;
 	for ( int r = 0; r < rows; ++r )
 	{

@@ -11,9 +11,10 @@ typedef struct rbCells
 	double origin;	  // lower-left corner of the grid, on both axes [d]
 	int side;		  // cells per axis
 	int capacity;	  // particles the arrays hold
-	int* cell_start;  // side*side + 1 offsets into cell_particle
+	int* cell_start;  // side*side + 1 offsets into cell_particle, valid from cell low to high + 1
 	int* cell_particle; // particle indices sorted by cell
-	int* particle_cell; // cell of each particle
+	int* particle_cell; // cell of each particle in the list
+	int low, high;		// the first and last cell a build touched; every cell outside them is empty
 	// Positions in cell_particle's order: the neighbour loops read a row of the 3 x 3 block
 	// contiguously instead of gathering x[j], y[j] through the index.
 	double* slot_x; // [d]
@@ -24,8 +25,28 @@ typedef struct rbCells
 rbStatus rb_cells_create( rbCells* cells, double extent, double cell_size, int capacity, rbError* error );
 void rb_cells_destroy( rbCells* cells );
 
-// Counting sort of the particles into their cells.
+// Counting sort of particles 0 to count - 1 into their cells; cell_start is then valid for
+// every cell.
 void rb_cells_build( rbCells* cells, const double* x, const double* y, int count );
+
+// Counting sort of the particles list[0 .. count) only, each cell's in list order. Only the cells
+// from the first occupied one to the last are touched, so a list that fills a band of rows of a
+// large grid costs that band; the grid outside it is empty to rb_cells_block.
+void rb_cells_build_list( rbCells* cells, const double* x, const double* y, const int* list, int count );
+
+// Positions outside the grid, and the grid's own edge, go to the border cells. A negative
+// offset truncates to 0 as floor would after the clamp.
+static inline int rb_cells_coordinate( const rbCells* cells, double position )
+{
+	double offset = ( position - cells->origin ) * cells->inverse_size;
+	return offset < (double)cells->side ? ( offset > 0.0 ? (int)offset : 0 ) : cells->side - 1;
+}
+
+// The cell of a point, whether or not a particle of the list sits there.
+static inline int rb_cells_at( const rbCells* cells, double x, double y )
+{
+	return rb_cells_coordinate( cells, y ) * cells->side + rb_cells_coordinate( cells, x );
+}
 
 // The 3 x 3 block of cells around a cell as at most three slot ranges [start, end) of
 // cell_particle, one per row: the three cells of a row are consecutive in the sorted list.
@@ -35,18 +56,24 @@ static inline int rb_cells_block( const rbCells* cells, int cell, int start[3], 
 	int side = cells->side;
 	int cx = cell % side, cy = cell / side;
 	int x_low = cx > 0 ? cx - 1 : 0, x_high = cx < side - 1 ? cx + 1 : side - 1;
+	// Offsets below the first touched cell are all 0 and above the last all the count: the
+	// clamped index reads the same value as a build over the whole grid would have written.
+	int low = cells->low, high = cells->high + 1;
 	int rows = 0;
 	for ( int row = cy > 0 ? cy - 1 : 0; row <= cy + 1 && row < side; ++row )
 	{
-		start[rows] = cells->cell_start[row * side + x_low];
-		end[rows] = cells->cell_start[row * side + x_high + 1];
+		int first = row * side + x_low, last = row * side + x_high + 1;
+		first = first < low ? low : ( first > high ? high : first );
+		last = last < low ? low : ( last > high ? high : last );
+		start[rows] = cells->cell_start[first];
+		end[rows] = cells->cell_start[last];
 		rows += 1;
 	}
 	return rows;
 }
 
-// Writes into neighbours the indices j != i whose centre lies within cutoff of particle i's
-// (cutoff <= cell_size); returns how many, at most capacity. x and y are the positions the
-// list was built from.
+// Writes into neighbours the indices j != i of the list whose centre lies within cutoff of
+// particle i's (cutoff <= cell_size), i in the list or not; returns how many, at most capacity.
+// The list's positions are those it was built from.
 int rb_cells_gather( const rbCells* cells, const double* x, const double* y, int i, double cutoff, int* neighbours,
 					 int capacity );

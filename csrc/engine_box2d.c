@@ -85,7 +85,12 @@ struct rbEngine
 	int* active;	   // awake or woken this step
 	double* fx;		   // attraction [k]
 	double* fy;
-	rbCells cells;
+	rbCells cells;	   // the disks in Box2D (every disk unless box2d.disable_resting), sorted every step
+	// box2d.disable_resting: the disks out of Box2D, which do not move, sorted only when that set
+	// grows (the disable pass); one enabled since is no member, as outside tells. On the dish a
+	// sort of all 2.32 M disks cost about 100 ms a step, a sixth of the step.
+	rbCells resting;
+	uint8_t* outside; // not in cells: out of Box2D when cells was last sorted
 	double cutoff;			// attraction cutoff between centres [d]
 	double contact_seconds; // wall time inside b2World_Step [s]
 };
@@ -128,6 +133,8 @@ static void rb_box2d_destroy( rbEngine* engine )
 	free( engine->fx );
 	free( engine->fy );
 	rb_cells_destroy( &engine->cells );
+	rb_cells_destroy( &engine->resting );
+	free( engine->outside );
 	rb_particles_destroy( &engine->state );
 	free( engine );
 }
@@ -197,6 +204,58 @@ b2WorldId rb_box2d_world_create( const rbParams* params, const rbParticles* init
 		b2CreateCircleShape( bodies[i], &shape_def, &circle );
 	}
 	return world;
+}
+
+// box2d.disable_resting: sorts the disks in Box2D into cells and notes the others as outside;
+// rebuilt every step, the list is a scratch use of active.
+static void rb_box2d_sort_moving( rbEngine* engine )
+{
+	int count = engine->state.count, moving = 0;
+	for ( int i = 0; i < count; ++i )
+	{
+		engine->outside[i] = engine->disabled[i];
+		if ( engine->disabled[i] == 0 )
+		{
+			engine->active[moving++] = i;
+		}
+	}
+	rb_cells_build_list( &engine->cells, engine->state.x, engine->state.y, engine->active, moving );
+}
+
+// box2d.disable_resting: sorts the disks out of Box2D into their own cells.
+static void rb_box2d_sort_resting( rbEngine* engine )
+{
+	int count = engine->state.count, resting = 0;
+	for ( int i = 0; i < count; ++i )
+	{
+		if ( engine->disabled[i] )
+		{
+			engine->active[resting++] = i;
+		}
+	}
+	rb_cells_build_list( &engine->resting, engine->state.x, engine->state.y, engine->active, resting );
+}
+
+// Every disk within the attraction cutoff of disk i, in Box2D or out of it.
+static int rb_box2d_neighbours( const rbEngine* engine, int i, int neighbours[RB_NEIGHBOUR_CAPACITY] )
+{
+	const double* x = engine->state.x;
+	const double* y = engine->state.y;
+	int found = rb_cells_gather( &engine->cells, x, y, i, engine->cutoff, neighbours, RB_NEIGHBOUR_CAPACITY );
+	if ( engine->params.disable_resting )
+	{
+		int more[RB_NEIGHBOUR_CAPACITY];
+		int found_resting = rb_cells_gather( &engine->resting, x, y, i, engine->cutoff, more, RB_NEIGHBOUR_CAPACITY );
+		for ( int n = 0; n < found_resting; ++n )
+		{
+			if ( engine->outside[more[n]] )
+			{
+				assert( found < RB_NEIGHBOUR_CAPACITY );
+				neighbours[found++] = more[n];
+			}
+		}
+	}
+	return found;
 }
 
 // Marks the disks that start out of Box2D (box2d.disable_resting): a resumed run's resting
@@ -290,6 +349,15 @@ static rbStatus rb_box2d_create( const rbEngineDef* def, rbEngine** out, rbError
 	}
 	engine->cutoff = rb_forces_cutoff( &engine->forces, max_diameter );
 	status = rb_cells_create( &engine->cells, engine->params.radius, engine->cutoff, count, error );
+	if ( status == RB_OK && engine->params.disable_resting )
+	{
+		status = rb_cells_create( &engine->resting, engine->params.radius, engine->cutoff, count, error );
+		engine->outside = calloc( (size_t)count, 1 );
+		if ( status == RB_OK && engine->outside == NULL )
+		{
+			status = rb_error_set( error, RB_ERR_RUNTIME, "engine box2d: error: out of memory for %d bodies", count );
+		}
+	}
 	if ( status != RB_OK )
 	{
 		rb_box2d_destroy( engine );
@@ -312,6 +380,10 @@ static rbStatus rb_box2d_create( const rbEngineDef* def, rbEngine** out, rbError
 		engine->state.x[i] = (float)initial->x[i];
 		engine->state.y[i] = (float)initial->y[i];
 		engine->awake[i] = engine->disabled[i] == 0;
+	}
+	if ( engine->params.disable_resting )
+	{
+		rb_box2d_sort_resting( engine ); // at Box2D's positions
 	}
 	*out = engine;
 	return RB_OK;
@@ -384,8 +456,6 @@ static bool rb_box2d_resting( const rbEngine* engine, int i )
 static void rb_box2d_disable_resting( rbEngine* engine )
 {
 	int count = engine->state.count;
-	const double* x = engine->state.x;
-	const double* y = engine->state.y;
 	int* parent = engine->cluster;
 	// in_range is free between steps: here it marks the clusters that touch a moving disk.
 	uint8_t* moving = engine->in_range;
@@ -401,7 +471,7 @@ static void rb_box2d_disable_resting( rbEngine* engine )
 			continue;
 		}
 		int neighbours[RB_NEIGHBOUR_CAPACITY];
-		int found = rb_cells_gather( &engine->cells, x, y, i, engine->cutoff, neighbours, RB_NEIGHBOUR_CAPACITY );
+		int found = rb_box2d_neighbours( engine, i, neighbours );
 		for ( int n = 0; n < found; ++n )
 		{
 			int j = neighbours[n];
@@ -446,8 +516,9 @@ static void rb_box2d_enable_cluster( rbEngine* engine, int i, int* active_count 
 		engine->awake[k] = 1; // taken: the wake rule below must not add it twice
 		engine->rest_time[k] = 0.0f;
 		engine->active[( *active_count )++] = k;
+		// Every disk out of Box2D is in the resting cells.
 		int neighbours[RB_NEIGHBOUR_CAPACITY];
-		int found = rb_cells_gather( &engine->cells, engine->state.x, engine->state.y, k, engine->cutoff, neighbours,
+		int found = rb_cells_gather( &engine->resting, engine->state.x, engine->state.y, k, engine->cutoff, neighbours,
 									 RB_NEIGHBOUR_CAPACITY );
 		for ( int n = 0; n < found; ++n )
 		{
@@ -471,12 +542,23 @@ static rbStatus rb_box2d_step( rbEngine* engine, const rbFlowState* flow, double
 	const double* x = engine->state.x;
 	const double* y = engine->state.y;
 
-	rb_cells_build( &engine->cells, x, y, count );
-	if ( engine->params.disable_resting && ( engine->step_count % RB_BOX2D_DISABLE_INTERVAL == 0 ||
-											 engine->came_to_rest > RB_BOX2D_DISABLE_RESTED_FRACTION * count ) )
+	bool disable_resting = engine->params.disable_resting;
+	const rbCells* resting = disable_resting ? &engine->resting : NULL;
+	if ( disable_resting == false )
 	{
-		rb_box2d_disable_resting( engine );
-		engine->came_to_rest = 0;
+		rb_cells_build( &engine->cells, x, y, count );
+	}
+	else
+	{
+		rb_box2d_sort_moving( engine );
+		if ( engine->step_count % RB_BOX2D_DISABLE_INTERVAL == 0 ||
+			 engine->came_to_rest > RB_BOX2D_DISABLE_RESTED_FRACTION * count )
+		{
+			rb_box2d_disable_resting( engine );
+			engine->came_to_rest = 0;
+			rb_box2d_sort_resting( engine );
+			rb_box2d_sort_moving( engine );
+		}
 	}
 	engine->step_count += 1;
 
@@ -489,8 +571,8 @@ static rbStatus rb_box2d_step( rbEngine* engine, const rbFlowState* flow, double
 		}
 	}
 	memset( engine->in_range, 0, (size_t)(unsigned)count );
-	rb_forces_attraction( &engine->forces, &engine->cells, &engine->state, engine->active, active_count, engine->fx,
-						  engine->fy, engine->in_range, engine->tasks );
+	rb_forces_attraction( &engine->forces, &engine->cells, resting, engine->outside, &engine->state, engine->active,
+						  active_count, engine->fx, engine->fy, engine->in_range, engine->tasks );
 
 	int woken_start = active_count;
 	for ( int i = 0; i < count; ++i )
@@ -511,8 +593,9 @@ static rbStatus rb_box2d_step( rbEngine* engine, const rbFlowState* flow, double
 			engine->active[active_count++] = i;
 		}
 	}
-	rb_forces_attraction( &engine->forces, &engine->cells, &engine->state, engine->active + woken_start,
-						  active_count - woken_start, engine->fx, engine->fy, NULL, engine->tasks );
+	rb_forces_attraction( &engine->forces, &engine->cells, resting, engine->outside, &engine->state,
+						  engine->active + woken_start, active_count - woken_start, engine->fx, engine->fy, NULL,
+						  engine->tasks );
 
 	rbBox2dForceTask task = { .engine = engine, .flow = *flow, .h = h };
 	rb_tasks_parallel_for( engine->tasks, active_count, RB_BOX2D_MIN_RANGE, rb_box2d_apply_forces, &task );

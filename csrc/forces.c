@@ -34,6 +34,8 @@ typedef struct rbAttractionTask
 {
 	const rbForceDef* def;
 	const rbCells* cells;
+	const rbCells* fixed_cells;
+	const uint8_t* fixed_member;
 	const rbParticles* particles;
 	const int* list;
 	double* fx;
@@ -41,79 +43,94 @@ typedef struct rbAttractionTask
 	uint8_t* in_range;
 } rbAttractionTask;
 
-static void rb_forces_attraction_block( int start_item, int end_item, uint32_t block, void* context )
+// Adds to (sum_x, sum_y) the attraction on particle i from the entries of one cell list around
+// (xi, yi) with member[j] set (member NULL: every entry), marking them in in_range.
+static inline void rb_forces_attraction_sum( const rbForceDef* def, const rbCells* cells, const uint8_t* member,
+											 const double* restrict diameter, int i, double xi, double yi,
+											 double* sum_x, double* sum_y, uint8_t* in_range )
 {
-	(void)block;
-	const rbAttractionTask* task = context;
-	const rbForceDef* def = task->def;
-	const rbCells* cells = task->cells;
-	const double* restrict x = task->particles->x;
-	const double* restrict y = task->particles->y;
-	const double* restrict diameter = task->particles->diameter;
 	const double* restrict slot_x = cells->slot_x;
 	const double* restrict slot_y = cells->slot_y;
 	const int* restrict cell_particle = cells->cell_particle;
-	const int* restrict list = task->list;
-	double* restrict fx = task->fx;
-	double* restrict fy = task->fy;
-	uint8_t* in_range = task->in_range;
 	double range = def->range;
 	// Most candidates lie beyond every pair's reach, which the cell side bounds: that test needs
 	// neither the candidate's index nor its diameter.
 	double farthest2 = cells->cell_size * cells->cell_size * ( 1.0 + 1e-9 );
-	for ( int k = start_item; k < end_item; ++k )
+	int start[3], end[3];
+	int rows = rb_cells_block( cells, rb_cells_at( cells, xi, yi ), start, end );
+	for ( int row = 0; row < rows; ++row )
 	{
-		int i = list[k];
-		double xi = x[i], yi = y[i];
-		double sum_x = 0.0, sum_y = 0.0;
-		int start[3], end[3];
-		int rows = rb_cells_block( cells, cells->particle_cell[i], start, end );
-		for ( int row = 0; row < rows; ++row )
+		for ( int slot = start[row]; slot < end[row]; ++slot )
 		{
-			for ( int slot = start[row]; slot < end[row]; ++slot )
+			double dx = slot_x[slot] - xi, dy = slot_y[slot] - yi;
+			double r2 = dx * dx + dy * dy;
+			if ( r2 > farthest2 || r2 == 0.0 )
 			{
-				double dx = slot_x[slot] - xi, dy = slot_y[slot] - yi;
-				double r2 = dx * dx + dy * dy;
-				if ( r2 > farthest2 || r2 == 0.0 )
-				{
-					continue;
-				}
-				int j = cell_particle[slot];
-				double contact = 0.5 * ( diameter[i] + diameter[j] );
-				double reach = contact + range;
-				// The rest skip their square root too when out of this pair's reach; the margin
-				// leaves the decision to the exact gap test.
-				if ( r2 > reach * reach * ( 1.0 + 1e-9 ) )
-				{
-					continue;
-				}
-				double distance = sqrt( r2 );
-				double magnitude = rb_forces_attraction_at( def, distance - contact );
-				if ( magnitude == 0.0 )
-				{
-					continue;
-				}
-				sum_x += magnitude * dx / distance;
-				sum_y += magnitude * dy / distance;
-				if ( in_range != NULL )
-				{
-					// Several blocks may mark the same neighbour: the same byte, written atomically.
-					__atomic_store_n( in_range + j, (uint8_t)1, __ATOMIC_RELAXED );
-				}
+				continue;
+			}
+			int j = cell_particle[slot];
+			double contact = 0.5 * ( diameter[i] + diameter[j] );
+			double reach = contact + range;
+			// The rest skip their square root too when out of this pair's reach; the margin
+			// leaves the decision to the exact gap test.
+			if ( r2 > reach * reach * ( 1.0 + 1e-9 ) || j == i || ( member != NULL && member[j] == 0 ) )
+			{
+				continue;
+			}
+			double distance = sqrt( r2 );
+			double magnitude = rb_forces_attraction_at( def, distance - contact );
+			if ( magnitude == 0.0 )
+			{
+				continue;
+			}
+			*sum_x += magnitude * dx / distance;
+			*sum_y += magnitude * dy / distance;
+			if ( in_range != NULL )
+			{
+				// Several blocks may mark the same neighbour: the same byte, written atomically.
+				__atomic_store_n( in_range + j, (uint8_t)1, __ATOMIC_RELAXED );
 			}
 		}
-		fx[i] = sum_x;
-		fy[i] = sum_y;
 	}
 }
 
-void rb_forces_attraction( const rbForceDef* def, const rbCells* cells, const rbParticles* particles, const int* list,
-						   int list_count, double* fx, double* fy, uint8_t* in_range, rbTaskPool* pool )
+static void rb_forces_attraction_block( int start_item, int end_item, uint32_t block, void* context )
+{
+	(void)block;
+	const rbAttractionTask* task = context;
+	const double* restrict x = task->particles->x;
+	const double* restrict y = task->particles->y;
+	for ( int k = start_item; k < end_item; ++k )
+	{
+		int i = task->list[k];
+		double sum_x = 0.0, sum_y = 0.0;
+		rb_forces_attraction_sum( task->def, task->cells, NULL, task->particles->diameter, i, x[i], y[i], &sum_x,
+								  &sum_y, task->in_range );
+		if ( task->fixed_cells != NULL )
+		{
+			rb_forces_attraction_sum( task->def, task->fixed_cells, task->fixed_member, task->particles->diameter, i,
+									  x[i], y[i], &sum_x, &sum_y, task->in_range );
+		}
+		task->fx[i] = sum_x;
+		task->fy[i] = sum_y;
+	}
+}
+
+void rb_forces_attraction( const rbForceDef* def, const rbCells* cells, const rbCells* fixed_cells,
+						   const uint8_t* fixed_member, const rbParticles* particles, const int* list, int list_count,
+						   double* fx, double* fy, uint8_t* in_range, rbTaskPool* pool )
 {
 	assert( cells->cell_size >= rb_forces_cutoff( def, 0.0 ) );
-	rbAttractionTask task = {
-		.def = def, .cells = cells, .particles = particles, .list = list, .fx = fx, .fy = fy, .in_range = in_range
-	};
+	assert( fixed_cells == NULL || ( fixed_cells->cell_size == cells->cell_size && fixed_member != NULL ) );
+	rbAttractionTask task = { .def = def,
+							  .cells = cells,
+							  .fixed_cells = fixed_cells,
+							  .fixed_member = fixed_member,
+							  .particles = particles,
+							  .list = list,
+							  .fx = fx,
+							  .fy = fy,
+							  .in_range = in_range };
 	rb_tasks_parallel_for( pool, list_count, RB_FORCES_MIN_RANGE, rb_forces_attraction_block, &task );
 }
 

@@ -53,11 +53,15 @@ static inline double rb_forces_attraction_at( const rbForceDef* def, double gap 
 }
 
 // Sums, for each particle i in list, the attraction from every neighbour in range into
-// (fx[i], fy[i]) (overwritten). When in_range is not NULL, in_range[j] is set to 1 for every
-// neighbour j that attracts a listed particle. Deterministic for any thread count: each
-// particle sums its own pairs in cell order. pool NULL: on the calling thread.
-void rb_forces_attraction( const rbForceDef* def, const rbCells* cells, const rbParticles* particles, const int* list,
-						   int list_count, double* fx, double* fy, uint8_t* in_range, rbTaskPool* pool );
+// (fx[i], fy[i]) (overwritten): the neighbours in cells, then, when fixed_cells is not NULL,
+// those in fixed_cells with fixed_member[j] set (the box2d engine keeps its disks out of Box2D
+// there, sorted only when that set changes; an entry that has left it is not a member). When
+// in_range is not NULL, in_range[j] is set to 1 for every neighbour j that attracts a listed
+// particle. Deterministic for any thread count: each particle sums its own pairs in cell order.
+// pool NULL: on the calling thread.
+void rb_forces_attraction( const rbForceDef* def, const rbCells* cells, const rbCells* fixed_cells,
+						   const uint8_t* fixed_member, const rbParticles* particles, const int* list, int list_count,
+						   double* fx, double* fy, uint8_t* in_range, rbTaskPool* pool );
 
 // Backward-Euler step of m dv/dt = f - c (v - u) over h: the drag is implicit, so the update
 // is stable for any c h / m and relaxes v exactly onto the terminal velocity u + f / c.

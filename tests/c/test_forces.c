@@ -25,7 +25,7 @@ static void pair_force_with( const rbForceDef* law, double gap, double* fx, doub
 	rb_cells_build( &cells, particles.x, particles.y, 2 );
 	int list[2] = { 0, 1 };
 	double f_x[2], f_y[2];
-	rb_forces_attraction( &def, &cells, &particles, list, 2, f_x, f_y, NULL, NULL );
+	rb_forces_attraction( &def, &cells, NULL, NULL, &particles, list, 2, f_x, f_y, NULL, NULL );
 	// Newton's third law holds pair by pair.
 	assert_float_equal( f_x[0], -f_x[1], 1e-15 );
 	*fx = f_x[0];
@@ -137,7 +137,7 @@ static void attraction_sums_over_neighbours_and_marks_them( void** state )
 	int list[1] = { 0 };
 	double fx[4] = { 0 }, fy[4] = { 0 };
 	uint8_t in_range[4] = { 0 };
-	rb_forces_attraction( &def, &cells, &particles, list, 1, fx, fy, in_range, NULL );
+	rb_forces_attraction( &def, &cells, NULL, NULL, &particles, list, 1, fx, fy, in_range, NULL );
 	assert_float_equal( fx[0], 1.0, 1e-12 );
 	assert_float_equal( fy[0], 1.0, 1e-12 );
 	assert_int_equal( in_range[1], 1 );
