@@ -111,6 +111,63 @@ static void cells_sort_every_particle_once( void** state )
 	rb_cells_destroy( &cells );
 }
 
+// A build over a list holds its members only, found from any point, and a second build over
+// another part of the grid leaves nothing of the first: here the left half of the points, then
+// the points of the right half whose index is odd.
+static void list_builds_hold_their_members_only( void** state )
+{
+	(void)state;
+	enum { count = 3000 };
+	double extent = 20.0, cutoff = 1.3;
+	gsl_rng* rng = gsl_rng_alloc( gsl_rng_mt19937 );
+	gsl_rng_set( rng, 7 );
+	static double x[count], y[count];
+	for ( int i = 0; i < count; ++i )
+	{
+		x[i] = ( 2.0 * gsl_rng_uniform( rng ) - 1.0 ) * extent;
+		y[i] = ( 2.0 * gsl_rng_uniform( rng ) - 1.0 ) * extent;
+	}
+	rbCells cells;
+	assert_int_equal( rb_cells_create( &cells, extent, cutoff, count, NULL ), RB_OK );
+	static int list[count];
+	static uint8_t member[count];
+	long long pairs = 0;
+	for ( int pass = 0; pass < 2; ++pass )
+	{
+		int listed = 0;
+		for ( int i = 0; i < count; ++i )
+		{
+			member[i] = pass == 0 ? x[i] < 0.0 : ( x[i] >= 0.0 && i % 2 == 1 );
+			if ( member[i] )
+			{
+				list[listed++] = i;
+			}
+		}
+		rb_cells_build_list( &cells, x, y, list, listed );
+		for ( int i = 0; i < count; ++i )
+		{
+			int found[RB_NEIGHBOUR_CAPACITY];
+			int n = rb_cells_gather( &cells, x, y, i, cutoff, found, RB_NEIGHBOUR_CAPACITY );
+			qsort( found, n, sizeof( int ), compare_int );
+			int m = 0;
+			for ( int j = 0; j < count; ++j )
+			{
+				double dx = x[j] - x[i], dy = y[j] - y[i];
+				if ( member[j] && j != i && dx * dx + dy * dy < cutoff * cutoff )
+				{
+					assert_true( m < n );
+					assert_int_equal( found[m++], j );
+				}
+			}
+			assert_int_equal( n, m );
+			pairs += n;
+		}
+	}
+	assert_true( pairs > 4000 );
+	rb_cells_destroy( &cells );
+	gsl_rng_free( rng );
+}
+
 // Cell k of an axis holds [origin + k size, origin + (k + 1) size): a point on an edge belongs to
 // the cell above it, points beyond the grid to its border cells.
 static void cells_hold_their_half_open_squares( void** state )
@@ -134,6 +191,7 @@ int main( void )
 	const struct CMUnitTest tests[] = {
 		cmocka_unit_test( cells_match_brute_force_sparse ),
 		cmocka_unit_test( cells_hold_their_half_open_squares ),
+		cmocka_unit_test( list_builds_hold_their_members_only ),
 		cmocka_unit_test( cells_match_brute_force_dense ),
 		cmocka_unit_test( cells_match_brute_force_small_grid ),
 		cmocka_unit_test( cells_sort_every_particle_once ),
