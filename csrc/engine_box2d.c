@@ -23,7 +23,9 @@
 // disk is within the cutoff of, leaves Box2D (b2Body_Disable). It comes back whole
 // (b2Body_Enable) as soon as an awake disk comes within attraction range of any of its disks or
 // the front reaches one, the moment a sleeper would be woken: the disks are where they were, at
-// rest. Disks that nothing acts on start out (rb_box2d_find_idle).
+// rest. Disks that nothing acts on start out (rb_box2d_find_idle). The disks out of Box2D do
+// not move, so they have cells of their own, sorted only at the disable pass; the cells sorted
+// every step hold the disks in Box2D, a band of the grid's rows.
 #include "engine.h"
 #include "engine_box2d.h"
 
