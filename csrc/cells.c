@@ -25,10 +25,7 @@ rbStatus rb_cells_create( rbCells* cells, double extent, double cell_size, int c
 	cells->cell_start = calloc( cell_count + 1, sizeof( int ) );
 	cells->cell_particle = malloc( ( capacity > 0 ? capacity : 1 ) * sizeof( int ) );
 	cells->particle_cell = malloc( ( capacity > 0 ? capacity : 1 ) * sizeof( int ) );
-	cells->slot_x = malloc( ( capacity > 0 ? capacity : 1 ) * sizeof( double ) );
-	cells->slot_y = malloc( ( capacity > 0 ? capacity : 1 ) * sizeof( double ) );
-	if ( cells->cell_start == NULL || cells->cell_particle == NULL || cells->particle_cell == NULL ||
-		 cells->slot_x == NULL || cells->slot_y == NULL )
+	if ( cells->cell_start == NULL || cells->cell_particle == NULL || cells->particle_cell == NULL )
 	{
 		rb_cells_destroy( cells );
 		return rb_error_set( error, RB_ERR_RUNTIME, "cells: error: out of memory for a %d x %d grid", cells->side,
@@ -42,8 +39,6 @@ void rb_cells_destroy( rbCells* cells )
 	free( cells->cell_start );
 	free( cells->cell_particle );
 	free( cells->particle_cell );
-	free( cells->slot_x );
-	free( cells->slot_y );
 	memset( cells, 0, sizeof( *cells ) );
 }
 
@@ -77,15 +72,11 @@ static void rb_cells_sort( rbCells* cells, const double* x, const double* y, con
 	}
 	// Filling each cell from its end keeps the sort stable with one cursor array: start itself.
 	int* cell_particle = cells->cell_particle;
-	double* slot_x = cells->slot_x;
-	double* slot_y = cells->slot_y;
 	for ( int k = count - 1; k >= 0; --k )
 	{
 		int i = list != NULL ? list[k] : k;
 		int slot = --start[particle_cell[i] + 1];
 		cell_particle[slot] = i;
-		slot_x[slot] = x[i];
-		slot_y[slot] = y[i];
 	}
 	// After the loop start[c + 1] holds the first slot of cell c; shift back to offsets.
 	memmove( start + low, start + low + 1, (size_t)( high - low + 1 ) * sizeof( int ) );
@@ -117,8 +108,8 @@ int rb_cells_gather( const rbCells* cells, const double* x, const double* y, int
 	{
 		for ( int slot = start[r]; slot < end[r]; ++slot )
 		{
-			double dx = cells->slot_x[slot] - xi, dy = cells->slot_y[slot] - yi;
 			int j = cells->cell_particle[slot];
+			double dx = x[j] - xi, dy = y[j] - yi;
 			if ( dx * dx + dy * dy < cutoff2 && j != i )
 			{
 				// Disks of diameter >= 0.5 d cannot crowd more than a few dozen centres into the cutoff.

@@ -15,10 +15,6 @@ typedef struct rbCells
 	int* cell_particle; // particle indices sorted by cell
 	int* particle_cell; // cell of each particle in the list
 	int low, high;		// the first and last cell a build touched; every cell outside them is empty
-	// Positions in cell_particle's order: the neighbour loops read a row of the 3 x 3 block
-	// contiguously instead of gathering x[j], y[j] through the index.
-	double* slot_x; // [d]
-	double* slot_y; // [d]
 } rbCells;
 
 // Covers [-extent, extent]^2; positions outside are clamped into the border cells.
@@ -74,6 +70,5 @@ static inline int rb_cells_block( const rbCells* cells, int cell, int start[3], 
 
 // Writes into neighbours the indices j != i of the list whose centre lies within cutoff of
 // particle i's (cutoff <= cell_size), i in the list or not; returns how many, at most capacity.
-// The list's positions are those it was built from.
 int rb_cells_gather( const rbCells* cells, const double* x, const double* y, int i, double cutoff, int* neighbours,
 					 int capacity );

@@ -90,7 +90,7 @@ struct rbEngine
 	rbCells cells;	   // the disks in Box2D (every disk unless box2d.disable_resting), sorted every step
 	// box2d.disable_resting: the disks out of Box2D, which do not move, sorted only when that set
 	// grows (the disable pass); one enabled since is no member, as outside tells. On the dish a
-	// sort of all 2.32 M disks cost about 100 ms a step, a sixth of the step.
+	// sort of all 2.32 M disks every step was 18% of the run's samples (docs/performance.md).
 	rbCells resting;
 	uint8_t* outside; // not in cells: out of Box2D when cells was last sorted
 	double cutoff;			// attraction cutoff between centres [d]

@@ -46,15 +46,17 @@ typedef struct rbAttractionTask
 // Adds to (sum_x, sum_y) the attraction on particle i from the entries of one cell list around
 // (xi, yi) with member[j] set (member NULL: every entry), marking them in in_range.
 static inline void rb_forces_attraction_sum( const rbForceDef* def, const rbCells* cells, const uint8_t* member,
-											 const double* restrict diameter, int i, double xi, double yi,
-											 double* sum_x, double* sum_y, uint8_t* in_range )
+											 const rbParticles* particles, int i, double* sum_x, double* sum_y,
+											 uint8_t* in_range )
 {
-	const double* restrict slot_x = cells->slot_x;
-	const double* restrict slot_y = cells->slot_y;
+	const double* restrict x = particles->x;
+	const double* restrict y = particles->y;
+	const double* restrict diameter = particles->diameter;
 	const int* restrict cell_particle = cells->cell_particle;
+	double xi = x[i], yi = y[i];
 	double range = def->range;
 	// Most candidates lie beyond every pair's reach, which the cell side bounds: that test needs
-	// neither the candidate's index nor its diameter.
+	// no diameter.
 	double farthest2 = cells->cell_size * cells->cell_size * ( 1.0 + 1e-9 );
 	int start[3], end[3];
 	int rows = rb_cells_block( cells, rb_cells_at( cells, xi, yi ), start, end );
@@ -62,13 +64,13 @@ static inline void rb_forces_attraction_sum( const rbForceDef* def, const rbCell
 	{
 		for ( int slot = start[row]; slot < end[row]; ++slot )
 		{
-			double dx = slot_x[slot] - xi, dy = slot_y[slot] - yi;
+			int j = cell_particle[slot];
+			double dx = x[j] - xi, dy = y[j] - yi;
 			double r2 = dx * dx + dy * dy;
 			if ( r2 > farthest2 || r2 == 0.0 )
 			{
 				continue;
 			}
-			int j = cell_particle[slot];
 			double contact = 0.5 * ( diameter[i] + diameter[j] );
 			double reach = contact + range;
 			// The rest skip their square root too when out of this pair's reach; the margin
@@ -98,18 +100,15 @@ static void rb_forces_attraction_block( int start_item, int end_item, uint32_t b
 {
 	(void)block;
 	const rbAttractionTask* task = context;
-	const double* restrict x = task->particles->x;
-	const double* restrict y = task->particles->y;
 	for ( int k = start_item; k < end_item; ++k )
 	{
 		int i = task->list[k];
 		double sum_x = 0.0, sum_y = 0.0;
-		rb_forces_attraction_sum( task->def, task->cells, NULL, task->particles->diameter, i, x[i], y[i], &sum_x,
-								  &sum_y, task->in_range );
+		rb_forces_attraction_sum( task->def, task->cells, NULL, task->particles, i, &sum_x, &sum_y, task->in_range );
 		if ( task->fixed_cells != NULL )
 		{
-			rb_forces_attraction_sum( task->def, task->fixed_cells, task->fixed_member, task->particles->diameter, i,
-									  x[i], y[i], &sum_x, &sum_y, task->in_range );
+			rb_forces_attraction_sum( task->def, task->fixed_cells, task->fixed_member, task->particles, i, &sum_x,
+									  &sum_y, task->in_range );
 		}
 		task->fx[i] = sum_x;
 		task->fy[i] = sum_y;
@@ -158,9 +157,9 @@ static void rb_forces_overlap_block( int start, int end, uint32_t block, void* c
 		{
 			for ( int slot = slot_start[row]; slot < slot_end[row]; ++slot )
 			{
-				double dx = cells->slot_x[slot] - xi, dy = cells->slot_y[slot] - yi;
-				double r2 = dx * dx + dy * dy;
 				int j = cells->cell_particle[slot];
+				double dx = particles->x[j] - xi, dy = particles->y[j] - yi;
+				double r2 = dx * dx + dy * dy;
 				if ( r2 >= farthest2 || j == i )
 				{
 					continue;

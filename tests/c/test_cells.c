@@ -99,8 +99,6 @@ static void cells_sort_every_particle_once( void** state )
 		for ( int s = cells.cell_start[c]; s < cells.cell_start[c + 1]; ++s )
 		{
 			assert_int_equal( cells.particle_cell[cells.cell_particle[s]], c );
-			assert_true( cells.slot_x[s] == x[cells.cell_particle[s]] );
-			assert_true( cells.slot_y[s] == y[cells.cell_particle[s]] );
 			seen[cells.cell_particle[s]] += 1;
 		}
 	}
