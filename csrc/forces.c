@@ -43,8 +43,8 @@ typedef struct rbAttractionTask
 	uint8_t* in_range;
 } rbAttractionTask;
 
-// Adds to (sum_x, sum_y) the attraction on particle i from the entries of one cell list around
-// (xi, yi) with member[j] set (member NULL: every entry), marking them in in_range.
+// Adds to (sum_x, sum_y) the attraction on particle i from the entries of one cell list near it
+// with member[j] set (member NULL: every entry), marking them in in_range.
 static inline void rb_forces_attraction_sum( const rbForceDef* def, const rbCells* cells, const uint8_t* member,
 											 const rbParticles* particles, int i, double* sum_x, double* sum_y,
 											 uint8_t* in_range )
