@@ -208,34 +208,26 @@ b2WorldId rb_box2d_world_create( const rbParams* params, const rbParticles* init
 	return world;
 }
 
-// box2d.disable_resting: sorts the disks in Box2D into cells and notes the others as outside;
-// rebuilt every step, the list is a scratch use of active.
-static void rb_box2d_sort_moving( rbEngine* engine )
+// box2d.disable_resting: sorts into cells the disks whose disabled flag is out (1: out of Box2D,
+// 0: in it); the list is a scratch use of active.
+static void rb_box2d_sort( rbEngine* engine, rbCells* cells, uint8_t out )
 {
-	int count = engine->state.count, moving = 0;
+	int count = engine->state.count, listed = 0;
 	for ( int i = 0; i < count; ++i )
 	{
-		engine->outside[i] = engine->disabled[i];
-		if ( engine->disabled[i] == 0 )
+		if ( engine->disabled[i] == out )
 		{
-			engine->active[moving++] = i;
+			engine->active[listed++] = i;
 		}
 	}
-	rb_cells_build_list( &engine->cells, engine->state.x, engine->state.y, engine->active, moving );
+	rb_cells_build_list( cells, engine->state.x, engine->state.y, engine->active, listed );
 }
 
-// box2d.disable_resting: sorts the disks out of Box2D into their own cells.
-static void rb_box2d_sort_resting( rbEngine* engine )
+// The disks in Box2D into cells, every step; the others noted as outside them.
+static void rb_box2d_sort_moving( rbEngine* engine )
 {
-	int count = engine->state.count, resting = 0;
-	for ( int i = 0; i < count; ++i )
-	{
-		if ( engine->disabled[i] )
-		{
-			engine->active[resting++] = i;
-		}
-	}
-	rb_cells_build_list( &engine->resting, engine->state.x, engine->state.y, engine->active, resting );
+	memcpy( engine->outside, engine->disabled, (size_t)(unsigned)engine->state.count );
+	rb_box2d_sort( engine, &engine->cells, 0 );
 }
 
 // Every disk within the attraction cutoff of disk i, in Box2D or out of it.
@@ -385,7 +377,7 @@ static rbStatus rb_box2d_create( const rbEngineDef* def, rbEngine** out, rbError
 	}
 	if ( engine->params.disable_resting )
 	{
-		rb_box2d_sort_resting( engine ); // at Box2D's positions
+		rb_box2d_sort( engine, &engine->resting, 1 ); // at Box2D's positions
 	}
 	*out = engine;
 	return RB_OK;
@@ -558,7 +550,7 @@ static rbStatus rb_box2d_step( rbEngine* engine, const rbFlowState* flow, double
 		{
 			rb_box2d_disable_resting( engine );
 			engine->came_to_rest = 0;
-			rb_box2d_sort_resting( engine );
+			rb_box2d_sort( engine, &engine->resting, 1 );
 			rb_box2d_sort_moving( engine );
 		}
 	}
