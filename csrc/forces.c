@@ -145,28 +145,17 @@ static void rb_forces_overlap_block( int start, int end, uint32_t block, void* c
 	rbOverlapTask* task = context;
 	const rbParticles* particles = task->particles;
 	double deepest = 0.0;
-	const rbCells* cells = task->cells;
-	// No pair overlaps beyond the largest contact distance, which the cell side bounds.
-	double farthest2 = cells->cell_size * cells->cell_size;
 	for ( int i = start; i < end; ++i )
 	{
-		double xi = particles->x[i], yi = particles->y[i];
-		int slot_start[3], slot_end[3];
-		int rows = rb_cells_block( cells, cells->particle_cell[i], slot_start, slot_end );
-		for ( int row = 0; row < rows; ++row )
+		int neighbours[RB_NEIGHBOUR_CAPACITY];
+		int count = rb_cells_gather( task->cells, particles->x, particles->y, i, task->cells->cell_size, neighbours,
+									 RB_NEIGHBOUR_CAPACITY );
+		for ( int n = 0; n < count; ++n )
 		{
-			for ( int slot = slot_start[row]; slot < slot_end[row]; ++slot )
-			{
-				int j = cells->cell_particle[slot];
-				double dx = particles->x[j] - xi, dy = particles->y[j] - yi;
-				double r2 = dx * dx + dy * dy;
-				if ( r2 >= farthest2 || j == i )
-				{
-					continue;
-				}
-				double overlap = 0.5 * ( particles->diameter[i] + particles->diameter[j] ) - sqrt( r2 );
-				deepest = overlap > deepest ? overlap : deepest;
-			}
+			int j = neighbours[n];
+			double dx = particles->x[j] - particles->x[i], dy = particles->y[j] - particles->y[i];
+			double overlap = 0.5 * ( particles->diameter[i] + particles->diameter[j] ) - sqrt( dx * dx + dy * dy );
+			deepest = overlap > deepest ? overlap : deepest;
 		}
 	}
 	task->deepest[block] = deepest;
