@@ -16,14 +16,14 @@ import numpy as np
 from tqdm import tqdm
 
 from . import __version__, theory
-from .cracks.detector import CrackDetector, CrackResult, grain_scale_detector, track_back
+from .cracks.detector import DETECTOR_DEFAULTS, CrackDetector, CrackResult, Track, track_cracks
 from .fronts import (BandEdges, Jamming, PowerLaw, Saturation, band_edges, find_jamming,
                      fit_power_law, interp_at, saturation_time)
 from .errors import TrajectoryError
 from .io import Trajectory
 from .profiles import PackingProfile
 
-__all__ = ["Settings", "Results", "Analysis", "save_profiles", "stride_frames", "cracks_at",
+__all__ = ["Settings", "settings_of", "Results", "Analysis", "save_profiles", "stride_frames", "cracks_at",
            "band_edges_at", "CrackWindow", "window_frames", "profiles_path"]
 
 
@@ -105,14 +105,15 @@ class CrackWindow:
 
     @property
     def alpha_mean(self) -> float | None:
-        faces = [c.alphas for c in self.results if c.alphas.size]
-        return float(np.concatenate(faces).mean()) if faces else None
+        """Mean half-opening angle over every primary crack of those frames, degrees."""
+        a = [c.crack_alphas for c in self.results if c.crack_alphas.size]
+        return float(np.concatenate(a).mean()) if a else None
 
     def as_dict(self) -> dict[str, Any]:
         return {"t_from": self.t_from, "frames": self.frames,
                 "N_series": [c.n for c in self.results], "N": self.N,
                 "alpha_mean_deg": self.alpha_mean,
-                "n_faces": int(sum(c.alphas.size for c in self.results))}
+                "n_cracks_measured": int(sum(c.crack_alphas.size for c in self.results))}
 
 
 @dataclass
@@ -127,12 +128,14 @@ class Settings:
     sat_tol: float = 0.02           # rise of the peak allowed after t*
     min_frames_after: int = 3       # frames needed at or after t*
     fit_from: float = 0.4           # power-law fits over t >= fit_from * t*
-    crack_cell: float = 0.25        # polar grid resolution
-    crack_dilate: float = 0.15      # dilation of the disks on the grid
-    crack_depth: float = 2.0        # a crack reaches R_T + max(crack_depth, ...
-    crack_depth_frac: float = 0.2   # ... crack_depth_frac * W)
+    crack_cell: float = DETECTOR_DEFAULTS["cell"]       # polar grid resolution
+    crack_dilate: float = DETECTOR_DEFAULTS["dilate"]   # dilation of the disks on the grid
+    crack_probe: float = DETECTOR_DEFAULTS["probe"]     # a disk this wide fits through the hole
+    crack_edge_tol: float = DETECTOR_DEFAULTS["edge_tol"]  # a crack's mouth within R_T + this
+    crack_depth: float = DETECTOR_DEFAULTS["depth_min"]  # tip beyond its mouth and R_T ...
+    crack_depth_frac: float = DETECTOR_DEFAULTS["depth_frac"]  # ... by max(depth, frac * W)
     crack_stride: int = 1           # count cracks every this many frames after t*
-    crack_shallow: float = 1.0      # openings beyond R_T + crack_shallow + 0.5 d are tracked
+    crack_persist: int = 3          # a crack exists once seen in this many frames in a row
     crack_track_arc: float = 2.0    # a tracked crack moves at most this far a frame (arc)
     alpha_frame: int = -1           # frame for the face angles (negative: from the end)
     hist_bin: float = 5.0           # alpha histogram bin width, degrees
@@ -140,11 +143,15 @@ class Settings:
 
     def detector(self) -> CrackDetector:
         return CrackDetector(cell=self.crack_cell, dilate=self.crack_dilate,
+                             probe=self.crack_probe, edge_tol=self.crack_edge_tol,
                              depth_min=self.crack_depth, depth_frac=self.crack_depth_frac)
 
-    def shallow_detector(self) -> CrackDetector:
-        """Openings of grain-scale depth (for :func:`raftan.cracks.detector.track_back`)."""
-        return grain_scale_detector(self.crack_cell, self.crack_dilate, self.crack_shallow)
+
+def settings_of(doc: dict[str, Any]) -> Settings:
+    """The :class:`Settings` an analysis JSON was made with (keys it lacks at their
+    defaults, keys this raftan no longer knows left out)."""
+    known = {f.name for f in dataclasses.fields(Settings)}
+    return Settings(**{k: v for k, v in (doc.get("settings") or {}).items() if k in known})
 
 
 @dataclass
@@ -170,8 +177,8 @@ class Results:
     fits: dict[str, PowerLaw | None]
     crack_frames: list[int]
     crack_results: list[CrackResult]
-    shallow_results: list[CrackResult]   # grain-scale openings of the crack frames
-    tracked_counts: list[int]            # final cracks alive in each crack frame
+    tracks: list[Track]              # the primary cracks followed through the crack frames
+    tracked_counts: list[int]        # N(t): existing tracks seen in each crack frame
     alpha_frame: int | None
     alpha_result: CrackResult | None
     sat_cracks: CrackWindow | None   # the cracks from t_sat on (as raftan ensemble counts)
@@ -191,45 +198,72 @@ class Results:
 
     @property
     def crack_counts(self) -> list[int]:
+        """Primary cracks detected in each crack frame (before tracking)."""
         return [c.n for c in self.crack_results]
 
     @property
     def n_cracks(self) -> int | None:
-        """N: the median crack count over the frames at and after t*."""
-        counts = self.crack_counts
+        """N: the median of N(t), the existing tracked primary cracks, from t* on."""
+        counts = self.tracked_counts
         return int(np.median(counts)) if counts else None
 
     @property
     def alphas(self) -> np.ndarray:
+        """Face angles of the alpha frame's primary cracks, degrees."""
         return self.alpha_result.alphas if self.alpha_result else np.zeros(0)
 
+    @property
+    def crack_alphas(self) -> np.ndarray:
+        """Half-opening angles of the alpha frame's primary cracks, degrees."""
+        return self.alpha_result.crack_alphas if self.alpha_result else np.zeros(0)
+
     def alpha_stats(self) -> dict[str, Any]:
-        a = self.alphas
+        a, per_crack = self.alphas, self.crack_alphas
         bw = self.settings.hist_bin
-        edges = np.arange(0.0, 90.0 + bw, bw)
+        edges = np.arange(-45.0, 90.0 + bw, bw)
         counts = np.histogram(a, bins=edges)[0] if a.size else np.zeros(edges.size - 1, int)
         res = self.alpha_result
         cracks = []
         if res:
             for c in res.cracks:
                 fa = {f.side: f for f in c.faces}
-                entry = {"theta_deg": c.theta, "tip_radius": c.tip_radius, "depth": c.depth}
+                entry = {"theta_deg": c.theta, "tip_radius": c.tip_radius, "depth": c.depth,
+                         "mouth_radius": c.mouth_radius, "alpha_deg": c.alpha,
+                         "tilt_deg": c.tilt, "asymmetry_deg": c.asymmetry}
                 for side in ("cw", "ccw"):
                     f = fa.get(side)
                     entry[f"alpha_{side}_deg"] = f.alpha if f else None
                     entry[f"rms_{side}"] = f.rms if f else None
                 cracks.append(entry)
+        branches = [{"theta_deg": b.theta, "tip_radius": b.tip_radius,
+                     "mouth_radius": b.mouth_radius, "parent": b.parent}
+                    for b in (res.branches if res else [])]
         return {
             "frame": self.alpha_frame,
             "time": float(self.time[self.alpha_frame]) if self.alpha_frame is not None else None,
             "N": res.n if res else None,
+            "n_cracks_measured": int(per_crack.size),
+            "mean_deg": float(per_crack.mean()) if per_crack.size else None,
+            "std_deg": float(per_crack.std(ddof=1)) if per_crack.size > 1 else None,
             "n_faces": int(a.size),
             "faces_deg": a.tolist(),
-            "mean_deg": float(a.mean()) if a.size else None,
-            "std_deg": float(a.std(ddof=1)) if a.size > 1 else None,
+            "faces_mean_deg": float(a.mean()) if a.size else None,
+            "faces_std_deg": float(a.std(ddof=1)) if a.size > 1 else None,
             "histogram": {"edges_deg": edges.tolist(), "counts": counts.tolist()},
             "cracks": cracks,
+            "branches": branches,
         }
+
+    def tracks_dict(self) -> list[dict[str, Any]]:
+        """Each tracked primary crack: when it was born, where, and alpha(t) from t* on."""
+        out = []
+        for t in self.tracks:
+            frames = [self.crack_frames[k] for k in t.frames]
+            out.append({"born_frame": frames[0], "born_time": float(self.time[frames[0]]),
+                        "theta_deg": t.cracks[-1].theta, "frames": frames,
+                        "alpha_deg": [c.alpha for c in t.cracks],
+                        "depth": [c.depth for c in t.cracks]})
+        return out
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON document (NaN -> null)."""
@@ -279,19 +313,19 @@ class Results:
             "cracks": {
                 "frames": self.crack_frames,
                 "times": [float(self.time[i]) for i in self.crack_frames],
-                "N_series": counts,
+                "N_series": self.tracked_counts,
                 "N": self.n_cracks,
-                "N_star": counts[0] if counts else None,
-                "N_final": counts[-1] if counts else None,
-                "N_min": min(counts) if counts else None,
-                "N_max": max(counts) if counts else None,
-                "N_constant": (min(counts) == max(counts)) if counts else None,
+                "N_star": self.tracked_counts[0] if self.tracked_counts else None,
+                "N_final": self.tracked_counts[-1] if self.tracked_counts else None,
+                "N_min": min(self.tracked_counts) if self.tracked_counts else None,
+                "N_max": max(self.tracked_counts) if self.tracked_counts else None,
+                "born_after_star": (sum(1 for t in self.tracks if t.born > 0
+                                        and t.frames[-1] == len(self.crack_frames) - 1)
+                                    if self.tracks else None),
+                "N_detected_series": counts,
+                "branches_series": [len(c.branches) for c in self.crack_results],
+                "tracks": self.tracks_dict(),
                 "from_t_sat": self.sat_cracks.as_dict() if self.sat_cracks else None,
-                "N_shallow_series": [c.n for c in self.shallow_results],
-                "N_tracked_series": self.tracked_counts,
-                "N_tracked_star": self.tracked_counts[0] if self.tracked_counts else None,
-                "born_after_star": (counts[-1] - self.tracked_counts[0]
-                                    if self.tracked_counts else None),
             },
             "alpha": self.alpha_stats(),
             "theory": theory.compare(self.n_cracks, self.R_star, self.W_star, self.phi_rcp,
@@ -390,7 +424,7 @@ class Analysis:
         R_star = W_star = None
         fits: dict[str, PowerLaw | None] = {"R_L": None, "R_T": None, "W": None, "R_s": None}
         crack_frames: list[int] = []
-        shallow_results: list[CrackResult] = []
+        tracks: list[Track] = []
         tracked: list[int] = []
         alpha_frame = None
         sat_frames = (window_frames(traj.time, saturation.t_sat, s.crack_stride)
@@ -424,13 +458,9 @@ class Analysis:
         sat_cracks = (CrackWindow(saturation.t_sat, sat_frames, [found[i] for i in sat_frames])
                       if saturation else None)
         if crack_frames:
-            shallow_det = s.shallow_detector()
-            with self._bar(len(crack_frames), "crack tracks") as bar:
-                for i in crack_frames:
-                    shallow_results.append(cracks_at(shallow_det, traj, i, edges))
-                    bar.update()
-            tracked = track_back(crack_results[-1], shallow_results,
-                                 edges.R_T[crack_frames], s.crack_track_arc).tolist()
+            tracks, counts = track_cracks(crack_results, edges.R_T[crack_frames],
+                                          persist=s.crack_persist, max_arc=s.crack_track_arc)
+            tracked = counts.tolist()
 
         params = {
             "engine": traj.parameters.get("engine", traj.param("run", "engine")),
@@ -451,7 +481,7 @@ class Analysis:
             time=traj.time, step=traj.step, front_radius=front, r=r, phi=phi,
             phi_0=float(phi_0), edges=edges, jamming=jam, saturation=saturation, R_star=R_star, W_star=W_star,
             fits=fits, crack_frames=crack_frames, crack_results=crack_results,
-            shallow_results=shallow_results, tracked_counts=tracked,
+            tracks=tracks, tracked_counts=tracked,
             alpha_frame=alpha_frame, alpha_result=alpha_result, sat_cracks=sat_cracks,
             parameters=params,
             units=traj.units.as_dict(), phi_rcp=traj.phi_rcp, phi_init=phi_init,

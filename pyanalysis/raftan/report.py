@@ -73,15 +73,19 @@ def summary(res: Results) -> str:
         rows.append(("", "", ""))
         c = d["cracks"]
         row("N, cracks from t*", _f(c["N"], "d"),
-            f"median count over {len(c['frames'])} frames; at t*: {c['N_star']}, last: "
-            f"{c['N_final']}, range {c['N_min']}..{c['N_max']}"
-            + (" (constant)" if c["N_constant"] else ""))
+            f"primary cracks, median of N(t) over {len(c['frames'])} frames; N* at t*: "
+            f"{c['N_star']}, N_final: {c['N_final']}, range {c['N_min']}..{c['N_max']}; "
+            f"born after t*: {c['born_after_star']}")
     _sat_cracks(row, d["cracks"]["from_t_sat"])
     if j["jammed"]:
         a = d["alpha"]
         row(f"alpha, frame {a['frame']}",
-            f"{_f(a['mean_deg'], '.2f')} +- {_f(a['std_deg'], '.2f')} deg",
-            f"crack face angle, mean +- std over {a['n_faces']} faces of {a['N']} cracks")
+            f"{_f(a['mean_deg'], '.1f')} +- {_f(a['std_deg'], '.1f')} deg",
+            f"half-opening angle, mean +- std over {a['n_cracks_measured']} of {a['N']} "
+            f"primary cracks")
+        row("alpha, faces", f"{_f(a['faces_mean_deg'], '.1f')} +- "
+            f"{_f(a['faces_std_deg'], '.1f')} deg",
+            f"signed face angle, mean +- std over {a['n_faces']} faces")
         h = a["histogram"]
         hist = ", ".join(f"{lo:g}-{lo + (h['edges_deg'][1] - h['edges_deg'][0]):g}:{n}"
                          for lo, n in zip(h["edges_deg"], h["counts"]) if n)
@@ -109,8 +113,9 @@ def _sat_cracks(row, w: dict[str, Any] | None) -> None:
     row("N, cracks from t_sat", _f(w["N"], "g"),
         f"median count over {len(w['frames'])} frames, t >= {w['t_from']:.4g} tau (raftan "
         f"ensemble's N)")
-    row("alpha, faces from t_sat", f"{_f(w['alpha_mean_deg'], '.2f')} deg",
-        f"mean of the {w['n_faces']} faces of those frames (raftan ensemble's alpha)")
+    row("alpha, cracks from t_sat", f"{_f(w['alpha_mean_deg'], '.1f')} deg",
+        f"mean half-opening angle of the {w['n_cracks_measured']} primary cracks of those "
+        f"frames (raftan ensemble's alpha)")
 
 
 def info_dict(traj: Trajectory) -> dict[str, Any]:

@@ -44,10 +44,18 @@ ANALYSIS_OPTIONS = [
                  show_default=True,
                  help="Added to every disk radius (d) on the crack grid, closing the "
                       "interstices of the packing."),
+    click.option("--crack-probe", type=click.FloatRange(min=0), default=_D.crack_probe,
+                 show_default=True,
+                 help="Diameter (d) of the disk that must fit through the hole: narrower "
+                      "pores and pore paths are band, not crack."),
+    click.option("--crack-edge-tol", type=click.FloatRange(min=0), default=_D.crack_edge_tol,
+                 show_default=True,
+                 help="A primary crack's mouth lies within R_T + CRACK_EDGE_TOL (d); an "
+                      "opening whose mouth lies farther out is a branch of another crack."),
     click.option("--crack-depth", type=click.FloatRange(min=0), default=_D.crack_depth,
                  show_default=True,
-                 help="A crack reaches beyond R_T + max(CRACK_DEPTH, CRACK_DEPTH_FRAC * W), "
-                      "CRACK_DEPTH in d."),
+                 help="A primary crack's tip lies max(CRACK_DEPTH, CRACK_DEPTH_FRAC * W) "
+                      "beyond the higher of its mouth and R_T, CRACK_DEPTH in d."),
     click.option("--crack-depth-frac", type=click.FloatRange(min=0),
                  default=_D.crack_depth_frac, show_default=True,
                  help="See --crack-depth (fraction of the band width W)."),
@@ -55,6 +63,9 @@ ANALYSIS_OPTIONS = [
                  show_default=True,
                  help="Count the cracks every this many frames from t* on (the last frame "
                       "always)."),
+    click.option("--crack-persist", type=click.IntRange(min=1), default=_D.crack_persist,
+                 show_default=True,
+                 help="A crack exists once seen in this many counted frames in a row."),
     click.option("--alpha-frame", type=int, default=_D.alpha_frame, show_default=True,
                  help="Frame whose crack faces give alpha (negative counts from the end)."),
     click.option("--hist-bin", type=click.FloatRange(min=0, min_open=True),
@@ -63,13 +74,14 @@ ANALYSIS_OPTIONS = [
 ]
 
 _NAMES = ["dr", "smooth", "min_radius", "wall_margin", "min_contrast", "sat_tol",
-          "min_frames_after", "fit_from", "crack_cell", "crack_dilate", "crack_depth",
-          "crack_depth_frac", "crack_stride", "alpha_frame", "hist_bin"]
+          "min_frames_after", "fit_from", "crack_cell", "crack_dilate", "crack_probe",
+          "crack_edge_tol", "crack_depth", "crack_depth_frac", "crack_stride", "crack_persist", "alpha_frame",
+          "hist_bin"]
 
 
 # The options that find the band edges and the cracks of one frame (raftan export).
 FRAME_NAMES = ("dr", "smooth", "min_radius", "wall_margin", "min_contrast", "crack_cell",
-               "crack_dilate", "crack_depth", "crack_depth_frac")
+               "crack_dilate", "crack_probe", "crack_edge_tol", "crack_depth", "crack_depth_frac")
 
 
 def analysis_options(f: Callable, names: tuple[str, ...] | list[str] = tuple(_NAMES)

@@ -1,39 +1,49 @@
-"""Wedge cracks in the compaction band: count N and face angles alpha.
+"""Wedge cracks in the compaction band: primary cracks, their branches, N and alpha.
 
-Method (lengths in d, angles in degrees unless said otherwise)
----------------------------------------------------------------
-1. Rasterise the band onto a polar grid about the centre: rows of height ``cell``
-   (default d/4) from r_in = R_T - ``margin`` to r_out = R_L + 1 d, columns of angle
-   ``cell / R_T`` (so a cell is at most ``cell`` wide at the trailing edge). A cell is
-   occupied when its centre lies within a_i + ``dilate`` of some disk centre (disk radius
-   a_i; the dilation, default 0.15 d, closes the interstices and contact gaps of a dense
-   packing so that only real openings stay empty). Each disk stamps its own small stencil
-   (vectorised over disks); the angular axis is periodic.
-2. The hole H is the set of empty cells connected (4-connectivity, periodic in theta,
-   scipy.ndimage.label) to the innermost row, which lies inside the particle-free hole.
-3. The cracks are the connected components of H beyond r_cut = R_T + max(``depth_min``,
-   ``depth_frac`` * W) (defaults 2 d and 0.2 W) that reach at least ``min_extent``
-   (default 1 d) beyond r_cut: openings from the hole that cut into the band deeper than
-   the roughness of its trailing edge. N is their number.
-4. Faces (``faces="full"``, the default): each crack's channel is followed from its tip
-   row down to R_T + ``face_from`` (default 1 d), below r_cut too: in each row, the extent
-   of the hole's runs that overlap the row above (widened by a cell) gives one point on
-   each face (the cell's edge, at the row's centre radius). A straight line is fitted to
-   each face's points in the plane by Huber-weighted total least squares, so that a void
-   opening onto the face, which pulls a few rows out by a disk or more, loses weight
-   instead of tilting the line.
-   alpha is the angle between that line and the radial line through the crack's tip
-   (its deepest point): for a wedge symmetric about a radial line, both faces give its
-   half-opening angle. A face needs ``min_face_points`` rows (default 4) to be fitted.
-4'. Faces (``faces="cut"``, the estimator before docs/estimators.md's study): the same
-   angle, from the crack's cells beyond r_cut only: for each row, the smallest and largest
-   angle of its cells, rows within ``tip_trim`` (default 1 d) of the tip left out, and a
-   total-least-squares line refitted once without the points farther than 3 rms from the
-   first. On porous, rough synthetic bands its per-face error is about twice the default's
-   (docs/estimators.md).
-5. Depth-independent counts: :func:`grain_scale_detector` finds every opening deeper than
-   1.5 d; :func:`track_back` follows the last frame's cracks back through those openings
-   and counts, per frame, the cracks that were already there.
+Definitions (lengths in d, angles in degrees unless said otherwise)
+-------------------------------------------------------------------
+1. Raster. The band is rasterised onto a polar grid about the centre: rows of height
+   ``cell`` (default d/4) from r_in = R_T - ``margin`` to r_out = R_L + 1 d, columns of
+   angle ``cell / R_T``. A cell is occupied when its centre lies within a_i + ``dilate`` of
+   some disk centre (disk radius a_i; the dilation, default 0.15 d, closes the contact gaps
+   of a dense packing). The angular axis is periodic.
+2. The hole is what a disk could move through: the free cells opened (eroded, then
+   dilated) by a disk of diameter ``probe`` (default 1 d), keeping the part connected
+   (4-connectivity) to the innermost row, which lies inside the particle-free hole. Pores
+   and pore paths narrower than a disk are therefore band, not hole: a narrow path from a
+   crack's apex into the band's pores does not extend the crack.
+3. The merge tree. Going inwards row by row (the hole's superlevel sets of r), each part of
+   the hole beyond a radius is a component; a component appears at its *tip* (its
+   outermost row) and ends where it joins a component with a deeper tip: that row is its
+   *mouth* (the saddle between it and its neighbour). The deepest component never ends;
+   its mouth is the hole itself.
+4. Primary cracks and branches. A component is a **primary crack** when its mouth lies at
+   the band's trailing edge, mouth radius <= R_T + ``edge_tol`` (default 1.5 d), and its
+   tip lies at least max(``depth_min``, ``depth_frac`` W) (defaults 1.5 d and 0.2 W)
+   beyond the higher of its mouth and R_T: at jamming (W of 6 to 7 d) an opening 1.5 d
+   deep counts, late in the run a crack must be deeper than the dents of a trailing edge
+   that has grown rough with the band. A component whose mouth lies farther out opens
+   from the wall of another crack: it is a **branch** (a notch or shoulder on that
+   crack's wall) when its tip lies ``branch_min`` (default 1 d) beyond its mouth,
+   reported with the primary crack it opens into, and not counted. N is the number of
+   primary cracks. A crack's depth is its tip radius - R_T. A crack whose mouth is sealed
+   by a chain of disks is not reached by the hole and is missed (docs/crack-labels.md).
+5. Faces. Each primary crack's channel is followed in the hole from its tip row down to
+   its mouth, or to R_T + ``face_from`` (default 1 d) when the mouth lies lower: in each
+   row the extent of the hole's runs that overlap the row above (widened by a cell) gives
+   one point on each face. A face ends where its wall turns, at the first row where it
+   steps sideways by more than ``face_jump`` (default 3 d): a roof, a ledge or the next
+   tooth is not the face. A line is fitted to each face's points by Huber-weighted total
+   least squares (a void opening onto the face loses weight instead of tilting the line).
+   A face's alpha is its angle to the radial line through the tip, signed: positive when
+   the face, followed inwards, turns away from the crack's axis towards its own side
+   (an opening wedge), negative for an overhang. For a wedge of half-opening angle a tilted
+   by t towards larger theta the cw face gives a - t and the ccw face a + t, so a crack's
+   ``alpha`` = (cw + ccw) / 2 is its half-opening angle, its ``tilt`` = (ccw - cw) / 2 and
+   its ``asymmetry`` = |ccw - cw|. A face needs ``min_face_points`` rows (default 4).
+6. Tracking (:func:`track_cracks`): the primary cracks of successive frames are matched by
+   the overlap of their angular spans; a crack exists once it has been seen in
+   ``persist`` (default 3) frames in a row, from the first of them on.
 """
 
 from __future__ import annotations
@@ -45,16 +55,21 @@ from scipy import ndimage
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-__all__ = ["Face", "Crack", "CrackResult", "CrackDetector", "periodic_label", "track_back",
-           "grain_scale_detector"]
+__all__ = ["Face", "Crack", "CrackResult", "CrackDetector", "periodic_label", "Track",
+           "track_cracks", "DETECTOR_DEFAULTS"]
+
+# The detector's settings, named once: analysis settings, the CLI and the studies read them.
+DETECTOR_DEFAULTS = {"cell": 0.25, "dilate": 0.15, "probe": 1.0,
+                     "edge_tol": 1.5, "depth_min": 1.5, "depth_frac": 0.2, "branch_min": 1.0,
+                     "face_jump": 3.0}
 
 
 @dataclass
 class Face:
-    """One crack face: ``side`` is "ccw" (larger theta) or "cw" (smaller theta)."""
+    """One crack face: ``side`` is "cw" (smaller theta) or "ccw" (larger theta)."""
 
     side: str
-    alpha: float          # angle to the radial line through the tip, degrees
+    alpha: float          # signed angle to the radial line through the tip, degrees
     n_points: int         # grid rows fitted
     rms: float            # rms distance of the points from the fitted line, d
     segment: np.ndarray = field(default_factory=lambda: np.zeros((2, 2)))
@@ -66,26 +81,60 @@ class Crack:
     theta: float          # angular position of the tip, degrees in [0, 360)
     tip_radius: float     # radius of the deepest point, d
     depth: float          # tip_radius - R_T, d
-    n_cells: int          # grid cells beyond r_cut
+    n_cells: int          # grid cells of the crack's own component (above its mouth)
     faces: list[Face] = field(default_factory=list)
     outline: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
-    """Closed polygon (m, 2) in d around the crack's cells beyond r_cut: the cw face edge
-    outwards to the tip, then the ccw edge back (for drawing)."""
+    """Closed polygon (m, 2) in d around the crack's channel: the cw face inwards from the
+    tip... drawn from the lowest row out to the tip on the cw side, then back on the ccw."""
+    mouth_radius: float = float("nan")   # d (the hole's inner edge for the deepest crack)
+    kind: str = "primary"                # "primary" or "branch"
+    span: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    """Angular extent [from, to] of the channel, radians, unwrapped (to >= from)."""
+    parent: int | None = None            # for a branch: index of its primary crack
+    component: int = -1                  # merge-tree component id (within one frame)
+
+    def _face(self, side: str) -> Face | None:
+        return next((f for f in self.faces if f.side == side), None)
+
+    @property
+    def alpha(self) -> float | None:
+        """Half-opening angle, the mean of the two faces' signed angles, degrees."""
+        cw, ccw = self._face("cw"), self._face("ccw")
+        return 0.5 * (cw.alpha + ccw.alpha) if cw and ccw else None
+
+    @property
+    def tilt(self) -> float | None:
+        """Tilt of the wedge's axis from the radial line, towards larger theta, degrees."""
+        cw, ccw = self._face("cw"), self._face("ccw")
+        return 0.5 * (ccw.alpha - cw.alpha) if cw and ccw else None
+
+    @property
+    def asymmetry(self) -> float | None:
+        """|ccw - cw| face angle, degrees."""
+        t = self.tilt
+        return None if t is None else 2.0 * abs(t)
 
 
 @dataclass
 class CrackResult:
     """Cracks of one frame."""
 
-    n: int                       # number of cracks N
-    cracks: list[Crack]
-    r_cut: float                 # d
+    n: int                       # number of primary cracks N
+    cracks: list[Crack]          # the primary cracks, by theta
+    r_cut: float                 # R_T + depth_min, d: the shallowest tip a crack may have
     grid_shape: tuple[int, int]  # (rows, columns)
+    branches: list[Crack] = field(default_factory=list)
+    mouth_limit: float = float("nan")   # R_T + edge_tol, d
 
     @property
     def alphas(self) -> np.ndarray:
-        """Every fitted face angle, degrees, shape (n_faces,)."""
+        """Every fitted face angle of the primary cracks, degrees, shape (n_faces,)."""
         return np.array([f.alpha for c in self.cracks for f in c.faces], dtype=float)
+
+    @property
+    def crack_alphas(self) -> np.ndarray:
+        """Each primary crack's half-opening angle (mean of its faces), degrees."""
+        return np.array([c.alpha for c in self.cracks if c.alpha is not None], dtype=float)
 
 
 def periodic_label(mask: np.ndarray) -> tuple[np.ndarray, int]:
@@ -109,38 +158,43 @@ def periodic_label(mask: np.ndarray) -> tuple[np.ndarray, int]:
 
 
 class CrackDetector:
-    """Find the wedge cracks of a frame (method in the module docstring).
+    """Find the primary cracks and branches of a frame (definitions in the module docstring).
 
-    Parameters
+    Parameters (lengths in d)
     ----------
-    cell : grid resolution, d
-    dilate : dilation added to every disk radius, d
-    depth_min, depth_frac : a crack reaches beyond R_T + max(depth_min, depth_frac * W)
-    margin : the grid starts at R_T - margin, d
-    min_extent : a crack extends at least this far beyond r_cut, d
-    tip_trim : rows this close to the tip are not used for the faces, d (``faces="cut"``)
+    cell : grid resolution
+    dilate : dilation added to every disk radius
+    probe : diameter of the disk that must fit through the hole
+    edge_tol : a primary crack's mouth lies within R_T + edge_tol
+    depth_min, depth_frac : a primary crack's tip lies max(depth_min, depth_frac * W)
+        beyond the higher of its mouth and R_T
+    branch_min : a branch's tip lies this far beyond its mouth
+    face_jump : a face ends where the wall steps sideways by more than this in one row
+    margin : the grid starts at R_T - margin
     min_face_points : rows needed to fit a face
-    faces : "full" (step 4 of the module docstring) or "cut" (step 4'; the estimator
-        before the synthetic-truth study, kept to reproduce its numbers)
-    face_from : with "full", the faces start at R_T + face_from, d
+    face_from : the faces start at R_T + face_from (or at the mouth, if higher)
     """
 
-    def __init__(self, cell: float = 0.25, dilate: float = 0.15, depth_min: float = 2.0,
-                 depth_frac: float = 0.2, margin: float = 3.0, min_extent: float = 1.0,
-                 tip_trim: float = 1.0, min_face_points: int = 4, faces: str = "full",
-                 face_from: float = 1.0):
-        if faces not in ("full", "cut"):
-            raise ValueError(f"faces must be 'full' or 'cut' (got {faces!r})")
-        self.faces = faces
-        self.face_from = float(face_from)
-        self.min_extent = float(min_extent)
-        self.tip_trim = float(tip_trim)
+    def __init__(self, cell: float = DETECTOR_DEFAULTS["cell"],
+                 dilate: float = DETECTOR_DEFAULTS["dilate"],
+                 probe: float = DETECTOR_DEFAULTS["probe"],
+                 edge_tol: float = DETECTOR_DEFAULTS["edge_tol"],
+                 depth_min: float = DETECTOR_DEFAULTS["depth_min"],
+                 depth_frac: float = DETECTOR_DEFAULTS["depth_frac"],
+                 branch_min: float = DETECTOR_DEFAULTS["branch_min"],
+                 face_jump: float = DETECTOR_DEFAULTS["face_jump"], margin: float = 3.0,
+                 min_face_points: int = 4, face_from: float = 1.0):
         self.cell = float(cell)
         self.dilate = float(dilate)
+        self.probe = float(probe)
+        self.edge_tol = float(edge_tol)
         self.depth_min = float(depth_min)
         self.depth_frac = float(depth_frac)
+        self.branch_min = float(branch_min)
+        self.face_jump = float(face_jump)
         self.margin = float(margin)
         self.min_face_points = int(min_face_points)
+        self.face_from = float(face_from)
 
     # -------------------------------------------------------------- raster
     def rasterise(self, positions: np.ndarray, diameters: np.ndarray, r_in: float,
@@ -235,167 +289,94 @@ class CrackDetector:
         return self._detect(occ, r_in, R_T, W)
 
     def _detect(self, occ: np.ndarray, r_in: float, R_T: float, W: float) -> CrackResult:
-        """Steps 2-4 of the module docstring on the occupancy grid ``occ`` (rows of
+        """Steps 2-5 of the module docstring on the occupancy grid ``occ`` (rows of
         ``cell`` from ``r_in``, columns over 2 pi)."""
         n_r, n_theta = occ.shape
         dr, dth = self.cell, 2.0 * np.pi / n_theta
         r_rows = r_in + (np.arange(n_r) + 0.5) * dr
-
-        lab, n = periodic_label(~occ)
-        inner = np.unique(lab[0][lab[0] > 0])
-        hole = np.isin(lab, inner) if inner.size else np.zeros_like(occ)
-        r_cut = R_T + max(self.depth_min, self.depth_frac * W)
-        deep = hole & (r_rows >= r_cut)[:, None]
-        clab, nc = periodic_label(deep)
-        if nc == 0:
-            return CrackResult(0, [], float(r_cut), occ.shape)
-
-        ci, cj = np.nonzero(clab)
-        cl = clab[ci, cj] - 1                                     # 0..nc-1
-        counts = np.bincount(cl, minlength=nc)
-        # Tip: deepest row of each crack, and a reference column there.
-        tip_row = np.full(nc, -1)
-        np.maximum.at(tip_row, cl, ci)
-        at_tip = ci == tip_row[cl]
-        ref_col = np.zeros(nc, dtype=np.int64)
-        ref_col[cl[at_tip]] = cj[at_tip]                          # any tip cell
-        # Unwrap columns about the reference so cracks on the seam are contiguous.
-        dj = np.mod(cj - ref_col[cl] + n_theta // 2, n_theta) - n_theta // 2
-        tip_dj = np.zeros(nc)
-        np.add.at(tip_dj, cl[at_tip], dj[at_tip] + 0.5)
-        tip_dj /= np.bincount(cl[at_tip], minlength=nc)
-        tip_theta = (ref_col + tip_dj) * dth
-
-        # Face points: per (crack, row) smallest and largest unwrapped column.
-        key = cl * n_r + ci
-        big = np.iinfo(np.int64).max
-        jmin = np.full(nc * n_r, big, dtype=np.int64)
-        jmax = np.full(nc * n_r, -big, dtype=np.int64)
-        np.minimum.at(jmin, key, dj)
-        np.maximum.at(jmax, key, dj)
-        jmin, jmax = jmin.reshape(nc, n_r), jmax.reshape(nc, n_r)
-
-        cut_row = int(np.ceil((r_cut - r_in) / dr - 0.5))     # first row at or beyond r_cut
+        hole = _accessible_hole(~occ, r_rows, dr, dth, 0.5 * self.probe)
+        runs = _Runs(hole)
+        tree = _merge_tree(runs)
+        edge = R_T + self.edge_tol
+        need = max(self.depth_min, self.depth_frac * W)
         first_row = max(0, int(np.ceil((R_T + self.face_from - r_in) / dr - 0.5)))
-        cracks = []
-        for c in range(nc):                     # loop over cracks (tens), not particles
-            if (tip_row[c] - cut_row + 1) * dr < self.min_extent:
-                continue
-            all_rows = np.nonzero(jmax[c] >= jmin[c])[0]
-            if self.faces == "full":
-                rows, lo, hi = _channel(np.roll(hole, n_theta // 2 - ref_col[c], axis=1),
-                                        tip_row[c], first_row,
-                                        jmin[c, tip_row[c]] + n_theta // 2,
-                                        jmax[c, tip_row[c]] + n_theta // 2)
-                lo, hi = lo - n_theta // 2, hi - n_theta // 2
-                fit = _face_angle_robust
-            else:
-                rows = all_rows[all_rows <= tip_row[c] - int(round(self.tip_trim / dr))]
-                lo, hi = jmin[c, rows], jmax[c, rows]
-                fit = _face_angle
-            e_r = np.array([np.cos(tip_theta[c]), np.sin(tip_theta[c])])
-            faces = []
-            for side, cols in (("cw", lo), ("ccw", hi + 1)):
-                if rows.size < self.min_face_points:
+        primaries: list[Crack] = []
+        branches: list[tuple[Crack, int]] = []
+        for comp in tree:
+            tip_r = r_in + (comp.tip_row + 1) * dr
+            mouth_r = r_in + (comp.mouth_row + 1) * dr if comp.mouth_row >= 0 else r_in
+            own_depth = tip_r - max(mouth_r, R_T)
+            if mouth_r <= edge:
+                if own_depth < need:
                     continue
-                ang = (ref_col[c] + cols) * dth
-                pts = np.column_stack([r_rows[rows] * np.cos(ang), r_rows[rows] * np.sin(ang)])
-                alpha, rms, segment = fit(pts, e_r)
-                faces.append(Face(side, alpha, int(rows.size), rms, segment))
-            tip_r = r_in + (tip_row[c] + 1) * dr
-            ang_cw = (ref_col[c] + jmin[c, all_rows]) * dth
-            ang_ccw = (ref_col[c] + jmax[c, all_rows] + 1) * dth
-            rad = np.concatenate([r_rows[all_rows], r_rows[all_rows][::-1]])
-            ang = np.concatenate([ang_cw, ang_ccw[::-1]])
-            outline = np.column_stack([rad * np.cos(ang), rad * np.sin(ang)])
-            cracks.append(Crack(theta=float(np.degrees(tip_theta[c]) % 360.0),
-                                tip_radius=float(tip_r), depth=float(tip_r - R_T),
-                                n_cells=int(counts[c]), faces=faces, outline=outline))
-        cracks.sort(key=lambda k: k.theta)
-        return CrackResult(len(cracks), cracks, float(r_cut), occ.shape)
+                kind = "primary"
+            elif tip_r - mouth_r >= self.branch_min:
+                kind = "branch"
+            else:
+                continue
+            crack = self._crack(hole, runs, comp, r_in, r_rows, R_T, mouth_r, first_row, kind)
+            if kind == "primary":
+                primaries.append(crack)
+            else:
+                branches.append((crack, comp.merged_into))
+        primaries.sort(key=lambda k: k.theta)
+        # A branch belongs to the primary crack its mouth opens into: the component it
+        # merged into, followed down the tree to the first one counted as primary.
+        by_comp = {c.component: i for i, c in enumerate(primaries)}
+        parent_of = {comp.id: comp.merged_into for comp in tree}
+        out_branches = []
+        for crack, into in branches:
+            while into is not None and into not in by_comp:
+                into = parent_of.get(into)
+            crack.parent = by_comp.get(into) if into is not None else None
+            out_branches.append(crack)
+        out_branches.sort(key=lambda k: k.theta)
+        return CrackResult(len(primaries), primaries, float(R_T + need), occ.shape,
+                           branches=out_branches, mouth_limit=float(edge))
 
-
-def _face_angle(pts: np.ndarray, e_r: np.ndarray) -> tuple[float, float, np.ndarray]:
-    """Angle (degrees, 0..90) between the TLS line through ``pts`` (m, 2) and ``e_r``,
-    the rms perpendicular distance of the points from that line, and the line's segment
-    (2, 2) spanning the points' projections onto it."""
-    def tls(p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        m = p.mean(axis=0)
-        _, _, vt = np.linalg.svd(p - m, full_matrices=False)
-        return m, vt[0], np.abs((p - m) @ vt[1])
-
-    m, u, dist = tls(pts)
-    rms = float(np.sqrt(np.mean(dist ** 2)))
-    keep = dist <= 3.0 * rms
-    if 3 <= keep.sum() < len(pts):
-        m, u, dist = tls(pts[keep])
-        rms = float(np.sqrt(np.mean(dist ** 2)))
-    cosang = min(1.0, abs(float(u @ e_r)))
-    t = (pts - m) @ u
-    segment = m + np.outer([t.min(), t.max()], u)
-    return float(np.degrees(np.arccos(cosang))), rms, segment
-
-
-def grain_scale_detector(cell: float = 0.25, dilate: float = 0.15,
-                         depth: float = 1.0) -> CrackDetector:
-    """A detector of every opening from the hole deeper than ``depth`` + 0.5 d beyond R_T
-    (d), however young: the openings :func:`track_back` follows."""
-    return CrackDetector(cell=cell, dilate=dilate, depth_min=depth, depth_frac=0.0,
-                         min_extent=0.5)
-
-
-def _spans(res: CrackResult) -> np.ndarray:
-    """Angular extent of each crack's cells, (n, 2) radians [from, to] unwrapped about its
-    tip (from its outline, whose angles are measured from the centre)."""
-    out = np.zeros((len(res.cracks), 2))
-    for k, c in enumerate(res.cracks):
-        tip = np.radians(c.theta)
-        rel = np.angle(np.exp(1j * (np.arctan2(c.outline[:, 1], c.outline[:, 0]) - tip)))
-        out[k] = tip + rel.min(), tip + rel.max()
-    return out
-
-
-def track_back(final: CrackResult, shallow: list[CrackResult], R_T: np.ndarray,
-               max_arc: float = 2.0) -> np.ndarray:
-    """N(t) of the final frame's cracks, tracked backwards: the count does not depend on
-    how deep a crack must be to be detected, because a crack is followed back through the
-    frames for as long as it is at least an opening of grain-scale depth.
-
-    final : the cracks of the last frame (the detector's usual depth threshold);
-    shallow : for each frame in time order (the last one included), the openings found
-        with a grain-scale threshold (:func:`grain_scale_detector`);
-    R_T : (F,) trailing edge of those frames, d.
-    A crack is the angular span of its cells. Going back one frame, each tracked crack
-    continues as the opening whose span overlaps its own most (spans widened by
-    ``max_arc`` d of arc at R_T on each side), and ends when no span overlaps: it was born
-    after that frame. Cracks that continue as the same opening merge (a crack that split,
-    or two that met); the count is of distinct openings. Returns the count per frame, int
-    (F,); the last entry is ``final.n``.
-    """
-    F = len(shallow)
-    counts = np.zeros(F, dtype=np.int64)
-    if F == 0:
-        return counts
-    live = _spans(final)
-    counts[-1] = len(live)
-    for k in range(F - 2, -1, -1):
-        if len(live) == 0 or not np.isfinite(R_T[k]):
-            break
-        cand = _spans(shallow[k])
-        if len(cand) == 0:
-            break
-        tol = max_arc / R_T[k]
-        # Shift each candidate by whole turns to the copy nearest the tracked span.
-        shift = 2 * np.pi * np.round((live.mean(axis=1)[:, None]
-                                      - cand.mean(axis=1)[None, :]) / (2 * np.pi))
-        lo = np.maximum(live[:, :1] - tol, cand[None, :, 0] + shift)
-        hi = np.minimum(live[:, 1:] + tol, cand[None, :, 1] + shift)
-        overlap = hi - lo
-        best = np.argmax(overlap, axis=1)
-        alive = overlap[np.arange(len(live)), best] >= 0
-        live = cand[np.unique(best[alive])]
-        counts[k] = len(live)
-    return counts
+    def _crack(self, hole: np.ndarray, runs: "_Runs", comp: "_Component", r_in: float,
+               r_rows: np.ndarray, R_T: float, mouth_r: float, first_row: int,
+               kind: str) -> Crack:
+        """One crack of the merge tree: its channel from the tip down to its mouth (or to
+        R_T + face_from when the mouth lies lower), its faces and outline."""
+        n_r, n_theta = hole.shape
+        dth = 2.0 * np.pi / n_theta
+        ref = int(runs.start[comp.tip_run])
+        lo0 = 0
+        hi0 = int(runs.length[comp.tip_run]) - 1
+        stop = max(first_row, comp.mouth_row + 1)
+        shifted = np.roll(hole, n_theta // 2 - ref, axis=1)
+        rows, lo, hi = _channel(shifted, comp.tip_row, stop, lo0 + n_theta // 2,
+                                hi0 + n_theta // 2)
+        lo, hi = lo - n_theta // 2, hi - n_theta // 2
+        tip_theta = (ref + 0.5 * (lo0 + hi0 + 1)) * dth
+        e_r = np.array([np.cos(tip_theta), np.sin(tip_theta)])
+        faces = []
+        if kind == "primary":
+            for side, cols in (("cw", lo), ("ccw", hi + 1)):
+                # The face ends where its wall turns: a sideways step of more than
+                # face_jump in one row (a roof, a ledge, the next tooth).
+                step = np.abs(np.diff(cols)) * dth * r_rows[rows[1:]]
+                turn = np.nonzero(step > self.face_jump)[0]
+                m = int(turn[0]) + 1 if turn.size else rows.size
+                if m < self.min_face_points:
+                    continue
+                ang = (ref + cols[:m]) * dth
+                rr = r_rows[rows[:m]]
+                pts = np.column_stack([rr * np.cos(ang), rr * np.sin(ang)])
+                alpha, rms, segment = _face_angle_robust(pts, e_r, side)
+                faces.append(Face(side, alpha, m, rms, segment))
+        ang_cw, ang_ccw = (ref + lo) * dth, (ref + hi + 1) * dth
+        rad = np.concatenate([r_rows[rows][::-1], r_rows[rows]])
+        ang = np.concatenate([ang_cw[::-1], ang_ccw])
+        outline = np.column_stack([rad * np.cos(ang), rad * np.sin(ang)])
+        span = np.array([ang_cw.min(), ang_ccw.max()]) if rows.size else np.array(
+            [tip_theta, tip_theta])
+        tip_r = r_in + (comp.tip_row + 1) * (r_rows[1] - r_rows[0] if n_r > 1 else self.cell)
+        return Crack(theta=float(np.degrees(tip_theta) % 360.0), tip_radius=float(tip_r),
+                     depth=float(tip_r - R_T), n_cells=int(comp.cells), faces=faces,
+                     outline=outline, mouth_radius=float(mouth_r), kind=kind, span=span,
+                     component=comp.id)
 
 
 def _channel(hole: np.ndarray, tip_row: int, first_row: int, lo: int, hi: int
@@ -424,12 +405,14 @@ def _channel(hole: np.ndarray, tip_row: int, first_row: int, lo: int, hi: int
     return np.array(rows, dtype=np.int64), np.array(los), np.array(his)
 
 
-def _face_angle_robust(pts: np.ndarray, e_r: np.ndarray) -> tuple[float, float, np.ndarray]:
-    """As :func:`_face_angle`, but the line is a Huber-weighted total-least-squares fit
-    (iteratively reweighted; scale 1.4826 times the median absolute distance, at least a
-    quarter of a disk diameter; Huber constant 1.345): a void that opens onto the face
-    pulls a few rows out by a disk or more, and those rows lose weight instead of tilting
-    the line. ``rms`` is the weighted rms distance."""
+def _face_angle_robust(pts: np.ndarray, e_r: np.ndarray, side: str
+                       ) -> tuple[float, float, np.ndarray]:
+    """Signed angle (degrees) between the face line through ``pts`` (m, 2), ordered from
+    the tip inwards, and the radial line ``e_r`` through the tip (sign: module docstring,
+    step 5); the weighted rms distance of the points from the line, d; and the line's
+    segment (2, 2) over the points' projections. The line is a Huber-weighted total least
+    squares fit (iteratively reweighted; scale 1.4826 times the median absolute distance, at
+    least a quarter of a disk diameter; Huber constant 1.345)."""
     w = np.ones(len(pts))
     for _ in range(20):
         m = (w[:, None] * pts).sum(axis=0) / w.sum()
@@ -443,7 +426,214 @@ def _face_angle_robust(pts: np.ndarray, e_r: np.ndarray) -> tuple[float, float, 
             break
         w = w_new
     rms = float(np.sqrt((w * dist ** 2).sum() / w.sum()))
-    cosang = min(1.0, abs(float(u @ e_r)))
+    inward = -e_r
+    if float(u @ (pts[-1] - pts[0])) < 0:
+        u = -u                                   # u now points from the tip inwards
+    if float(u @ inward) < 0:
+        u = -u
+    e_theta = np.array([-e_r[1], e_r[0]])        # towards larger theta
+    towards_side = e_theta if side == "ccw" else -e_theta
+    angle = float(np.degrees(np.arctan2(u @ towards_side, u @ inward)))
     t = q @ u
     segment = m + np.outer([t.min(), t.max()], u)
-    return float(np.degrees(np.arccos(cosang))), rms, segment
+    return angle, rms, segment
+
+
+def _polar_dilate(mask: np.ndarray, r_rows: np.ndarray, dr: float, dth: float,
+                  radius: float, pad_below: bool, pad_above: bool) -> np.ndarray:
+    """Dilation of a polar-grid mask (rows of height dr at radii r_rows, periodic columns of
+    angle dth) by a Euclidean disk of ``radius`` d; rows beyond the grid count as set when
+    ``pad_below`` / ``pad_above``. A row offset k takes the disk's chord at k dr, converted
+    to columns at the source row's radius."""
+    n_r, n = mask.shape
+    K = int(np.floor(radius / dr + 1e-9))
+    out = np.zeros_like(mask)
+    rows = np.arange(n_r)
+    cs = np.concatenate([np.zeros((n_r, 1), np.int64),
+                         np.cumsum(np.concatenate([mask, mask, mask], axis=1), axis=1)], axis=1)
+    for k in range(-K, K + 1):
+        half = np.sqrt(max(radius ** 2 - (k * dr) ** 2, 0.0))
+        src = rows + k
+        inside = (src >= 0) & (src < n_r)
+        s = np.clip(src, 0, n_r - 1)
+        w = np.minimum(np.floor(half / (np.maximum(r_rows[s], dr) * dth)).astype(np.int64), n)
+        j = np.arange(n)[None, :] + n
+        hi = np.minimum(j + w[:, None] + 1, 3 * n)
+        lo = np.maximum(j - w[:, None], 0)
+        hit = (np.take_along_axis(cs[s], hi, axis=1) - np.take_along_axis(cs[s], lo, axis=1)) > 0
+        outside = np.where(src < 0, pad_below, pad_above)
+        out |= np.where(inside[:, None], hit, outside[:, None])
+    return out
+
+
+def _accessible_hole(free: np.ndarray, r_rows: np.ndarray, dr: float, dth: float,
+                     radius: float) -> np.ndarray:
+    """The free cells a disk of ``radius`` d can reach from the innermost row: the opening
+    of ``free`` by that disk (the grid's inside counts as free, its outside as band), its
+    part connected to row 0."""
+    if radius > 0:
+        eroded = ~_polar_dilate(~free, r_rows, dr, dth, radius, False, True)
+        opened = _polar_dilate(eroded, r_rows, dr, dth, radius, True, False) & free
+    else:
+        opened = free
+    lab, _ = periodic_label(opened)
+    inner = np.unique(lab[0][lab[0] > 0])
+    return np.isin(lab, inner) if inner.size else np.zeros_like(free)
+
+
+class _Runs:
+    """The runs (maximal intervals of set cells) of each row of a periodic mask: ``ids``
+    (rows, n) the run of each cell (0 = none, runs 1..m), and per run its ``row``, its
+    ``start`` column and ``length`` (a run may wrap past the last column)."""
+
+    def __init__(self, mask: np.ndarray):
+        n_r, n = mask.shape
+        starts = mask & ~np.roll(mask, 1, axis=1)
+        full = mask.all(axis=1)
+        starts[full, 0] = True
+        idx = np.cumsum(starts, axis=1)
+        per_row = idx[:, -1]
+        # Cells before a row's first start belong to the run that wraps past its end.
+        idx = np.where(mask & (idx == 0), per_row[:, None], idx)
+        offset = np.concatenate([[0], np.cumsum(per_row)[:-1]])
+        self.ids = np.where(mask, idx + offset[:, None], 0)
+        m = int(per_row.sum())
+        self.count = m
+        self.row = np.repeat(np.arange(n_r), per_row)
+        si, sj = np.nonzero(starts)
+        self.start = np.zeros(m + 1, np.int64)
+        self.start[self.ids[si, sj]] = sj
+        self.length = np.bincount(self.ids.ravel(), minlength=m + 1)
+        self.length[0] = 0
+
+
+@dataclass
+class _Component:
+    """A component of the hole's merge tree (module docstring, step 3); rows are grid
+    rows, ``mouth_row`` -1 for a component that never joins a deeper one."""
+
+    id: int
+    tip_row: int
+    tip_run: int
+    mouth_row: int = -1
+    merged_into: int | None = None
+    cells: int = 0
+
+
+def _merge_tree(runs: _Runs) -> list[_Component]:
+    """Every component of the hole's superlevel sets of r (module docstring, step 3), from
+    the runs of its rows, swept from the outermost row inwards with a union-find."""
+    m = runs.count
+    if m == 0:
+        return []
+    ids = runs.ids
+    a, b = ids[:-1].ravel(), ids[1:].ravel()          # row i and the row above it
+    both = (a > 0) & (b > 0)
+    pairs = np.unique(np.column_stack([a[both], b[both]]), axis=0)
+    above: dict[int, list[int]] = {}
+    for lo, hi in pairs.tolist():
+        above.setdefault(lo, []).append(hi)
+    uf = np.arange(m + 1)
+
+    def find(x: int) -> int:
+        while uf[x] != x:
+            uf[x] = uf[uf[x]]
+            x = int(uf[x])
+        return x
+
+    comps: dict[int, _Component] = {}
+    for run in range(m, 0, -1):               # runs are numbered row by row, inwards last
+        roots = {find(u) for u in above.get(run, [])}
+        row = int(runs.row[run - 1])
+        if not roots:
+            comps[run] = _Component(run, row, run, cells=int(runs.length[run]))
+            continue
+        keep = max(roots, key=lambda c: (comps[c].tip_row, -c))
+        for c in roots - {keep}:
+            comps[c].mouth_row = row
+            comps[c].merged_into = keep
+            uf[c] = keep
+        uf[run] = keep
+        comps[keep].cells += int(runs.length[run])
+    return list(comps.values())
+
+
+@dataclass
+class Track:
+    """One crack followed through frames (:func:`track_cracks`): ``frames`` the indices (in
+    the list of results) where it was seen, ``cracks`` its Crack there."""
+
+    frames: list[int]
+    cracks: list[Crack]
+
+    @property
+    def born(self) -> int:
+        return self.frames[0]
+
+
+def track_cracks(results: list[CrackResult], R_T: np.ndarray, persist: int = 3,
+                 max_arc: float = 2.0, gap: int = 1) -> tuple[list[Track], np.ndarray]:
+    """Follow the primary cracks forwards through the frames of ``results`` (time order).
+
+    R_T : (F,) trailing edge of those frames, d. A crack of frame k continues the track
+    whose last span (within the last ``gap`` + 1 frames) overlaps its own most, spans widened
+    by ``max_arc`` d of arc at R_T on each side; each track takes at most one crack a frame
+    (a crack that splits continues as its larger part, two that meet continue as the older
+    track). A track *exists* once it has been seen in ``persist`` consecutive frames, from
+    the first of them on; tracks that never do are dropped (flicker at the depth
+    threshold, and cracks first seen in the last ``persist`` - 1 frames).
+    Returns (the existing tracks, N(t): int (F,) existing tracks seen at each frame).
+    """
+    tracks: list[Track] = []
+    last_seen: list[int] = []
+    for k, res in enumerate(results):
+        spans = np.array([c.span for c in res.cracks]).reshape(-1, 2)
+        tol = max_arc / max(float(R_T[k]), 1.0) if np.isfinite(R_T[k]) else 0.0
+        live = [i for i, s in enumerate(last_seen) if k - s <= gap + 1]
+        taken: set[int] = set()
+        order = np.argsort([-(s[1] - s[0]) for s in spans]) if len(spans) else []
+        for ci in order:
+            best, best_ov = None, -np.inf
+            for ti in live:
+                if ti in taken:
+                    continue
+                t_span = tracks[ti].cracks[-1].span
+                shift = 2 * np.pi * np.round((t_span.mean() - spans[ci].mean()) / (2 * np.pi))
+                ov = (min(t_span[1] + tol, spans[ci][1] + shift)
+                      - max(t_span[0] - tol, spans[ci][0] + shift))
+                if ov >= 0 and (ov > best_ov or (ov == best_ov and ti < best)):
+                    best, best_ov = ti, ov
+            if best is None:
+                tracks.append(Track([k], [res.cracks[ci]]))
+                last_seen.append(k)
+                taken.add(len(tracks) - 1)
+            else:
+                tracks[best].frames.append(k)
+                tracks[best].cracks.append(res.cracks[ci])
+                last_seen[best] = k
+                taken.add(best)
+    existing = [t for t in tracks if _runs_of(t.frames) >= persist]
+    counts = np.zeros(len(results), np.int64)
+    for t in existing:
+        first = _first_persistent(t.frames, persist)
+        counts[[f for f in t.frames if f >= first]] += 1
+    return existing, counts
+
+
+def _runs_of(frames: list[int]) -> int:
+    """Length of the longest run of consecutive frame indices."""
+    best = cur = 1
+    for a, b in zip(frames, frames[1:]):
+        cur = cur + 1 if b == a + 1 else 1
+        best = max(best, cur)
+    return best if frames else 0
+
+
+def _first_persistent(frames: list[int], persist: int) -> int:
+    """The first frame of the first run of ``persist`` consecutive frames."""
+    cur = 1
+    for i in range(1, len(frames)):
+        cur = cur + 1 if frames[i] == frames[i - 1] + 1 else 1
+        if cur >= persist:
+            return frames[i - persist + 1]
+    return frames[0]

@@ -22,12 +22,12 @@ import matplotlib.pyplot as plt  # noqa: E402
 import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .detector import CrackDetector, grain_scale_detector  # noqa: E402
+from .detector import CrackDetector  # noqa: E402
 from .estimators import BandDesign, Study, draw_bands, growth_series, run_study  # noqa: E402
 from ..jsonfile import write_json  # noqa: E402
 
-ESTIMATORS = {"old (faces beyond r_cut)": CrackDetector(faces="cut"),
-              "new (whole depth, robust)": CrackDetector()}
+ESTIMATORS = {"faces down to R_T + 1 d": CrackDetector(face_jump=float("inf")),
+              "faces down to the wall's turn (default)": CrackDetector()}
 # Uniform alpha and depth: bias and spread against the truth, detection against depth.
 UNIFORM = BandDesign()
 # The paper's distribution (mean 34.0, standard deviation 6.97 deg), cracks 4 to 12 d deep.
@@ -38,19 +38,14 @@ GROWTH = replace(BandDesign(), R_T=20.0, W=6.0, n_wedges=8, alpha_range=(20.0, 4
 DEPTH_EDGES = np.array([1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 10.0, 12.0])
 
 
-SHALLOW = grain_scale_detector()
 
-
-def studies(bands: int = 24, seed: int = 0) -> tuple[dict[str, dict[str, Study]], Study]:
-    """The two designs' studies per estimator (bands drawn once per design), and the
-    grain-scale openings (:data:`SHALLOW`) of the uniform design's bands."""
+def studies(bands: int = 24, seed: int = 0) -> dict[str, dict[str, Study]]:
+    """The two designs' studies per estimator (bands drawn once per design)."""
     out = {}
     for name, design, s in (("uniform", UNIFORM, seed), ("paper", PAPER, seed + 1000)):
         drawn = draw_bands(design, bands, s)
         out[name] = {k: run_study(det, drawn, design) for k, det in ESTIMATORS.items()}
-        if name == "uniform":
-            shallow = run_study(SHALLOW, drawn, design)
-    return out, shallow
+    return out
 
 
 def table(st: dict[str, dict[str, Study]]) -> str:
@@ -121,12 +116,11 @@ def draw_alpha_hist(st: dict[str, Study], path: str) -> None:
     plt.close(fig)
 
 
-def draw_detection(st: dict[str, Study], shallow: Study, path: str) -> None:
+def draw_detection(st: dict[str, Study], path: str) -> None:
     fig, ax = plt.subplots(figsize=(6.5, 4.2))
     centres = 0.5 * (DEPTH_EDGES[1:] + DEPTH_EDGES[:-1])
     s = next(iter(st.values()))
-    for lab, study in (("N detector (depth > max(2 d, 0.2 W) + 1 d)", s),
-                       ("grain-scale openings (depth > 1.5 d)", shallow)):
+    for lab, study in (("primary cracks (depth > max(1.5 d, 0.2 W))", s),):
         rate, n = study.detection(DEPTH_EDGES)
         ax.plot(centres, rate, "o-", label=f"{lab}: false "
                 f"{study.summary()['false_per_band']:.1f} per band")
@@ -146,9 +140,8 @@ def draw_growth(series: dict[str, object], path: str) -> None:
     for ax, (title, g) in zip(axs[0], series.items()):
         x = np.arange(g.true_n.size)
         ax.plot(x, g.true_n, "k-", lw=3, alpha=0.3, label="truth (wedges present)")
-        ax.plot(x, g.detected, "o-", label="N (current detector)")
-        ax.plot(x, g.tracked, "s-", label="N tracked back from the last frame")
-        ax.plot(x, g.shallow, "^:", label="grain-scale openings")
+        ax.plot(x, g.detected, "o-", label="primary cracks detected")
+        ax.plot(x, g.tracked, "s-", label="N(t): tracked, persisting 3 frames")
         ax.set_xlabel(f"frame (R_T {g.R_T[0]:.0f} to {g.R_T[-1]:.0f} d, W {g.W[0]:.0f} to "
                       f"{g.W[-1]:.0f} d)")
         ax.set_ylabel("cracks")
@@ -164,9 +157,9 @@ def draw_n_of_t(docs: list[dict], path: str) -> None:
     for ax, d in zip(axs[0], docs):
         c, j = d["cracks"], d["jamming"]
         t = np.array(c["times"]) / j["t_star"]
-        ax.plot(t, c["N_series"], "o-", ms=3, label="N (current detector)")
-        ax.plot(t, c["N_tracked_series"], "s-", ms=3, label="N tracked back from the last frame")
-        ax.plot(t, c["N_shallow_series"], "^:", ms=3, label="grain-scale openings")
+        ax.plot(t, c["N_detected_series"], "o-", ms=3, label="primary cracks detected")
+        ax.plot(t, c["N_series"], "s-", ms=3, label="N(t): tracked, persisting 3 frames")
+        ax.plot(t, c["branches_series"], "^:", ms=3, label="branches (not counted)")
         ax.set_xscale("log")
         ax.xaxis.set_major_formatter(matplotlib.ticker.ScalarFormatter())
         ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
@@ -187,10 +180,10 @@ def main(argv: list[str]) -> int:
         return 2
     out, runs = argv[0], argv[1:]
     os.makedirs(out, exist_ok=True)
-    st, shallow = studies()
+    st = studies()
     draw_alpha_error(st["uniform"], os.path.join(out, "alpha_error.png"))
     draw_alpha_hist(st["paper"], os.path.join(out, "alpha_hist.png"))
-    draw_detection(st["uniform"], shallow, os.path.join(out, "detection.png"))
+    draw_detection(st["uniform"], os.path.join(out, "detection.png"))
     growth = {"all 8 cracks born at frame 0, 1.5 d deep":
               growth_series(GROWTH, frames=8, growth=3.0, seed=1),
               "4 born at frame 0, one more at frames 1-4, 3 d deep":
@@ -200,9 +193,8 @@ def main(argv: list[str]) -> int:
     summary = {"designs": {"uniform": asdict(UNIFORM), "paper": asdict(PAPER),
                            "growth": asdict(GROWTH)},
                "studies": {d: {k: s.summary() for k, s in per.items()} for d, per in st.items()},
-               "grain_scale_openings": shallow.summary(),
                "growth": {k: {f: getattr(g, f).tolist() for f in
-                              ("true_n", "detected", "tracked", "shallow")}
+                              ("true_n", "detected", "tracked")}
                           for k, g in growth.items()}}
     write_json(summary, os.path.join(out, "summary.json"))
     with open(os.path.join(out, "table.md"), "w") as f:

@@ -206,33 +206,30 @@ class GrowthSeries:
     R_T: np.ndarray            # (F,) d
     W: np.ndarray              # (F,) d
     true_n: np.ndarray         # (F,) wedges present
-    detected: np.ndarray       # (F,) N of the usual detector
-    shallow: np.ndarray        # (F,) openings of grain-scale depth
-    tracked: np.ndarray        # (F,) final cracks tracked back
+    detected: np.ndarray       # (F,) primary cracks detected in each frame
+    tracked: np.ndarray        # (F,) N(t): cracks tracked forwards (persisting)
 
 
 def growth_series(design: BandDesign, frames: int = 8, born: Sequence[int] | None = None,
                   depth0: float = 1.5, growth: float = 2.0, seed: int = 0,
-                  detector: CrackDetector | None = None,
-                  shallow: CrackDetector | None = None) -> GrowthSeries:
+                  detector: CrackDetector | None = None, persist: int = 3) -> GrowthSeries:
     """Frames of a band whose R_T and W grow together by ``growth`` in all (geometrically,
     from design.R_T, design.W) with ``design.n_wedges`` wedges; wedge k appears at frame
     ``born[k]`` (default: all at frame 0) with depth ``depth0`` d and deepens in proportion
     to W afterwards (a crack born young grows self-similarly with the band). Every frame is
     a fresh packing (new voids and roughness) with the same wedge angles, as successive
-    frames of a run are to the detector. Runs the detector, the grain-scale detector and
-    :func:`raftan.cracks.detector.track_back`."""
-    from .detector import grain_scale_detector, track_back
+    frames of a run are to the detector. Runs the detector on every frame and
+    :func:`raftan.cracks.detector.track_cracks` over them."""
+    from .detector import track_cracks
 
     detector = detector or CrackDetector()
-    shallow = shallow or grain_scale_detector()
     rng = np.random.default_rng(seed)
     base = draw_wedges(design, rng)
     n = len(base)
     born_at = np.zeros(n, int) if born is None else np.asarray(born, int)
     scale = growth ** (np.arange(frames) / max(frames - 1, 1))
     R_T, W = design.R_T * scale, design.W * scale
-    res, low, true_n = [], [], []
+    res, true_n = [], []
     for k in range(frames):
         wedges = [S.Wedge(w.theta, w.alpha_deg, depth0 * scale[k] / scale[b], w.tilt_deg)
                   for w, b in zip(base, born_at) if b <= k]
@@ -243,6 +240,5 @@ def growth_series(design: BandDesign, frames: int = 8, born: Sequence[int] | Non
                                   corr=design.corr)
         d = np.ones(len(pts))
         res.append(detector.compute(pts, d, R_T[k], R_T[k] + W[k]))
-        low.append(shallow.compute(pts, d, R_T[k], R_T[k] + W[k]))
-    return GrowthSeries(R_T, W, np.array(true_n), np.array([r.n for r in res]),
-                        np.array([r.n for r in low]), track_back(res[-1], low, R_T))
+    _, tracked = track_cracks(res, R_T, persist=persist)
+    return GrowthSeries(R_T, W, np.array(true_n), np.array([r.n for r in res]), tracked)

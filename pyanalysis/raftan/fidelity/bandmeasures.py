@@ -26,7 +26,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from ..cracks.detector import CrackDetector, CrackResult, _spans
+from ..cracks.detector import CrackDetector, CrackResult
 from ..export import voronoi_packing
 
 __all__ = ["BandMeasures", "band_measures", "crack_sectors"]
@@ -49,7 +49,7 @@ class BandMeasures:
 def crack_sectors(res: CrackResult) -> np.ndarray:
     """Angular span [from, to] of each crack's cells beyond r_cut, radians, (n, 2), ``to``
     in (from, from + 2 pi)."""
-    spans = _spans(res)
+    spans = np.array([c.span for c in res.cracks]).reshape(-1, 2)
     lo = np.mod(spans[:, 0], 2 * np.pi)
     return np.column_stack([lo, lo + spans[:, 1] - spans[:, 0]])
 

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from ..analysis import settings_of
 from ..cracks.detector import CrackDetector
 from ..io import open_trajectory
 from ..sweep.run import _read_json
@@ -135,10 +136,7 @@ def read_point(folder: Path, measures: bool = True) -> dict[str, Any] | None:
         "N_final": cracks.get("N_final"), "alpha_mean_deg": alpha.get("mean_deg"),
         "alpha_std_deg": alpha.get("std_deg"), "C2": (doc.get("theory") or {}).get("C2")}
     if measures and (folder / "run.h5").exists():
-        s = doc.get("settings", {})
-        det = CrackDetector(cell=s.get("crack_cell", 0.25), dilate=s.get("crack_dilate", 0.15),
-                            depth_min=s.get("crack_depth", 2.0),
-                            depth_frac=s.get("crack_depth_frac", 0.2))
+        det = settings_of(doc).detector()
         with open_trajectory(folder / "run.h5") as traj:
             for k, suffix in ((len(doc["series"]["time"]) - 1, "_final"),
                               (jam.get("frame_star"), "_star")):

@@ -13,11 +13,10 @@ class ReportSettings:
     """Report settings (angles in degrees, lengths in d); every field may be given in a
     study file's ``[reproduce]`` table."""
 
-    # Key of analysis.json's "cracks" block holding N at each of cracks.times (from t* on).
-    # The last frame's cracks tracked back in time: a crack counts from its birth, however
-    # shallow, so a rise is new cracks, not old ones crossing the detection depth
-    # (docs/estimators.md); "N_series" is the detection-depth count.
-    n_series: str = "N_tracked_series"
+    # Key of analysis.json's "cracks" block holding N at each of cracks.times (from t* on):
+    # N(t), the primary cracks tracked forwards in time (a crack exists once it persists
+    # for three frames); "N_detected_series" is the count of each frame on its own.
+    n_series: str = "N_series"
     phi_init_shown: float = 0.3       # runs nearest this phi_init appear in per-run figures
     min_fit_decades: float = 0.5      # an exponent counts when its fit spans this in log10 t
     exponent_tol: float = 0.05        # |exponent - 3/4| allowed
