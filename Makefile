@@ -25,8 +25,9 @@ CORE := status signals params particles flow cells forces init tasks engine engi
 CORE_OBJECTS := $(CORE:%=build/%.o)
 HEADERS := $(wildcard csrc/*.h)
 C_TESTS := $(patsubst tests/c/%.c,build/tests/%,$(wildcard tests/c/test_*.c))
-# test_output fails chosen allocations to reach the out-of-memory paths (its __wrap_calloc).
-TEST_LDFLAGS_test_output := -Wl,--wrap=calloc
+# test_output fails chosen allocations to reach the out-of-memory paths (its __wrap_calloc) and
+# repeats the temporary file names the writer draws (its __wrap_getrandom).
+TEST_LDFLAGS_test_output := -Wl,--wrap=calloc -Wl,--wrap=getrandom
 
 .PHONY: always all deps venv demo paper test test-c test-python check-sanitize check-fuzz fuzz fuzz-merge check-valgrind \
 	bench bench-default bench-lammps estimator-figures readme-results fidelity-figures clean

@@ -6,10 +6,12 @@
 #include "output_file.h"
 
 #include <errno.h>
+#include <math.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #define RB_REASON_CAPACITY 256 // fixed-length stop_reason: rewritten in place under SWMR
@@ -180,7 +182,8 @@ static bool rb_checkpoint_writer_alive( hid_t checkpoint, long long* writer )
 rbStatus rb_checkpoint_check_replace( const char* path, rbError* error )
 {
 	H5Eset_auto2( H5E_DEFAULT, NULL, NULL );
-	if ( H5Fis_hdf5( path ) <= 0 )
+	struct stat info;
+	if ( stat( path, &info ) != 0 || S_ISREG( info.st_mode ) == false || H5Fis_hdf5( path ) <= 0 )
 	{
 		return RB_OK;
 	}
@@ -202,9 +205,9 @@ rbStatus rb_checkpoint_check_replace( const char* path, rbError* error )
 	if ( alive )
 	{
 		return rb_error_set( error, RB_ERR_INPUT,
-							 "%s: error: run.output: raftbox (pid %lld) is writing this file; --force does not replace "
-							 "a file in use (wait for it, stop it, or -o another path)",
-							 path, writer );
+							 "%s: error: run.output: raftbox (pid %lld) is writing this file (got \"%s\"; --force does "
+							 "not replace a file in use: wait for it, stop it, or -o another path)",
+							 path, writer, path );
 	}
 	return RB_OK;
 }
@@ -213,10 +216,17 @@ rbStatus rb_checkpoint_read_config( const char* path, char** config, rbError* er
 {
 	H5Eset_auto2( H5E_DEFAULT, NULL, NULL );
 	*config = NULL;
-	if ( access( path, R_OK ) != 0 )
+	struct stat info;
+	if ( stat( path, &info ) != 0 || access( path, R_OK ) != 0 )
 	{
 		return rb_error_set( error, RB_ERR_INPUT, "%s: error: --resume: cannot open the trajectory (%s)", path,
 							 strerror( errno ) );
+	}
+	if ( S_ISREG( info.st_mode ) == false )
+	{
+		// HDF5 would wait in open(2) for a FIFO's writer.
+		return rb_error_set( error, RB_ERR_INPUT, "%s: error: --resume: not a regular file (got %s)", path,
+							 S_ISDIR( info.st_mode ) ? "a directory" : "a FIFO, socket or device" );
 	}
 	hid_t file = rb_checkpoint_open_read( path );
 	if ( file < 0 )
@@ -362,6 +372,29 @@ static herr_t rb_checkpoint_read_state( rbOutput* output, long long frame, rbPar
 	return status;
 }
 
+// The first particle of state with a value no engine can take (a non-finite position, velocity,
+// angle or angular velocity, a diameter or mass not finite and positive), -1 if none; *what
+// names the value and *value is it.
+static int rb_checkpoint_bad_particle( const rbParticles* state, const char** what, double* value )
+{
+	for ( int i = 0; i < state->count; ++i )
+	{
+		const double values[] = { state->x[i],	   state->y[i],		state->vx[i],	state->vy[i], state->angle[i],
+								  state->angular_velocity[i], state->diameter[i], state->mass[i] };
+		static const char* const names[] = { "x", "y", "vx", "vy", "angle", "angular_velocity", "diameter", "mass" };
+		for ( int k = 0; k < 8; ++k )
+		{
+			if ( isfinite( values[k] ) == false || ( k >= 6 && values[k] <= 0.0 ) )
+			{
+				*what = names[k];
+				*value = values[k];
+				return i;
+			}
+		}
+	}
+	return -1;
+}
+
 rbStatus rb_checkpoint_resume( rbOutput** out, const char* path, const char* build, rbParticles* state,
 							   rbCheckpoint* checkpoint, rbError* error )
 {
@@ -418,11 +451,22 @@ rbStatus rb_checkpoint_resume( rbOutput** out, const char* path, const char* bui
 		status |= rb_h5_read_dataset( trajectory, "mass", H5T_NATIVE_DOUBLE, particle_count, state->mass );
 		H5Gclose( trajectory );
 		status |= rb_checkpoint_read_state( output, checkpoint->frame_count - 1, state, checkpoint );
+		const char* what = NULL;
+		double value = 0.0;
+		int bad = status < 0 ? -1 : rb_checkpoint_bad_particle( state, &what, &value );
 		if ( status < 0 )
 		{
 			result = rb_error_set( error, RB_ERR_INPUT,
 								   "%s: error: --resume: cannot read the state of frame %lld from /checkpoint", path,
 								   checkpoint->frame_count - 1 );
+		}
+		else if ( bad >= 0 )
+		{
+			result = rb_error_set( error, RB_ERR_INPUT,
+								   "%s: error: --resume: the state of frame %lld is corrupt (got %s = %g for particle "
+								   "%d, expected a finite%s value)",
+								   path, checkpoint->frame_count - 1, what, value, bad,
+								   strcmp( what, "diameter" ) == 0 || strcmp( what, "mass" ) == 0 ? " positive" : "" );
 		}
 	}
 	if ( result == RB_OK )

@@ -9,6 +9,8 @@
 #include "signals.h"
 #include "tasks.h"
 
+#include <hdf5.h>
+
 #include <getopt.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -283,6 +285,9 @@ static int rb_run( const rbOptions* options, int argc, char** argv )
 
 int main( int argc, char** argv )
 {
+	// HDF5 1.10 frees a file whose H5Fclose failed (a full disk) but keeps its id, and its exit
+	// handler then closes that id again and crashes; every file is closed before raftbox exits.
+	H5dont_atexit();
 	rbOptions options = {
 		.action = RB_ACTION_RUN,
 		.overrides = calloc( (size_t)argc, sizeof( char* ) ),

@@ -2,15 +2,20 @@
 // (the checkpoint is written by checkpoint.c). The layout, which raftan and MDAnalysis read,
 // is specified in docs/output-format.md; the crash-safety argument is in output.h. The
 // writer does not lock the file, so the run can be inspected while it goes.
+#define _GNU_SOURCE // renameat2
 #include "output_file.h"
 
+#include "checkpoint.h"
 #include "h5.h"
 
 #include <assert.h>
 #include <errno.h>
+#include <fcntl.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/file.h>
+#include <sys/random.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -312,68 +317,191 @@ int rb_output_identify( rbOutput* output )
 	return 0;
 }
 
-rbStatus rb_output_create( rbOutput** out, const char* path, const rbParams* params, const rbRunInfo* info,
-						   const rbParticles* particles, rbError* error )
-{
-	rbOutput* output = rb_output_alloc( path, particles->count );
-	if ( output == NULL )
-	{
-		return rb_error_set( error, RB_ERR_RUNTIME, "%s: error: out of memory for the output buffer", path );
-	}
-	char part[RB_PATH_CAPACITY + 8];
-	snprintf( part, sizeof( part ), "%s.part", path );
-	hid_t access = rb_h5_access( false );
-	output->file = H5Fcreate( part, H5F_ACC_TRUNC, H5P_DEFAULT, access );
-	H5Pclose( access );
-	if ( output->file < 0 )
-	{
-		int cause = errno;
-		rb_output_free( output );
-		return rb_error_set( error, RB_ERR_RUNTIME, "%s: error: run.output: cannot create the HDF5 file (%s)", path,
-							 cause != 0 ? strerror( cause ) : "HDF5 error" );
-	}
+#define RB_PART_ATTEMPTS 100 // random names tried before giving up on the folder
 
+// Creates PATH.XXXXXX.part (XXXXXX random) exclusively: O_EXCL fails on any existing name, a
+// symbolic or hard link included, so no other file is ever opened, and no other run can pick
+// the same name. Returns the descriptor (name in part) or -1 with errno set.
+static int rb_output_open_part( const char* path, char* part, size_t capacity )
+{
+	static const char letters[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789";
+	for ( int attempt = 0; attempt < RB_PART_ATTEMPTS; ++attempt )
+	{
+		unsigned char bytes[6];
+		if ( getrandom( bytes, sizeof( bytes ), 0 ) != (ssize_t)sizeof( bytes ) )
+		{
+			return -1;
+		}
+		char suffix[sizeof( bytes ) + 1];
+		for ( size_t k = 0; k < sizeof( bytes ); ++k )
+		{
+			suffix[k] = letters[bytes[k] % ( sizeof( letters ) - 1 )];
+		}
+		suffix[sizeof( bytes )] = '\0';
+		snprintf( part, capacity, "%s.%s.part", path, suffix );
+		int descriptor = open( part, O_RDWR | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0666 );
+		if ( descriptor >= 0 || errno != EEXIST )
+		{
+			return descriptor;
+		}
+	}
+	errno = EEXIST;
+	return -1;
+}
+
+// The static part of a new file; stops at the first failure, so that HDF5 is not asked to go on
+// writing a file it has already failed to write.
+static int rb_output_layout( rbOutput* output, const rbParams* params, const rbRunInfo* info,
+							 const rbParticles* particles )
+{
 	int failed = rb_output_h5md( output->file, info->raftbox_version );
 	hid_t particles_group = rb_h5_group( output->file, "particles" );
 	hid_t trajectory = rb_h5_group( particles_group, "trajectory" );
-	failed |= rb_output_box( trajectory );
-	failed |= rb_output_series( trajectory, "position", particles->count, 2, params->compress,
-								output->series + RB_SERIES_POSITION );
-	failed |= rb_output_series( trajectory, "velocity", particles->count, 2, params->compress,
-								output->series + RB_SERIES_VELOCITY );
-	failed |= rb_output_static( trajectory, "diameter", particles->count, particles->diameter ) < 0;
-	failed |= rb_output_static( trajectory, "mass", particles->count, particles->mass ) < 0;
+	failed = failed || rb_output_box( trajectory );
+	failed = failed || rb_output_series( trajectory, "position", particles->count, 2, params->compress,
+										 output->series + RB_SERIES_POSITION );
+	failed = failed || rb_output_series( trajectory, "velocity", particles->count, 2, params->compress,
+										 output->series + RB_SERIES_VELOCITY );
+	failed = failed || rb_output_static( trajectory, "diameter", particles->count, particles->diameter ) < 0;
+	failed = failed || rb_output_static( trajectory, "mass", particles->count, particles->mass ) < 0;
 	H5Gclose( trajectory );
 	H5Gclose( particles_group );
 	hid_t observables = rb_h5_group( output->file, "observables" );
-	failed |= rb_output_series( observables, "front_radius", 0, 0, false, output->series + RB_SERIES_FRONT );
-	failed |= rb_output_series( observables, "drag_coefficient", 0, 0, false, output->series + RB_SERIES_DRAG );
-	failed |= rb_output_series( observables, "max_overlap", 0, 0, false, output->series + RB_SERIES_OVERLAP );
+	failed = failed || rb_output_series( observables, "front_radius", 0, 0, false, output->series + RB_SERIES_FRONT );
+	failed = failed ||
+			 rb_output_series( observables, "drag_coefficient", 0, 0, false, output->series + RB_SERIES_DRAG );
+	failed = failed || rb_output_series( observables, "max_overlap", 0, 0, false, output->series + RB_SERIES_OVERLAP );
 	H5Gclose( observables );
-	failed |= rb_output_parameters( output->file, params, info, particles->count );
-	failed |= rb_checkpoint_layout( output->file, particles->count );
+	failed = failed || rb_output_parameters( output->file, params, info, particles->count );
+	failed = failed || rb_checkpoint_layout( output->file, particles->count );
 	for ( int s = 0; s < RB_SERIES_COUNT; ++s )
 	{
 		H5Dclose( output->series[s].step );
 		H5Dclose( output->series[s].time );
 		H5Dclose( output->series[s].value );
+		output->series[s].step = output->series[s].time = output->series[s].value = H5I_INVALID_HID;
 	}
-	failed |= rb_output_open_handles( output );
-	failed |= H5Fstart_swmr_write( output->file ) < 0;
-	failed |= rb_output_identify( output );
-	if ( failed == 0 && rename( part, path ) != 0 )
+	failed = failed || rb_output_open_handles( output );
+	failed = failed || H5Fstart_swmr_write( output->file ) < 0;
+	return failed || rb_output_identify( output );
+}
+
+// Locks the output's folder against other raftbox runs naming a file in it (flock(2), released
+// when the descriptor is closed); -1 where the folder cannot be locked (e.g. NFS), where two
+// runs replacing one file at the same moment are only told apart at close (rb_output_lost).
+static int rb_output_lock_folder( const char* path )
+{
+	char folder[RB_PATH_CAPACITY] = ".";
+	const char* slash = strrchr( path, '/' );
+	if ( slash != NULL )
+	{
+		snprintf( folder, sizeof( folder ), "%.*s", slash == path ? 1 : (int)( slash - path ), path );
+	}
+	int descriptor = open( folder, O_RDONLY | O_DIRECTORY | O_CLOEXEC );
+	if ( descriptor >= 0 && flock( descriptor, LOCK_EX ) != 0 )
+	{
+		close( descriptor );
+		descriptor = -1;
+	}
+	return descriptor;
+}
+
+// Names the new file path. Without replace, only if path does not exist, atomically (two runs
+// started on one new path: the first wins). With replace, only if path is not a file a live
+// raftbox writes, checked under the folder's lock, which every raftbox naming a file holds.
+static rbStatus rb_output_publish( const char* part, const char* path, bool replace, const rbParams* params,
+								   const char* where, rbError* error )
+{
+	int folder = rb_output_lock_folder( path );
+	rbStatus status = RB_OK;
+	int result = 0;
+	if ( replace )
+	{
+		status = rb_checkpoint_check_replace( path, error );
+		result = status == RB_OK ? rename( part, path ) : 0;
+	}
+	else
+	{
+		result = renameat2( AT_FDCWD, part, AT_FDCWD, path, RENAME_NOREPLACE );
+		if ( result != 0 && errno == EINVAL )
+		{
+			// A file system without RENAME_NOREPLACE: link(2) fails as well on an existing path.
+			result = link( part, path );
+			result = result == 0 ? unlink( part ) : result;
+		}
+	}
+	int cause = errno;
+	if ( folder >= 0 )
+	{
+		close( folder );
+	}
+	if ( status != RB_OK )
+	{
+		rb_params_blame( params, "run.output", error );
+		return status;
+	}
+	if ( result != 0 && cause == EEXIST )
+	{
+		return rb_error_set( error, RB_ERR_INPUT,
+							 "%s: error: run.output: the file exists, made by another run while this one set up "
+							 "(got \"%s\"; use --force to replace it, or -o another path)",
+							 where, path );
+	}
+	if ( result != 0 )
+	{
+		return rb_error_set( error, RB_ERR_RUNTIME, "%s: error: run.output: cannot name the new file %s (got \"%s\": %s)",
+							 where, part, path, strerror( cause ) );
+	}
+	return RB_OK;
+}
+
+rbStatus rb_output_create( rbOutput** out, const char* path, bool replace, const rbParams* params,
+						   const rbRunInfo* info, const rbParticles* particles, rbError* error )
+{
+	char where[RB_PATH_CAPACITY + 16];
+	rb_params_where( params, "run.output", where, sizeof( where ) );
+	rbOutput* output = rb_output_alloc( path, particles->count );
+	if ( output == NULL )
+	{
+		return rb_error_set( error, RB_ERR_RUNTIME, "%s: error: out of memory for the output buffer", path );
+	}
+	char part[RB_PATH_CAPACITY + 16];
+	int descriptor = rb_output_open_part( path, part, sizeof( part ) );
+	if ( descriptor < 0 )
 	{
 		int cause = errno;
 		rb_output_free( output );
-		unlink( part );
-		return rb_error_set( error, RB_ERR_RUNTIME, "%s: error: run.output: cannot rename %s to it (%s)", path, part,
-							 strerror( cause ) );
+		return rb_error_set( error, RB_ERR_RUNTIME, "%s: error: run.output: cannot create the HDF5 file (got \"%s\": %s)",
+							 where, path, strerror( cause ) );
 	}
+	// HDF5 opens the file by name: through /proc/self/fd that name is the file just created,
+	// whatever path names by then.
+	char name[64];
+	snprintf( name, sizeof( name ), "/proc/self/fd/%d", descriptor );
+	hid_t access = rb_h5_access( false );
+	errno = 0;
+	output->file = H5Fcreate( name, H5F_ACC_TRUNC, H5P_DEFAULT, access );
+	int cause = errno;
+	H5Pclose( access );
+	close( descriptor );
+	errno = 0; // HDF5 reports no cause; a failing write(2) leaves it in errno
+	int failed = output->file < 0 || rb_output_layout( output, params, info, particles );
+	cause = output->file < 0 ? cause : errno;
+	rbStatus status = RB_OK;
 	if ( failed )
+	{
+		status = rb_error_set( error, RB_ERR_RUNTIME, "%s: error: cannot write the H5MD layout (%s)", path,
+							   cause != 0 ? strerror( cause ) : "disk full?" );
+	}
+	else
+	{
+		status = rb_output_publish( part, path, replace, params, where, error );
+	}
+	if ( status != RB_OK )
 	{
 		rb_output_free( output );
 		unlink( part );
-		return rb_error_set( error, RB_ERR_RUNTIME, "%s: error: cannot write the H5MD layout (disk full?)", path );
+		return status;
 	}
 	*out = output;
 	return RB_OK;

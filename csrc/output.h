@@ -8,8 +8,8 @@
 // it is being written or after a crash; once closed it is an ordinary HDF5 file. Each frame is
 // appended, flushed, and only then counted in /checkpoint@frames_complete (flushed again), so
 // the first frames_complete frames of every time series are complete whatever the moment of
-// the kill; readers use that prefix. The file is created as PATH.part and renamed to PATH once
-// its layout is written and SWMR has started, so PATH never names a half-made file.
+// the kill; readers use that prefix. The file is created under a unique temporary name and named
+// PATH once its layout is written and SWMR has started, so PATH never names a half-made file.
 #pragma once
 
 #include "params.h"
@@ -42,11 +42,14 @@ typedef struct rbObservables
 	double max_overlap;		 // deepest pair overlap [d]
 } rbObservables;
 
-// Creates path (replacing it when it exists; the caller has checked that this is allowed) and
-// writes the static part: /h5md, the box, diameters, masses, /parameters and /checkpoint with
-// completed = 0 and stop_reason = "running".
-rbStatus rb_output_create( rbOutput** output, const char* path, const rbParams* params, const rbRunInfo* info,
-						   const rbParticles* particles, rbError* error );
+// Creates path and writes the static part: /h5md, the box, diameters, masses, /parameters and
+// /checkpoint with completed = 0 and stop_reason = "running". The file is made as
+// PATH.XXXXXX.part (a random name, created exclusively: no link is followed) and named path once
+// its layout is written and SWMR has started. An existing path is replaced only with replace
+// and only if no live raftbox writes it; a path made meanwhile by another run, without replace,
+// or a file in use is RB_ERR_INPUT, and this run's file is removed.
+rbStatus rb_output_create( rbOutput** output, const char* path, bool replace, const rbParams* params,
+						   const rbRunInfo* info, const rbParticles* particles, rbError* error );
 
 // Appends one frame to every time series, stores the full state (float64 positions and
 // velocities, angles, flags) as the checkpoint, flushes and counts the frame as complete.

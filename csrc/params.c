@@ -7,10 +7,13 @@
 #include <assert.h>
 #include <ctype.h>
 #include <errno.h>
+#include <fcntl.h>
 #include <math.h>
 #include <stddef.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 rbParams rb_params_default( void )
 {
@@ -64,8 +67,9 @@ static const rbParamInfo rb_param_table[] = {
 	  "diameters are uniform in [1 - p, 1 + p]" },
 	{ "system", "seed", RB_TYPE_SEED, RB_FIELD( seed ), 0.0, 4294967295.0, false, NULL, "-",
 	  "seed of the GSL generator (mt19937) for diameters and placement" },
-	{ "system", "mass", RB_TYPE_DOUBLE, RB_FIELD( mass ), 0.0, 1.0e6, true, NULL, "k tau^2/d",
-	  "mean particle mass; each mass is proportional to its disk area" },
+	{ "system", "mass", RB_TYPE_DOUBLE, RB_FIELD( mass ), 1.0e-6, 1.0e6, false, NULL, "k tau^2/d",
+	  "mean particle mass; each mass is proportional to its disk area (at least 1e-6: Box2D's float32, the "
+	  "reference engine's dt ~ sqrt(mass))" },
 	{ "system", "relax_time", RB_TYPE_DOUBLE, RB_FIELD( relax_time ), 0.0, 1.0e6, false, NULL, "tau",
 	  "after overlap removal, the raft relaxes this long with the attraction on, fluid at rest, before the front "
 	  "starts; 0 = none" },
@@ -401,35 +405,46 @@ static int rb_ini_report( rbIniContext* context )
 
 // inih reads lines of at most capacity - 1 characters and would take the rest of a longer
 // line for a line of its own, which shifts every line number after it: a long line is an error.
+// So is a NUL byte, where fgets and inih would end the line and silently drop the rest of it. The
+// first error ends the reading, so that an endless stream (/dev/zero) ends too.
 static char* rb_ini_reader( char* line, int capacity, void* stream )
 {
 	rbIniContext* context = stream;
-	char* result = fgets( line, capacity, context->file );
-	if ( result == NULL )
+	int c = context->error_line == 0 ? getc( context->file ) : EOF;
+	if ( c == EOF )
 	{
 		return NULL;
 	}
 	context->lines_read += 1;
-	size_t length = strlen( line );
-	if ( length == (size_t)capacity - 1 && line[length - 1] != '\n' )
+	int length = 0;
+	while ( true )
 	{
-		int c = fgetc( context->file );
-		if ( c == '\n' || c == EOF )
+		if ( c == '\0' )
 		{
-			return result; // exactly capacity - 1 characters
+			rb_error_set( context->error, RB_ERR_INPUT, "NUL byte in the line (got one at column %d, expected text)",
+						  length + 1 );
+			rb_ini_report( context );
+			return NULL;
 		}
-		while ( ( c = fgetc( context->file ) ) != EOF && c != '\n' )
+		line[length++] = (char)c;
+		if ( c == '\n' || length == capacity - 1 || ( c = getc( context->file ) ) == EOF )
 		{
+			break;
 		}
-		if ( context->error_line == 0 )
+	}
+	line[length] = '\0';
+	if ( length == capacity - 1 && line[length - 1] != '\n' )
+	{
+		c = getc( context->file );
+		if ( c != '\n' && c != EOF )
 		{
 			rb_error_set( context->error, RB_ERR_INPUT, "line too long (got more than %d characters, expected at most %d)",
 						  capacity - 1, capacity - 1 );
 			rb_ini_report( context );
+			return NULL;
 		}
-		snprintf( line, (size_t)capacity, "\n" );
 	}
-	return result;
+	return line;
 }
 
 static int rb_ini_handler( void* user, const char* section, const char* key, const char* value )
@@ -478,11 +493,31 @@ static int rb_ini_handler( void* user, const char* section, const char* key, con
 
 rbStatus rb_params_load( rbParams* params, const char* path, rbError* error )
 {
-	FILE* file = fopen( path, "r" );
+	// O_NONBLOCK: opening a FIFO would wait for a writer; only a regular file is read.
+	int descriptor = open( path, O_RDONLY | O_NONBLOCK | O_CLOEXEC );
+	struct stat info;
+	if ( descriptor < 0 || fstat( descriptor, &info ) != 0 )
+	{
+		int cause = errno;
+		if ( descriptor >= 0 )
+		{
+			close( descriptor );
+		}
+		return rb_error_set( error, RB_ERR_INPUT, "%s: error: cannot open the parameter file (%s)", path,
+							 strerror( cause ) );
+	}
+	if ( S_ISREG( info.st_mode ) == false )
+	{
+		close( descriptor );
+		return rb_error_set( error, RB_ERR_INPUT, "%s: error: cannot read the parameter file (%s)", path,
+							 S_ISDIR( info.st_mode ) ? strerror( EISDIR )
+													 : "not a regular file: a FIFO, socket or device" );
+	}
+	FILE* file = fdopen( descriptor, "r" );
 	if ( file == NULL )
 	{
-		return rb_error_set( error, RB_ERR_INPUT, "%s: error: cannot open the parameter file (%s)", path,
-							 strerror( errno ) );
+		close( descriptor );
+		return rb_error_set( error, RB_ERR_RUNTIME, "raftbox: error: out of memory" );
 	}
 	rbStatus status = rb_params_load_stream( params, file, path, error );
 	fclose( file );
@@ -497,7 +532,7 @@ rbStatus rb_params_load_stream( rbParams* params, FILE* stream, const char* name
 	int line = ini_parse_stream( rb_ini_reader, &context, rb_ini_handler, &context );
 	if ( ferror( stream ) )
 	{
-		// fgets fails on a directory (EISDIR) or a read error; inih would take it for the end.
+		// A read error (EISDIR for a directory stream); inih would take it for the end.
 		return rb_error_set( error, RB_ERR_INPUT, "%s: error: cannot read the parameter file (%s)", name,
 							 strerror( errno != 0 ? errno : EIO ) );
 	}
@@ -564,6 +599,7 @@ rbStatus rb_params_override( rbParams* params, const char* section, const char* 
 		return rb_error_set( error, RB_ERR_INPUT, "%s: error: %s", option, detail.message );
 	}
 	params->lines[info - rb_param_table] = -1;
+	params->options[info - rb_param_table] = option;
 	return RB_OK;
 }
 
@@ -571,6 +607,7 @@ void rb_params_where( const rbParams* params, const char* key, char* buffer, int
 {
 	const char* dot = strchr( key, '.' );
 	int line = 0;
+	const char* option = NULL;
 	for ( int i = 0; dot != NULL && i < RB_PARAM_COUNT; ++i )
 	{
 		const rbParamInfo* info = rb_param_table + i;
@@ -578,6 +615,7 @@ void rb_params_where( const rbParams* params, const char* key, char* buffer, int
 			 strcmp( info->key, dot + 1 ) == 0 )
 		{
 			line = params->lines[i];
+			option = params->options[i];
 		}
 	}
 	const char* source = params->source[0] != '\0' ? params->source : "parameters";
@@ -587,7 +625,7 @@ void rb_params_where( const rbParams* params, const char* key, char* buffer, int
 	}
 	else
 	{
-		snprintf( buffer, capacity, "%s", line < 0 ? "--set" : source );
+		snprintf( buffer, capacity, "%s", line < 0 && option != NULL ? option : source );
 	}
 }
 

@@ -63,7 +63,8 @@ typedef struct rbParams
 
 	// Where each value came from, so that errors found later name the file, line and key.
 	char source[RB_PATH_CAPACITY]; // the INI file (or the trajectory whose config was read)
-	int lines[RB_PARAM_CAPACITY];  // line of each key (table order) in source; 0 default, -1 --set
+	int lines[RB_PARAM_CAPACITY];  // line of each key (table order) in source; 0 default, -1 an option
+	const char* options[RB_PARAM_CAPACITY]; // the option that set each key of line -1: "--set", "-o", ...
 } rbParams;
 
 // Physical scales derived from [units], when given.
@@ -118,8 +119,8 @@ rbStatus rb_params_load_stream( rbParams* params, FILE* stream, const char* name
 // Applies "section.key=value" (the --set option).
 rbStatus rb_params_set( rbParams* params, const char* assignment, rbError* error );
 
-// Sets a key that exists to value on behalf of a command-line option (e.g. "-o"), which
-// messages name as the place of the error.
+// Sets a key that exists to value on behalf of a command-line option (e.g. "-o", a string that
+// outlives params), which messages name as the place of the error and of the key's later errors.
 rbStatus rb_params_override( rbParams* params, const char* section, const char* key, const char* value,
 							 const char* option, rbError* error );
 
@@ -127,7 +128,7 @@ rbStatus rb_params_override( rbParams* params, const char* section, const char* 
 rbStatus rb_params_validate( const rbParams* params, rbError* error );
 
 // Where the value of key ("section.key") came from: "run.ini:3", "run.ini" for a default,
-// "--set" for an override.
+// the option ("--set", "-o", "--engine") for an override.
 void rb_params_where( const rbParams* params, const char* key, char* buffer, int capacity );
 
 // Moves an input error found after loading (by init, an engine or the run schedule) onto the

@@ -55,22 +55,30 @@ static double rb_run_frame_time( const rbScheduleDef* def, int k )
 							: def->t_start + fraction * ( def->t_end - def->t_start );
 }
 
-static long long rb_run_interval_steps( const rbScheduleDef* def, const rbFlow* flow, int k )
+// In double: a step of 1e-300 tau makes a count no integer holds.
+static double rb_run_interval_steps( const rbScheduleDef* def, const rbFlow* flow, int k )
 {
 	double t0 = rb_run_frame_time( def, k ), t1 = rb_run_frame_time( def, k + 1 );
 	double steps = ceil( ( t1 - t0 ) / rb_run_step_limit( def, flow, t0 ) - 1e-9 );
-	return steps < 1.0 ? 1 : (long long)steps;
+	return steps < 1.0 ? 1.0 : steps;
+}
+
+double rb_run_schedule_steps( const rbScheduleDef* def, const rbFlow* flow )
+{
+	double step_count = 0.0;
+	for ( int k = 0; k + 1 < def->frame_count; ++k )
+	{
+		step_count += rb_run_interval_steps( def, flow, k );
+	}
+	return step_count;
 }
 
 rbStatus rb_run_schedule_build( const rbScheduleDef* def, const rbFlow* flow, rbSchedule* schedule, rbError* error )
 {
 	assert( def->frame_count >= 2 && def->t_end > def->t_start && def->t_start > 0.0 && def->dt_max > 0.0 );
+	assert( rb_run_schedule_steps( def, flow ) <= RB_SCHEDULE_STEPS_MAX );
 	memset( schedule, 0, sizeof( *schedule ) );
-	long long step_count = 0;
-	for ( int k = 0; k + 1 < def->frame_count; ++k )
-	{
-		step_count += rb_run_interval_steps( def, flow, k );
-	}
+	long long step_count = (long long)rb_run_schedule_steps( def, flow );
 	schedule->step_count = step_count;
 	schedule->frame_count = def->frame_count;
 	schedule->times = malloc( (size_t)( step_count + 1 ) * sizeof( double ) );
@@ -85,7 +93,7 @@ rbStatus rb_run_schedule_build( const rbScheduleDef* def, const rbFlow* flow, rb
 	for ( int k = 0; k + 1 < def->frame_count; ++k )
 	{
 		double t0 = rb_run_frame_time( def, k ), t1 = rb_run_frame_time( def, k + 1 );
-		long long steps = rb_run_interval_steps( def, flow, k );
+		long long steps = (long long)rb_run_interval_steps( def, flow, k );
 		schedule->frame_steps[k] = step;
 		for ( long long n = 0; n < steps; ++n )
 		{
@@ -217,21 +225,25 @@ static rbStatus rb_run_check_resume( const rbCheckpoint* checkpoint, double t_st
 	return RB_OK;
 }
 
-// The output of a new run: an HDF5 name, not the input, in a folder that exists, and replaced
-// only with --force and not while its writer runs. Checked before any set-up work and again
-// just before the file is made; a file renamed over it meanwhile is found at close (output.h).
+// The output of a new run: an HDF5 name, not the input, a new file or a trajectory, in a folder
+// that exists, and replaced only with --force and not while its writer runs. Checked before any
+// set-up work and again just before the file is made; rb_output_create checks the last two once
+// more as it names the file, and a file renamed over it meanwhile is found at close (output.h).
+// WHERE is the key's place (run.ini:9, -o, --set), the path is what was got.
 static rbStatus rb_run_check_output( const rbRunDef* def, bool before_set_up, rbError* error )
 {
 	const char* path = def->params->output;
+	char where[RB_PATH_CAPACITY + 16];
+	rb_params_where( def->params, "run.output", where, sizeof( where ) );
 	const char* dot = strrchr( path, '.' );
 	const char* slash = strrchr( path, '/' );
 	if ( dot == NULL || ( slash != NULL && dot < slash ) ||
 		 ( strcasecmp( dot, ".h5" ) != 0 && strcasecmp( dot, ".hdf5" ) != 0 && strcasecmp( dot, ".h5md" ) != 0 ) )
 	{
 		return rb_error_set( error, RB_ERR_INPUT,
-							 "%s: error: run.output: not an HDF5 file name (expected a name ending in .h5, .hdf5 or "
-							 ".h5md)",
-							 path );
+							 "%s: error: run.output: not an HDF5 file name (got \"%s\", expected a name ending in "
+							 ".h5, .hdf5 or .h5md)",
+							 where, path );
 	}
 	struct stat output, input;
 	bool exists = stat( path, &output ) == 0;
@@ -239,23 +251,31 @@ static rbStatus rb_run_check_output( const rbRunDef* def, bool before_set_up, rb
 		 input.st_ino == output.st_ino )
 	{
 		return rb_error_set( error, RB_ERR_INPUT,
-							 "%s: error: run.output: it is the input %s (raftbox never writes over its input, even "
-							 "with --force)",
-							 path, def->input_path );
+							 "%s: error: run.output: it is the input %s (got \"%s\"; raftbox never writes over its "
+							 "input, even with --force)",
+							 where, def->input_path, path );
 	}
-	if ( exists && S_ISDIR( output.st_mode ) )
+	if ( exists && S_ISREG( output.st_mode ) == false )
 	{
-		return rb_error_set( error, RB_ERR_INPUT, "%s: error: run.output: it is a directory", path );
+		// A FIFO would block the check below, and --force is for trajectories.
+		return rb_error_set( error, RB_ERR_INPUT, "%s: error: run.output: not a regular file (got \"%s\", %s)", where,
+							 path, S_ISDIR( output.st_mode ) ? "a directory" : "a FIFO, socket or device" );
 	}
 	if ( exists && def->overwrite == false )
 	{
 		return rb_error_set( error, RB_ERR_INPUT,
-							 "%s: error: run.output: the file exists (use --force to replace it, or -o another path)",
-							 path );
+							 "%s: error: run.output: the file exists (got \"%s\"; use --force to replace it, or -o "
+							 "another path)",
+							 where, path );
 	}
 	if ( exists )
 	{
-		return rb_checkpoint_check_replace( path, error );
+		rbStatus status = rb_checkpoint_check_replace( path, error );
+		if ( status != RB_OK )
+		{
+			rb_params_blame( def->params, "run.output", error );
+		}
+		return status;
 	}
 	if ( before_set_up )
 	{
@@ -271,8 +291,9 @@ static rbStatus rb_run_check_output( const rbRunDef* def, bool before_set_up, rb
 														: 0;
 		if ( cause != 0 )
 		{
-			return rb_error_set( error, RB_ERR_INPUT, "%s: error: run.output: cannot create the file in %s (%s)",
-								 path, folder, strerror( cause ) );
+			return rb_error_set( error, RB_ERR_INPUT,
+								 "%s: error: run.output: cannot create the file in %s (got \"%s\": %s)", where,
+								 folder, path, strerror( cause ) );
 		}
 	}
 	return RB_OK;
@@ -348,6 +369,49 @@ static rbStatus rb_run_prepare_state( rbRun* run, rbError* error )
 	return status;
 }
 
+// The schedule of the run with steps of at most dt_max: more than RB_SCHEDULE_STEPS_MAX steps is
+// bad input, blamed on what makes them many: a span that even steps of run.dt's largest value
+// cannot cover (run.stop_time), run.dt, the reference engine's default step (set by the lightest
+// disk's mass), or run.front_step.
+static rbStatus rb_run_check_steps( const rbRun* run, double dt_max, rbScheduleDef* def, rbError* error )
+{
+	const rbParams* params = run->params;
+	*def = ( rbScheduleDef ){
+		.t_start = run->t_start,
+		.t_end = run->t_end,
+		.frame_count = params->frames,
+		.log_spacing = strcmp( params->frame_spacing, "log" ) == 0,
+		.dt_max = dt_max,
+		.front_step = params->front_step,
+	};
+	double steps = rb_run_schedule_steps( def, &run->flow );
+	if ( steps <= RB_SCHEDULE_STEPS_MAX )
+	{
+		return RB_OK;
+	}
+	rbScheduleDef plain = *def;
+	plain.front_step = 0.0;
+	rbScheduleDef longest = plain;
+	longest.dt_max = 1.0;
+	const char* key = rb_run_schedule_steps( &longest, &run->flow ) > RB_SCHEDULE_STEPS_MAX ? "run.stop_time"
+					  : rb_run_schedule_steps( &plain, &run->flow ) <= RB_SCHEDULE_STEPS_MAX ? "run.front_step"
+					  : params->dt > 0.0 || strcmp( params->engine, "reference" ) != 0		  ? "run.dt"
+																							  : "system.mass";
+	char limit[96] = "";
+	if ( isfinite( dt_max ) )
+	{
+		snprintf( limit, sizeof( limit ), "dt = %g tau and ", dt_max );
+	}
+	size_t length = strlen( limit );
+	snprintf( limit + length, sizeof( limit ) - length, "front_step = %g d", params->front_step );
+	rb_error_set( error, RB_ERR_INPUT,
+				  "parameters: error: %s: the run would take %.3g steps (got t = %g .. %g tau in steps of at most %s, "
+				  "expected at most %.0e steps)",
+				  key, steps, run->t_start, run->t_end, limit, RB_SCHEDULE_STEPS_MAX );
+	rb_params_blame( params, key, error );
+	return RB_ERR_INPUT;
+}
+
 // Prepare: the time span, the output checks, the initial state, dt and the schedule; all input
 // errors are found here, before any file is written.
 static rbStatus rb_run_prepare( rbRun* run, rbError* error )
@@ -367,20 +431,22 @@ static rbStatus rb_run_prepare( rbRun* run, rbError* error )
 		return RB_ERR_INPUT;
 	}
 	rbStatus status = run->resume ? RB_OK : rb_run_check_output( run->def, true, error );
+	// Before the set-up as far as it goes without the state: no engine steps longer than run.dt.
+	rbScheduleDef schedule_def;
+	if ( status == RB_OK )
+	{
+		status = rb_run_check_steps( run, params->dt > 0.0 ? params->dt : INFINITY, &schedule_def, error );
+	}
 	if ( status == RB_OK )
 	{
 		status = rb_run_prepare_state( run, error );
 	}
 	if ( status == RB_OK )
 	{
-		rbScheduleDef schedule_def = {
-			.t_start = run->t_start,
-			.t_end = run->t_end,
-			.frame_count = params->frames,
-			.log_spacing = strcmp( params->frame_spacing, "log" ) == 0,
-			.dt_max = run->dt,
-			.front_step = params->front_step,
-		};
+		status = rb_run_check_steps( run, run->dt, &schedule_def, error );
+	}
+	if ( status == RB_OK )
+	{
 		status = rb_run_schedule_build( &schedule_def, &run->flow, &run->schedule, error );
 	}
 	if ( status == RB_OK && run->resume )
@@ -496,7 +562,7 @@ static rbStatus rb_run_open( rbRun* run, rbError* error )
 	}
 	if ( status == RB_OK && run->resume == false )
 	{
-		status = rb_output_create( &run->output, run->path, params, &info, &run->state, error );
+		status = rb_output_create( &run->output, run->path, run->def->overwrite, params, &info, &run->state, error );
 	}
 	return status;
 }

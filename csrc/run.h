@@ -43,6 +43,12 @@ typedef struct rbScheduleDef
 	double front_step; // [d], 0 = off
 } rbScheduleDef;
 
+// The most steps a run may take (their times alone fill 0.8 GB).
+#define RB_SCHEDULE_STEPS_MAX 1e8
+
+// How many steps the schedule of def has, in double (a huge count stays finite and comparable).
+double rb_run_schedule_steps( const rbScheduleDef* def, const rbFlow* flow );
+// The schedule of def, which has at most RB_SCHEDULE_STEPS_MAX steps.
 rbStatus rb_run_schedule_build( const rbScheduleDef* def, const rbFlow* flow, rbSchedule* schedule, rbError* error );
 void rb_run_schedule_destroy( rbSchedule* schedule );
 

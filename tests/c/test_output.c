@@ -4,6 +4,9 @@
 
 #include <hdf5.h>
 
+#include <errno.h>
+#include <glob.h>
+
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -28,6 +31,22 @@ void* __wrap_calloc( size_t count, size_t size );
 void* __wrap_calloc( size_t count, size_t size )
 {
 	return count != 0 && count == fail_calloc_count ? NULL : __real_calloc( count, size );
+}
+
+// Linked with -Wl,--wrap=getrandom too: while repeat_random is set, every draw gives the same
+// bytes, so the writer's temporary names are known in advance (PATH.AAAAAA.part for zeros).
+static bool repeat_random = false;
+ssize_t __real_getrandom( void* buffer, size_t length, unsigned int flags );
+ssize_t __wrap_getrandom( void* buffer, size_t length, unsigned int flags );
+
+ssize_t __wrap_getrandom( void* buffer, size_t length, unsigned int flags )
+{
+	if ( repeat_random )
+	{
+		memset( buffer, 0, length );
+		return (ssize_t)length;
+	}
+	return __real_getrandom( buffer, length, flags );
 }
 
 static char path[96];
@@ -98,7 +117,7 @@ static rbStatus create_run( const char* target, rbParticles* particles, rbOutput
 	rbRunInfo info = run_info();
 	assert_int_equal( rb_particles_create( particles, COUNT, error ), RB_OK );
 	fill_state( particles, 0 );
-	return rb_output_create( output, target, &params, &info, particles, error );
+	return rb_output_create( output, target, false, &params, &info, particles, error );
 }
 
 static void write_run( int frame_count, rbParticles* particles )
@@ -143,9 +162,10 @@ static void resume_restores_the_last_frame_exactly( void** state )
 	rbParticles written;
 	write_run( 3, &written );
 	assert_int_equal( access( path, F_OK ), 0 );
-	char part[128];
-	snprintf( part, sizeof( part ), "%s.part", path );
-	assert_int_not_equal( access( part, F_OK ), 0 );
+	char pattern[128];
+	snprintf( pattern, sizeof( pattern ), "%s.*.part", path );
+	glob_t found;
+	assert_int_equal( glob( pattern, 0, NULL, &found ), GLOB_NOMATCH );
 
 	rbError error;
 	char* config = NULL;
@@ -309,7 +329,7 @@ static void resume_refuses_what_it_cannot_continue( void** state )
 	assert_null( config );
 }
 
-// A file renamed over the output (a second writer's PATH.part) or its removal takes the
+// A file renamed over the output (e.g. by mv) or its removal takes the
 // frames away: the writer must see it, and must not see it while the path is its own.
 static void a_replaced_or_removed_output_is_lost( void** state )
 {
@@ -321,6 +341,7 @@ static void a_replaced_or_removed_output_is_lost( void** state )
 		rbParticles particles;
 		rbError error;
 		rbOutput* output = NULL;
+		unlink( path ); // the file of the pass before: a new run does not replace it
 		assert_int_equal( create_run( path, &particles, &output, &error ), RB_OK );
 		assert_false( rb_output_lost( output ) );
 		if ( removed )
@@ -365,9 +386,67 @@ static void unwritable_path_is_a_runtime_error( void** state )
 	rbError error;
 	rbOutput* output = NULL;
 	assert_int_equal( create_run( "/nonexistent/dir/run.h5", &particles, &output, &error ), RB_ERR_RUNTIME );
-	assert_contains( error.message, "/nonexistent/dir/run.h5: error: run.output: cannot create the HDF5 file" );
+	assert_contains( error.message,
+					 "parameters: error: run.output: cannot create the HDF5 file (got \"/nonexistent/dir/run.h5\": No "
+					 "such file or directory)" );
 	assert_null( output );
 	rb_particles_destroy( &particles );
+}
+
+static void read_text( const char* name, char* text, size_t capacity )
+{
+	FILE* file = fopen( name, "r" );
+	assert_non_null( file );
+	size_t length = fread( text, 1, capacity - 1, file );
+	text[length] = '\0';
+	fclose( file );
+}
+
+// A link planted at the temporary name the writer draws (a symbolic link, then a hard link, to
+// a file of someone else's) is never followed: the writer draws another name, and the other
+// file keeps its bytes. With every draw the same, it runs out of names and says so.
+static void links_at_the_temporary_name_are_not_followed( void** state )
+{
+	(void)state;
+	char victim[128], part[128];
+	snprintf( victim, sizeof( victim ), "%s.victim", path );
+	snprintf( part, sizeof( part ), "%s.AAAAAA.part", path );
+	for ( int hard = 0; hard < 2; ++hard )
+	{
+		FILE* file = fopen( victim, "w" );
+		fputs( "precious", file );
+		fclose( file );
+		assert_int_equal( hard ? link( victim, part ) : symlink( victim, part ), 0 );
+
+		rbParticles particles;
+		rbError error;
+		rbOutput* output = NULL;
+		repeat_random = true;
+		rbStatus status = create_run( path, &particles, &output, &error );
+		repeat_random = false;
+		assert_int_equal( status, RB_ERR_RUNTIME );
+		assert_contains( error.message, "run.output: cannot create the HDF5 file" );
+		assert_contains( error.message, strerror( EEXIST ) );
+		assert_null( output );
+		assert_int_not_equal( access( path, F_OK ), 0 );
+		rb_particles_destroy( &particles );
+
+		// Only the first draw repeats: the second name is free.
+		assert_int_equal( create_run( path, &particles, &output, &error ), RB_OK );
+		assert_int_equal( rb_output_close( output, true, "completed", &error ), RB_OK );
+		rb_particles_destroy( &particles );
+		char text[32];
+		read_text( victim, text, sizeof( text ) );
+		assert_string_equal( text, "precious" );
+		read_text( part, text, sizeof( text ) );
+		assert_string_equal( text, "precious" );
+		hid_t created = H5Fopen( path, H5F_ACC_RDONLY, H5P_DEFAULT );
+		assert_true( created >= 0 );
+		H5Fclose( created );
+		unlink( part );
+		unlink( victim );
+		unlink( path );
+	}
 }
 
 int main( void )
@@ -380,6 +459,7 @@ int main( void )
 		cmocka_unit_test_teardown( a_replaced_or_removed_output_is_lost, remove_path ),
 		cmocka_unit_test_teardown( resume_out_of_memory_frees_what_it_allocated, remove_path ),
 		cmocka_unit_test( unwritable_path_is_a_runtime_error ),
+		cmocka_unit_test_teardown( links_at_the_temporary_name_are_not_followed, remove_path ),
 	};
 	return cmocka_run_group_tests( tests, make_path, remove_path );
 }

@@ -368,7 +368,7 @@ def test_unwritable_output_path_is_exit_2_before_any_set_up(tmp_path):
                        (ini / "below_a_file.h5", "Not a directory")):
         result = run(str(ini), "-o", str(out), "--set", "system.radius=400", timeout=20)
         assert result.returncode == 2, result.stderr
-        assert result.stderr == f"{out}: error: run.output: cannot create the file in {out.parent} ({cause})\n"
+        assert result.stderr == f'-o: error: run.output: cannot create the file in {out.parent} (got "{out}": {cause})\n'
 
 
 def test_output_that_is_an_input_or_not_hdf5_is_refused_even_with_force(tmp_path):
