@@ -125,7 +125,9 @@ class Settings:
     min_radius: float = 3.0         # innermost radius searched for the band peak
     wall_margin: float = 5.0        # band peak searched up to R_sys - wall_margin
     min_contrast: float = 0.05      # peak - phi_0 needed for a band
-    sat_tol: float = 0.02           # rise of the peak allowed after t*
+    sat_tol: float = 0.02           # smallest rise of the peak across a jam_window that counts
+    jam_window: float = 0.35        # half-width in ln t of the peak's local slopes
+    jam_still: float = 0.25         # the peak rises while its slope exceeds this of its steepest
     min_frames_after: int = 3       # frames needed at or after t*
     fit_from: float = 0.4           # power-law fits over t >= fit_from * t*
     crack_cell: float = DETECTOR_DEFAULTS["cell"]       # polar grid resolution
@@ -306,6 +308,11 @@ class Results:
                 "W_star": self.W_star,
                 "rise_after": j.rise_after,
                 "t_knee": j.t_knee,
+                "t_star_lo": j.t_star_lo,
+                "t_star_hi": j.t_star_hi,
+                "rise_rate": j.rise_rate,
+                "creep": j.creep,
+                "creep_ratio": j.creep_ratio,
                 "t_sat": self.saturation.t_sat if self.saturation else None,
                 "phi_late": self.saturation.phi_late if self.saturation else None,
             },
@@ -419,7 +426,8 @@ class Analysis:
         front = traj.observables.get("front_radius")
         edges = _edges(traj, r, phi, phi_0, front, s)
         jam = find_jamming(traj.time, edges.peak, phi_0, tol=s.sat_tol,
-                           min_frames_after=s.min_frames_after, min_contrast=s.min_contrast)
+                           min_frames_after=s.min_frames_after, min_contrast=s.min_contrast,
+                           window=s.jam_window, still=s.jam_still)
         saturation = saturation_time(traj.time, edges.peak, phi_0)
         R_star = W_star = None
         fits: dict[str, PowerLaw | None] = {"R_L": None, "R_T": None, "W": None, "R_s": None}

@@ -15,28 +15,50 @@ after a boxcar smoothing of width ``smooth`` (default 1.5 d) along r:
   undisturbed level phi_0 (the initial packing fraction phi_init). Undefined (NaN) when
   the peak stands less than ``min_contrast`` (default 0.05) above phi_0: there is no band.
 - W(t) = R_L(t) - R_T(t).
-- phi* and t*: a hinge fitted by least squares to the peak against ln t,
-  phi_p = phi* + s * min(0, ln t - ln t*): the peak rises (linearly in ln t) until t* and is
-  flat at phi* afterwards. t* is the onset of saturation, phi* the saturated peak (the mean
-  peak from t* on). The hinge is fitted twice: to all frames, then only to the frames after
-  the peak last stood below (phi_0 + phi*) / 2, so that the early rise's shape does not
-  bias t*.
-  The run has jammed when (i) at least ``min_frames_after`` (default 3) frames lie at or
-  after t*, (ii) the peak rises over [t*, t_end] (a straight-line fit against ln t over
-  those frames) by less than ``tol`` (default 0.02) or by less than twice that rise's
-  standard error (a noisy plateau), and (iii) phi* stands at least
-  ``min_contrast`` above phi_0. When the fitted rise before t* is below ``tol`` the peak is
-  taken as flat from the first frame on: t* is then the first frame's time and only an
-  upper bound (``t_star_upper_bound``). The knee is kept as ``t_knee`` even when (i) to
-  (iii) fail: the end of the band's formation, where its slow creep begins.
-- Saturation time t_sat (a second, steadier estimate of t*; :func:`saturation_time`): the
-  first time the monotone (isotonic, non-decreasing in t) least-squares fit of the peak
-  series reaches phi_0 + ``level`` (phi_late - phi_0), default level 0.95, where phi_late is
-  the mean peak over the last ``late`` (default 1/4) of the run in ln t; linear in ln t
-  between frames. The hinge's knee rests on where one noisy frame or two sit against a
-  plateau that creeps; t_sat uses every frame through the monotone fit and one plateau
-  mean over many frames. For a rise linear in ln t from t_0 to a flat plateau at t_j it is
-  t_0 (t_j / t_0)^level; for phi_0 + D (1 - exp(-t / tau)) it is tau ln(1 / (1 - level)).
+- phi* and t* (the end of the peak's last rise): with x = ln t, the local slope
+  g(x) = d phi_p / d ln t is the least-squares slope of the peak over the frames within
+  ``window`` (default 0.35, a factor 1.42 in t) of each frame, where that window lies
+  inside the series and holds at least 3 frames (elsewhere undefined). The rise rate is
+  the largest g. The threshold is the larger of ``still`` (default 1/4) of the rise rate
+  and tol / (2 window) (tol, default 0.02: a rise smaller than tol across one window is no
+  rise). The peak rises where g exceeds the threshold by more than twice g's standard
+  error (sigma / sqrt(S_xx) of its window, sigma the robust scatter, 1.4826 times the
+  median absolute residual, of the frames about their local lines), so that a bump of
+  noise on a plateau is no new rise. The last rise ends where g last falls through that
+  level (linear between frames). t* is the knee of the hinge (slope s_pre before the
+  knee, s_late after it) whose local slope falls through the level there: for frames
+  evenly spaced in ln t that knee lies a * window from the end of the rise, a the root in
+  [-1, 1] of 1/3 + a/2 - a^3/6 = 2 rho / 3, rho = (level - s_late) / (s_pre - s_late),
+  s_pre the last rise's largest g and s_late the median g after it (at least 0); a sharp
+  knee is thereby found where it is. A rise that pauses (a shoulder) and resumes is not
+  over: t* is where the peak stops rising for good, so extending a run moves t* only when
+  the peak rises again.
+  The late line is the least-squares line of the peak against ln t over [t*, t_end]:
+  phi* is its value at t*, the creep its slope (``creep``, and ``creep_ratio`` = creep / rise
+  rate) and ``rise_after`` its rise over [t*, t_end].
+  The run has jammed when the last rise ends inside the frames g is defined on (so at
+  least one window of frames follows it), at least ``min_frames_after`` (default 3) frames
+  lie at or after t*, the late line's slope plus its standard error is below ``still`` of
+  the rise rate (else the peak may not have stopped rising: a steady rise seen through
+  noise can show a stretch of small local slopes) and phi* stands at least
+  ``min_contrast`` above phi_0. When g never
+  exceeds the threshold the peak is flat from the first frame on: t* is then the first
+  frame's time and only an upper bound (``t_star_upper_bound``); with too few frames for a
+  single window the series is flat when its straight-line rise over the run is below tol.
+  The uncertainty of t* is the 16th to 84th percentile (``t_star_lo``, ``t_star_hi``) of t*
+  over ``n_boot`` (200) bootstrap resamplings of the frames (each frame weighted by the
+  number of times it is drawn; seeded: reproducible). The knee
+  is kept as ``t_knee`` when the run has not jammed for want of frames after it or of
+  contrast.
+- Saturation time t_sat (a second estimate of t*; :func:`saturation_time`): the first
+  time the monotone (isotonic, non-decreasing in t) least-squares fit of the peak series
+  reaches phi_0 + ``level`` (phi_late - phi_0), default level 0.95, where phi_late is the
+  mean peak over the last ``late`` (default 1/4) of the run in ln t; linear in ln t between
+  frames. It uses every frame through the monotone fit and one plateau mean over many
+  frames, but that mean, and t_sat with it, moves later when the peak creeps and the run
+  is extended (t* does not). For a rise linear in ln t from t_0 to a flat plateau at t_j
+  it is t_0 (t_j / t_0)^level; for phi_0 + D (1 - exp(-t / tau)) it is
+  tau ln(1 / (1 - level)).
 - R* = R_T(t*) and W* = W(t*), interpolated linearly in t between frames.
 - Scaling exponents: least-squares fit of ln X = ln A + beta ln t over the frames with
   t >= fit_from * t* (default 0.4 t*), for X = R_L, R_T, W and the surfactant front R_s;
@@ -48,11 +70,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import optimize
 from scipy.optimize import isotonic_regression
 from scipy.ndimage import uniform_filter1d
 
-__all__ = ["BandEdges", "band_edges", "Jamming", "find_jamming", "Saturation",
+__all__ = ["BandEdges", "band_edges", "Jamming", "find_jamming", "local_slopes", "Saturation",
            "saturation_time", "PowerLaw", "fit_power_law", "interp_at"]
 
 
@@ -136,23 +157,122 @@ def _crossing(r, ps, rows, ka, kb, level, ok):
 
 @dataclass
 class Jamming:
-    """Result of :func:`find_jamming`; times in tau."""
+    """Result of :func:`find_jamming`; times in tau, slopes d(phi_p)/d(ln t)."""
 
     jammed: bool
     reason: str                  # why not jammed ("" when jammed)
     phi_star: float | None
     t_star: float | None
     frame_star: int | None       # first frame with t >= t*
-    rise_after: float | None     # peak rise over [t*, t_end] from a line fit
+    rise_after: float | None     # the late line's rise over [t*, t_end] (the creep)
     t_star_upper_bound: bool = False
-    t_knee: float | None = None  # the hinge's knee, t* candidate, also when not jammed
+    t_knee: float | None = None  # the knee, t* candidate, also when not jammed
+    t_star_lo: float | None = None   # 68% bootstrap interval of t* (over frames)
+    t_star_hi: float | None = None
+    rise_rate: float | None = None   # steepest local slope of the peak
+    creep: float | None = None       # slope of the late line over [t*, t_end]
+    creep_ratio: float | None = None  # creep / rise_rate
+
+
+def local_slopes(x: np.ndarray, y: np.ndarray, half_width: float,
+                 weights: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Least-squares slope of y against x over the frames within ``half_width`` of each
+    frame (weighted: the bootstrap's frame counts), and its standard error from the frames'
+    scatter about their local lines (sigma: 1.4826 times the median absolute residual over
+    the frames of positive weight). Both NaN where the window reaches beyond the series or
+    holds fewer than 3 frames of positive weight. x increasing."""
+    w = np.ones(x.size) if weights is None else np.asarray(weights, dtype=float)
+    xc = x - x.mean()
+
+    def cum(v):
+        return np.concatenate([[0.0], np.cumsum(v)])
+
+    eps = 1e-9 * max(1.0, float(np.ptp(x)))
+    lo = np.searchsorted(x, x - half_width - eps, "left")
+    hi = np.searchsorted(x, x + half_width + eps, "right")
+    s0, s1, s2, sy, sxy = (c[hi] - c[lo] for c in
+                           (cum(w), cum(w * xc), cum(w * xc * xc), cum(w * y), cum(w * xc * y)))
+    held = cum(w > 0)
+    den = s0 * s2 - s1 * s1
+    with np.errstate(invalid="ignore", divide="ignore"):
+        g = (s0 * sxy - s1 * sy) / den
+        sxx = den / s0
+        resid = y - (sy - g * s1) / s0 - g * xc
+    full = (x - half_width >= x[0] - eps) & (x + half_width <= x[-1] + eps)
+    bad = ~full | (held[hi] - held[lo] < 3) | ~(den > 1e-12 * s0 * s0 * half_width ** 2)
+    g[bad] = np.nan
+    used = ~bad & (w > 0)
+    sigma = 1.4826 * float(np.median(np.abs(resid[used]))) if used.any() else np.nan
+    with np.errstate(invalid="ignore", divide="ignore"):
+        se = sigma / np.sqrt(sxx)
+    se[bad] = np.nan
+    return g, se
+
+
+def _knee_offset(rho: float) -> float:
+    """Where a hinge's knee lies, in window half-widths from the point where the local
+    slope (a least-squares line over a window of half-width 1 and uniform frames) has
+    fallen to the fraction ``rho`` of the way from the late slope to the early one:
+    the root in [-1, 1] of 1/3 + a/2 - a^3/6 = 2 rho / 3 (negative for rho < 1/2)."""
+    rho = min(max(rho, 0.0), 1.0)
+    roots = np.roots([-1.0 / 6.0, 0.0, 0.5, 1.0 / 3.0 - 2.0 * rho / 3.0])
+    real = roots[np.abs(roots.imag) < 1e-9].real
+    return float(real[(real >= -1 - 1e-9) & (real <= 1 + 1e-9)][0])
+
+
+@dataclass
+class _Knee:
+    kind: str                    # "knee"; "flat" (no rise); "rising" (no end of the rise);
+    #                              "short" (no window fits in the series)
+    x: float | None = None       # ln t*; for "rising", the last time with a full window
+    rise_rate: float | None = None
+
+
+def _find_knee(x: np.ndarray, y: np.ndarray, half_width: float, still: float, tol: float,
+               weights: np.ndarray | None = None) -> _Knee:
+    """The end of the peak's last rise (module docstring), from its local slopes."""
+    g, se = local_slopes(x, y, half_width, weights)
+    ok = np.isfinite(g)
+    if not ok.any():
+        return _Knee("short")
+    rate = float(np.max(g[ok]))
+    threshold = max(still * rate, tol / (2.0 * half_width))
+    level = threshold + 2.0 * se
+    rising = ok & (g > level)
+    if not rising.any():
+        return _Knee("flat", rise_rate=rate)
+    last = int(np.nonzero(rising)[0][-1])
+    later = np.nonzero(ok & (np.arange(x.size) > last))[0]
+    if not later.size:
+        return _Knee("rising", float(x[ok][-1]), rate)
+    nxt = int(later[0])
+    qa, qb = g[last] - level[last], g[nxt] - level[nxt]
+    f = qa / (qa - qb)
+    x_end = x[last] + f * (x[nxt] - x[last])
+    level_end = level[last] + f * (level[nxt] - level[last])
+    # The slope of the last rise (its steepest, the early slope of a sharp knee) and the
+    # creep after it.
+    first = last
+    while first > 0 and not (ok[first - 1] and not rising[first - 1]):
+        first -= 1
+    s_pre = float(np.nanmax(g[first:last + 1]))
+    s_late = max(float(np.median(g[later])), 0.0)
+    rho = (level_end - s_late) / (s_pre - s_late) if s_pre > s_late else 0.5
+    x_knee = x_end + _knee_offset(rho) * half_width
+    return _Knee("knee", float(max(x_knee, x[0])), rate)
 
 
 def find_jamming(t: np.ndarray, peak: np.ndarray, phi_0: float, *, tol: float = 0.02,
-                 min_frames_after: int = 3, min_contrast: float = 0.05) -> Jamming:
-    """phi* and t* from the peak series (hinge fit; see the module docstring).
+                 min_frames_after: int = 3, min_contrast: float = 0.05,
+                 window: float = 0.35, still: float = 0.25, n_boot: int = 200,
+                 seed: int = 0) -> Jamming:
+    """phi* and t* from the peak series (the end of its last rise; module docstring).
 
     t : (F,) frame times, tau (> 0, increasing); peak : (F,) peak packing fraction.
+    window: half-width of the local slopes' window in ln t; still: the peak still rises
+    where its local slope exceeds this fraction of its steepest; tol: the smallest rise of
+    the peak across a window that counts; n_boot bootstrap series (seeded by ``seed``, so
+    that the result is reproducible) give t*'s interval.
     """
     t = np.asarray(t, dtype=float)
     y = np.asarray(peak, dtype=float)
@@ -163,49 +283,67 @@ def find_jamming(t: np.ndarray, peak: np.ndarray, phi_0: float, *, tol: float = 
         return Jamming(False, "too short to reach jamming: fewer than 2 frames",
                        None, None, None, None)
     x = np.log(t)
-
-    c, phi_star, s = _hinge(x, y)
-    # Refit near the knee: the frames after the peak last stood below halfway between
-    # phi_0 and the plateau, so that the shape of the early rise does not bias t*.
-    half = phi_star - 0.5 * (phi_star - phi_0)
-    below = np.nonzero(y < half)[0]
-    start = int(below[-1]) + 1 if below.size else 0
-    if s > 0 and 0 < start < y.size - 2:
-        c2, phi2, s2 = _hinge(x[start:], y[start:])
-        if s2 > 0:
-            c, phi_star, s = c2, phi2, s2
+    knee = _find_knee(x, y, window, still, tol)
     upper = False
-    if s <= 0 or c <= x[0] or s * (c - x[0]) < tol:
-        # No significant rise before the knee: flat from the first frame on (or falling).
-        c, phi_star, upper = float(x[0]), float(np.median(y)), True
+    if knee.kind == "short":
+        # Too few frames (or too short in ln t) for one window: flat when the whole series
+        # rises by less than tol, else undecided.
+        if np.ptp(x) > 0 and abs(np.polyfit(x, y, 1)[0]) * np.ptp(x) < tol:
+            knee, upper = _Knee("knee", float(x[0])), True
+        else:
+            return Jamming(False, f"too short to reach jamming: {t.size} frames over a factor "
+                           f"{t[-1] / t[0]:.3g} in t, too few to tell a plateau from a rise "
+                           f"(window: a factor {np.exp(2 * window):.3g})", None, None, None, None)
+    elif knee.kind == "flat":
+        knee, upper = _Knee("knee", float(x[0]), knee.rise_rate), True
+    elif knee.kind == "rising":
+        return Jamming(False, f"too short to reach jamming: the peak packing fraction still "
+                       f"rises at t = {np.exp(knee.x):.4g}, the last time with a whole window "
+                       f"of frames about it (phi_p = {y[-1]:.3f} at the last frame, "
+                       f"t = {t[-1]:.4g})", None, None, None, None, rise_rate=knee.rise_rate)
+    c = knee.x
     t_star = float(np.exp(c))
     after = x >= c - 1e-12
     n_after = int(after.sum())
-    rise = None
-    rise_err = 0.0
+    rise = creep = None
+    creep_err = 0.0
+    phi_star = float(np.mean(y[after])) if n_after else float(y[-1])
     if n_after >= 2 and np.ptp(x[after]) > 0:
         if n_after >= 4:
-            coef, cov = np.polyfit(x[after], y[after], 1, cov=True)
-            rise_err = float(np.sqrt(max(cov[0, 0], 0.0)) * (x[-1] - c))
+            (slope, intercept), cov = np.polyfit(x[after] - c, y[after], 1, cov=True)
+            creep_err = float(np.sqrt(max(cov[0, 0], 0.0)))
         else:
-            coef = np.polyfit(x[after], y[after], 1)
-        rise = float(coef[0] * (x[-1] - c))
-        phi_star = float(np.mean(y[after]))
+            slope, intercept = np.polyfit(x[after] - c, y[after], 1)
+        creep, phi_star = float(slope), float(intercept)
+        rise = creep * float(x[-1] - c)
+    lo = hi = None
+    if not upper and n_boot > 0:
+        rng = np.random.default_rng(seed)
+        draws = rng.multinomial(x.size, np.full(x.size, 1.0 / x.size), size=n_boot)
+        knees = [k.x for k in (_find_knee(x, y, window, still, tol, w) for w in draws)
+                 if k.kind == "knee"]
+        if knees:
+            lo, hi = (float(np.exp(v)) for v in np.percentile(knees, [16, 84]))
+    rate = knee.rise_rate
+    ratio = creep / rate if creep is not None and rate else None
     frame_star = int(fidx[np.argmax(after)]) if n_after else None
     reason = ""
     if n_after < min_frames_after:
-        reason = (f"too short to reach jamming: the peak packing fraction is still rising at "
-                  f"the last frame (phi_p = {y[-1]:.3f} at t = {t[-1]:.4g})")
-    elif rise is not None and rise >= tol and rise > 2.0 * rise_err:
-        reason = (f"too short to reach jamming: the peak packing fraction rises by {rise:.3f} "
-                  f"+- {rise_err:.3f} (tolerance {tol}) after the best saturation point, up to "
+        reason = (f"too short to reach jamming: {n_after} frames after the end of the rise at "
+                  f"t = {t_star:.4g} (at least {min_frames_after} needed)")
+    elif not upper and creep is not None and rate and creep + creep_err >= still * rate:
+        reason = (f"too short to reach jamming: the peak packing fraction may still rise after "
+                  f"t = {t_star:.4g}, by {creep:.3g} +- {creep_err:.3g} per e-fold of t "
+                  f"({ratio:.2f} of its steepest rise; below {still} needed), up to "
                   f"{y[-1]:.3f} at the last frame")
     elif phi_star - phi_0 < min_contrast:
         reason = (f"too short to reach jamming: no compaction band (peak {phi_star:.3f} vs "
                   f"undisturbed {phi_0:.3f})")
+    extra = dict(t_knee=t_star, t_star_lo=lo, t_star_hi=hi, rise_rate=rate, creep=creep,
+                 creep_ratio=ratio)
     if reason:
-        return Jamming(False, reason, None, None, None, rise, t_knee=t_star)
-    return Jamming(True, "", float(phi_star), t_star, frame_star, rise, upper, t_knee=t_star)
+        return Jamming(False, reason, None, None, None, rise, **extra)
+    return Jamming(True, "", phi_star, t_star, frame_star, rise, upper, **extra)
 
 
 @dataclass
@@ -247,37 +385,6 @@ def saturation_time(t: np.ndarray, peak: np.ndarray, phi_0: float, *, level: flo
     ya, yb = monotone[k - 1], monotone[k]
     f = (target - ya) / (yb - ya) if yb > ya else 1.0
     return Saturation(float(np.exp(x[k - 1] + f * (x[k] - x[k - 1]))), phi_late, float(target))
-
-
-def _hinge(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
-    """Least-squares hinge y = b + s min(0, x - c); returns (c, b, s)."""
-
-    def sse(c: float) -> tuple[float, float, float]:
-        u = np.minimum(0.0, x - c)
-        uu = u - u.mean()
-        suu = float(uu @ uu)
-        yy = y - y.mean()
-        if suu <= 1e-300:
-            return float(yy @ yy), float(y.mean()), 0.0
-        s = float(uu @ yy) / suu
-        b = float(y.mean() - s * u.mean())
-        res = y - b - s * u
-        return float(res @ res), b, s
-
-    cands = np.concatenate([x, 0.5 * (x[1:] + x[:-1])])
-    cands.sort()
-    errs = np.array([sse(c)[0] for c in cands])
-    j = int(np.argmin(errs))
-    lo = cands[max(j - 1, 0)]
-    hi = cands[min(j + 1, cands.size - 1)]
-    c = float(cands[j])
-    if hi > lo:
-        res = optimize.minimize_scalar(lambda v: sse(v)[0], bounds=(lo, hi), method="bounded",
-                                       options={"xatol": 1e-6})
-        if res.fun <= errs[j]:
-            c = float(res.x)
-    _, b, s = sse(c)
-    return c, b, s
 
 
 @dataclass

@@ -56,10 +56,15 @@ def summary(res: Results) -> str:
             f"{j['phi_late']:.4f}")
     rows.append(("", "", ""))
     if j["jammed"]:
-        row("phi* (saturated peak)", f"{j['phi_star']:.4f}", "mean peak phi from t* on")
+        row("phi* (saturated peak)", f"{j['phi_star']:.4f}",
+            "the late line of peak phi against ln t, at t*"
+            + (f"; it creeps {j['creep']:+.4f} per e-fold of t ({j['creep_ratio']:+.2f} of the "
+               f"rise)" if j["creep"] is not None and j["creep_ratio"] is not None else ""))
         row("t* (jamming)", f"{j['t_star']:.4g} tau",
             ("upper bound (jammed before the first frame) " if j["t_star_upper_bound"] else
-             "knee of the peak phi against ln t (t_sat: the steadier estimate) ")
+             "end of the last rise of peak phi against ln t"
+             + (f", 68% interval {j['t_star_lo']:.4g} .. {j['t_star_hi']:.4g} tau "
+                if j["t_star_lo"] is not None else " "))
             + si_s(si and si["t_star_s"]))
         row("R* = R_T(t*)", f"{_f(j['R_star'], '.3f')} d", si_m(si and si["R_star_m"]))
         row("W* = W(t*)", f"{_f(j['W_star'], '.3f')} d", si_m(si and si["W_star_m"]))

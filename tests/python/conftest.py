@@ -32,9 +32,10 @@ def _small_run(tmp_path_factory, name: str, *sets: str) -> Path:
 
 @pytest.fixture(scope="session")
 def small_jammed(tmp_path_factory) -> Path:
-    """quick.ini at R_sys = 30 d, run to R_s = 0.9 R_sys, 30 frames: about 1 100 disks that
-    jam (t* about 28 tau) and crack (N about 5); 1 s of CPU."""
-    return _small_run(tmp_path_factory, "jammed", "system.radius=30",
+    """quick.ini at R_sys = 40 d, run to R_s = 0.9 R_sys, 30 frames: about 1 900 disks that
+    jam (t* about 35 tau, then about a factor 2 in t of plateau) and crack (N about 5); 2 s
+    of CPU. At 30 d the run ends (42 tau) while the peak still rises."""
+    return _small_run(tmp_path_factory, "jammed", "system.radius=40",
                       "run.stop_front_fraction=0.9", "run.frames=30")
 
 

@@ -7,10 +7,12 @@ import json
 import os
 import subprocess
 
+import numpy as np
 import pytest
 from click.testing import CliRunner
 
 from raftan.cli import main
+from raftan.fronts import find_jamming
 
 from raftan_fixtures import repo_root
 from test_raftan_cli import documented_json_keys, lookup
@@ -44,6 +46,24 @@ def test_jamming_found(quick_doc):
     assert quick_doc["series"]["time"][0] < j["t_star"] < quick_doc["series"]["time"][-1]
     assert 0.6 < j["phi_star"] < 0.9
     assert 0 < j["W_star"] < j["R_star"]
+
+
+def test_jamming_time_steady_when_the_run_is_cut_shorter(quick_doc):
+    """The shipped quick.ini run jams with the default settings, t* at the end of the peak's
+    second rise (about 37 tau; the first rise ends on a shoulder at about 12 tau, the
+    plateau is reached at about 32), and the same run stopped at 0.6 or 0.8 of its length
+    in ln t past t* finds t* within its 68% interval."""
+    j = quick_doc["jamming"]
+    assert j["jammed"] and 25 < j["t_star"] < 50
+    assert j["t_star_lo"] <= j["t_star_hi"] and j["creep_ratio"] < 0.25
+    t = np.array(quick_doc["series"]["time"])
+    peak = np.array(quick_doc["series"]["phi_peak"], dtype=float)
+    x_star, x_end = np.log(j["t_star"]), np.log(t[-1])
+    for part in (0.6, 0.8):
+        n = int(np.searchsorted(np.log(t), x_star + part * (x_end - x_star)))
+        cut = find_jamming(t[:n], peak[:n], quick_doc["phi_0"])
+        assert cut.jammed, part
+        assert j["t_star_lo"] <= cut.t_star <= j["t_star_hi"], part
 
 
 def test_cracks_present_and_steady_after_jamming(quick_doc):

@@ -89,6 +89,89 @@ def test_find_jamming_tolerates_a_noisy_plateau_but_not_a_noisy_rise():
     assert not find_jamming(t, rising, 0.3).jammed
 
 
+def creeping_peak(t, seed, knee=20.0, creep=0.02, noise=0.008):
+    """A rise linear in ln t (0.12 per e-fold) up to the knee at 0.72, then a creep of
+    ``creep`` per e-fold, with white noise: what the simulated bands do (docs/estimators.md,
+    t* v2)."""
+    rng = np.random.default_rng(seed)
+    y = np.where(t < knee, 0.72 - 0.12 * np.log(knee / t), 0.72 + creep * np.log(t / knee))
+    return np.maximum(y, 0.32) + rng.normal(0.0, noise, t.size)
+
+
+def test_a_creeping_peak_jams_at_its_knee():
+    """The peak creeps after its knee by 0.02 per e-fold, 0.046 over the decade after it:
+    more than sat_tol, so the old hinge called every such run not jammed. t* is the knee
+    within 20% (9 of 10 noise draws, the median within 5%), inside its 68% interval in most
+    draws, and the creep is reported."""
+    t = np.geomspace(1, 200, 80)
+    runs = [find_jamming(t, creeping_peak(t, seed), 0.3) for seed in range(10)]
+    assert all(j.jammed for j in runs)
+    ts = np.array([j.t_star for j in runs])
+    assert np.sum(np.abs(ts / 20.0 - 1) < 0.2) >= 9
+    assert np.median(ts) == pytest.approx(20.0, rel=0.05)
+    assert sum(j.t_star_lo <= 20.0 <= j.t_star_hi for j in runs) >= 6
+    assert all(j.t_star_lo <= j.t_star_hi for j in runs)
+    creep = np.array([j.creep for j in runs])
+    assert np.median(creep) == pytest.approx(0.02, abs=0.006)
+    assert all(j.creep_ratio < 0.25 for j in runs)
+    assert all(j.rise_after > 0.02 for j in runs)          # what the old estimator refused
+    # Without noise, exact to the window's resolution.
+    exact = find_jamming(t, creeping_peak(t, 0, noise=0.0), 0.3)
+    assert exact.t_star == pytest.approx(20.0, rel=0.03)
+    assert exact.creep == pytest.approx(0.02, rel=0.01)
+    assert exact.phi_star == pytest.approx(0.72, abs=0.002)
+
+
+def test_a_peak_still_rising_is_not_jammed():
+    """A peak that never stops rising, or only slows to half its rate, has not jammed, with
+    noise or without (up to 0.01, as on the simulated peaks: 0.003 to 0.012 about their
+    local lines; with noise above about a fifth of the rise per e-fold a steady rise can
+    pass for a plateau by chance)."""
+    t = np.geomspace(1, 200, 80)
+    rng = np.random.default_rng(5)
+    for noise in (0.0, 0.005, 0.01):
+        for _ in range(5):
+            rising = 0.35 + 0.08 * np.log(t) + rng.normal(0, noise, t.size)
+            j = find_jamming(t, rising, 0.3)
+            assert not j.jammed and "too short to reach jamming" in j.reason, noise
+            slowed = creeping_peak(t, int(rng.integers(1000)), creep=0.06, noise=noise)
+            assert not find_jamming(t, slowed, 0.3).jammed, noise
+
+
+def test_t_star_stays_when_the_run_is_extended():
+    """The same creeping series stopped at 3, 5 and 10 times the knee and at 20 times: each
+    prefix's t* lies inside the whole run's 68% interval and within 10% of it."""
+    t = np.geomspace(1, 400, 110)
+    y = creeping_peak(t, 3)
+    whole = find_jamming(t, y, 0.3)
+    assert whole.jammed
+    for stop in (60.0, 100.0, 200.0):
+        n = int(np.searchsorted(t, stop))
+        part = find_jamming(t[:n], y[:n], 0.3)
+        assert part.jammed, stop
+        assert whole.t_star_lo <= part.t_star <= whole.t_star_hi, stop
+        assert part.t_star == pytest.approx(whole.t_star, rel=0.1), stop
+
+
+def test_a_noisy_band_flat_from_the_first_frame_is_jammed_from_it():
+    """No rise at all (a band already saturated at the first frame), with noise: t* is the
+    first frame's time, flagged as an upper bound."""
+    t = np.geomspace(10, 100, 12)
+    j = find_jamming(t, 0.8 + np.random.default_rng(0).normal(0, 0.005, t.size), 0.5)
+    assert j.jammed and j.t_star_upper_bound and j.t_star == pytest.approx(10.0)
+    assert j.phi_star == pytest.approx(0.8, abs=0.01)
+
+
+def test_a_pause_in_the_rise_is_not_its_end():
+    """The simulated peaks rise, pause on a shoulder, and rise again to their plateau
+    (quick.ini: 0.64 at 12 tau, 0.72 at 32 tau): t* is the end of the second rise."""
+    t = np.geomspace(1, 200, 80)
+    x = np.log(t)
+    y = np.interp(x, np.log([1, 4, 10, 18, 30, 200]), [0.35, 0.40, 0.64, 0.65, 0.72, 0.72])
+    j = find_jamming(t, y + np.random.default_rng(2).normal(0, 0.005, t.size), 0.3)
+    assert j.jammed and j.t_star == pytest.approx(30.0, rel=0.15)
+
+
 def test_saturation_time_on_a_log_ramp_and_an_exponential_approach():
     """Known answers: a rise linear in ln t from t_0 = 1 to a plateau at t_j = 10 crosses
     95% of it at 10^0.95; phi_0 + D (1 - exp(-t / tau)) crosses it at tau ln 20."""

@@ -28,6 +28,7 @@ import psutil
 import pytest
 from click.testing import CliRunner
 
+from raftan.analysis import Settings
 from raftan.cli import main
 from raftan.sweep.study import build_series, fit_c2
 from raftan.sweep.run import trajectory_problem
@@ -226,7 +227,7 @@ def test_bundled_sweep_files(keys):
     quick = load_sweep(os.path.join(repo_root(), "params", "sweep-quick.toml"), keys)
     paper = load_sweep(os.path.join(repo_root(), "params", "sweep-paper.toml"), keys)
     assert len(quick.points()) == 16 and quick.base == QUICK
-    assert quick.settings.sat_tol == 0.06
+    assert quick.settings == Settings()              # t* needs no tolerance raised any more
     assert len(paper.points()) == 48
     assert paper.expected(paper.points()[0])["system.radius"] == "400"
     assert {k: len(v) for k, v in paper.grid} == {"system.phi_init": 6, "system.seed": 4,

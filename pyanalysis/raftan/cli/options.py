@@ -29,8 +29,18 @@ ANALYSIS_OPTIONS = [
                  help="Peak minus undisturbed packing fraction needed for a band."),
     click.option("--sat-tol", type=click.FloatRange(min=0, min_open=True),
                  default=_D.sat_tol, show_default=True,
-                 help="Largest rise of the peak packing fraction after t* for the run to "
-                      "count as jammed."),
+                 help="Smallest rise of the peak packing fraction across one local-slope "
+                      "window that counts as a rise (smaller: the peak is flat)."),
+    click.option("--jam-window", type=click.FloatRange(min=0, min_open=True),
+                 default=_D.jam_window, show_default=True,
+                 help="Half-width in ln t of the window of the peak's local slopes, from "
+                      "which t* (the end of the peak's last rise) is found."),
+    click.option("--jam-still", type=click.FloatRange(min=0, max=1, min_open=True,
+                                                      max_open=True),
+                 default=_D.jam_still, show_default=True,
+                 help="The peak still rises where its local slope exceeds this fraction of "
+                      "its steepest; a run whose peak rises after t* at this fraction or "
+                      "more has not jammed."),
     click.option("--min-frames-after", type=click.IntRange(min=1),
                  default=_D.min_frames_after, show_default=True,
                  help="Frames needed at or after t* for the run to count as jammed."),
@@ -74,9 +84,9 @@ ANALYSIS_OPTIONS = [
 ]
 
 _NAMES = ["dr", "smooth", "min_radius", "wall_margin", "min_contrast", "sat_tol",
-          "min_frames_after", "fit_from", "crack_cell", "crack_dilate", "crack_probe",
-          "crack_edge_tol", "crack_depth", "crack_depth_frac", "crack_stride", "crack_persist", "alpha_frame",
-          "hist_bin"]
+          "jam_window", "jam_still", "min_frames_after", "fit_from", "crack_cell",
+          "crack_dilate", "crack_probe", "crack_edge_tol", "crack_depth", "crack_depth_frac",
+          "crack_stride", "crack_persist", "alpha_frame", "hist_bin"]
 
 
 # The options that find the band edges and the cracks of one frame (raftan export).
