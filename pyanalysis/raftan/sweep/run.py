@@ -509,8 +509,8 @@ def _remove_partials(todo: list[State]) -> None:
     """Remove what runs cut short left (a killed worker's raftbox dies with it): called
     before and after the points run, when no task of this sweep is writing them."""
     for _, folder, _ in todo:
-        # raftbox itself writes OUT.h5.part until the file's layout is in place.
-        for pattern in ("run.*.partial.h5", "run.*.partial.h5.part"):
+        # raftbox writes OUT.h5.XXXXXX.part (a random name) until the file's layout is in place.
+        for pattern in ("run.*.partial.h5", "run.*.partial.h5.*.part"):
             for stale in folder.glob(pattern):
                 stale.unlink(missing_ok=True)
 
