@@ -1,5 +1,6 @@
 // libFuzzer target for the INI parser and validation. An input is an INI file, optionally
-// followed by a NUL byte and --set overrides, one per line. Beyond "no crash, leak or hang",
+// followed by a NUL byte and --set overrides, one per line; the last NUL is the separator, so
+// that the INI may hold NUL bytes too (an error of their own). Beyond "no crash, leak or hang",
 // it checks a property: parameters that load and validate, written back as INI (as the
 // trajectory records them for --resume), load again to the same values.
 #include "params.h"
@@ -48,7 +49,11 @@ static void fuzz_check_round_trip( const rbParams* params )
 
 int LLVMFuzzerTestOneInput( const uint8_t* data, size_t size )
 {
-	const uint8_t* separator = memchr( data, '\0', size );
+	const uint8_t* separator = NULL;
+	for ( size_t k = size; k > 0 && separator == NULL; --k )
+	{
+		separator = data[k - 1] == '\0' ? data + k - 1 : NULL;
+	}
 	size_t ini_size = separator != NULL ? (size_t)( separator - data ) : size;
 	rbParams params = rb_params_default();
 	rbError error;
