@@ -81,7 +81,7 @@ def test_analyze_table_and_json(crack_run, tmp_path):
     doc = json.loads(out.read_text())
     assert doc["status"] == "ok"
     assert doc["cracks"]["N"] == CRACKS["n_cracks"]
-    assert doc["cracks"]["N_constant"] is True
+    assert doc["cracks"]["N_min"] == doc["cracks"]["N_max"] == CRACKS["n_cracks"]
     assert abs(doc["alpha"]["mean_deg"] - CRACKS["crack_alpha_deg"]) < 2.0
     assert sum(doc["alpha"]["histogram"]["counts"]) == 2 * CRACKS["n_cracks"]
     assert doc["theory"]["C2"] == pytest.approx(

@@ -8,7 +8,7 @@ import pytest
 
 from raftan import synthetic as S
 from raftan.analysis import Analysis
-from raftan.cracks.detector import Crack, CrackDetector, CrackResult, track_back
+from raftan.cracks.detector import CrackDetector
 from raftan.cracks.estimators import BandDesign, draw_bands, growth_series, run_study
 from raftan.io import open_trajectory
 
@@ -61,21 +61,15 @@ def test_rough_wedge_faces_follow_their_angle():
 
 
 def test_face_estimator_spread_on_porous_bands(deep_bands):
-    """Bound: the per-face error std of the current estimator stays below 8.5 deg and its
-    bias below 2.5 deg on these bands. Why 8.5: with faces ragged by 0.4 d (rms, correlated
-    over 1.5 d) over 6 to 12 d, a line fit has an angle error of about 0.4 d / sqrt(~5
+    """Bound: the per-face error std of the estimator stays below 8.5 deg and its bias
+    below 2.5 deg on these bands. Why 8.5: with faces ragged by 0.4 d (rms, correlated over
+    1.5 d) over 6 to 12 d, a line fit has an angle error of about 0.4 d / sqrt(~5
     independent stretches) / 8 d ~ 5 deg; voids opening onto a face add outliers the robust
-    fit down-weights. The old estimator (faces only beyond r_cut, outliers kept) exceeds the
-    bound: it fits 3-9 d of face and takes every void touching it as face."""
+    fit down-weights."""
     new = run_study(CrackDetector(), deep_bands, DEEP).summary()
-    old = run_study(CrackDetector(faces="cut"), deep_bands, DEEP).summary()
-    assert new["faces"] >= 50 and old["faces"] >= 50
+    assert new["faces"] >= 50
     assert abs(new["alpha_bias"]) < 2.5
     assert new["alpha_err_std"] < 8.5
-    assert old["alpha_err_std"] > 8.5
-    # The spread of the estimates comes closer to the truth's.
-    assert (abs(new["alpha_std_est"] - new["alpha_std_true"])
-            < abs(old["alpha_std_est"] - old["alpha_std_true"]))
 
 
 def test_count_and_false_cracks_on_porous_bands(deep_bands):
@@ -87,41 +81,20 @@ def test_count_and_false_cracks_on_porous_bands(deep_bands):
     assert s["false_per_band"] <= 3.0
 
 
-def _crack(theta_deg, span_deg, R=50.0):
-    """A crack whose outline spans theta +- span/2 (degrees) at radius R."""
-    a = np.radians(theta_deg + np.array([-span_deg / 2, span_deg / 2]))
-    outline = np.column_stack([R * np.cos(a), R * np.sin(a)])
-    return Crack(theta=theta_deg % 360.0, tip_radius=R, depth=5.0, n_cells=1, outline=outline)
-
-
-def test_track_back_counts_distinct_ancestors():
-    """Frame 2 holds cracks at 10, 100, 200 and 359 deg. Frame 1 has openings at 11 deg
-    (overlaps), 1 deg (the seam crack, within its span plus 2 d) and 150 deg (nothing
-    there): three cracks continue. Frame 0 has one opening at 5 deg that both the 1 and
-    11 deg openings overlap: one ancestor."""
-    final = CrackResult(4, [_crack(10, 4), _crack(100, 4), _crack(200, 4), _crack(359, 4)],
-                        0.0, (0, 0))
-    f1 = CrackResult(3, [_crack(11, 2), _crack(1, 2), _crack(150, 2)], 0.0, (0, 0))
-    f0 = CrackResult(1, [_crack(5, 14)], 0.0, (0, 0))
-    counts = track_back(final, [f0, f1, final], np.full(3, 50.0), max_arc=2.0)
-    assert counts.tolist() == [1, 2, 4]
-
-
-def test_tracked_count_sees_young_cracks_that_the_count_misses():
-    """All 8 wedges exist from the first frame on, 1.5 d deep, and deepen with the band
-    (threefold over 5 frames). The usual N starts far below 8 and rises; tracked back from
-    the last frame, at least 6 of the 8 are there from the first frame on."""
+def test_young_cracks_count_from_the_first_frame():
+    """All 8 wedges exist from the first frame on, 1.5 d deep in a band 6 d wide, and
+    deepen with the band (threefold over 5 frames): at least 6 of the 8 count from the
+    first frame on, detected and tracked (v1 found at most 4 there: it needed 3 d)."""
     d = replace(BandDesign(), R_T=20.0, W=6.0, n_wedges=8, alpha_range=(20.0, 40.0))
     g = growth_series(d, frames=5, growth=3.0, seed=1)
     assert g.true_n.tolist() == [8] * 5
-    assert g.detected[0] <= 4 and g.detected[-1] >= 7
-    assert g.tracked[0] >= 6
+    assert g.detected[0] >= 6 and g.tracked[0] >= 6
+    assert g.tracked[-1] >= 7
 
 
 def test_tracked_count_sees_new_cracks():
-    """4 wedges from the first frame, 4 more born 3 d deep at frames 1 and 2 (deep enough
-    by the last frame for the usual detector): tracked back, the first frame holds at most
-    5 of the final cracks."""
+    """4 wedges from the first frame, 4 more born 3 d deep at frames 1 and 2: tracked
+    forwards, the first frame holds at most 5 cracks and the last at least 7."""
     d = replace(BandDesign(), R_T=20.0, W=6.0, n_wedges=8, alpha_range=(20.0, 40.0))
     g = growth_series(d, frames=5, growth=3.0, seed=2, depth0=3.0,
                       born=[0, 0, 0, 0, 1, 1, 2, 2])
@@ -130,9 +103,11 @@ def test_tracked_count_sees_new_cracks():
 
 
 def test_analysis_tracks_cracks_present_in_every_frame(crack_run):
-    """The fixture's 7 cracks are cut in every frame: tracked back, all 7 are there at t*."""
+    """The fixture's 7 cracks are cut in every frame: tracked, all 7 are there at t* and
+    none is born later."""
     with open_trajectory(crack_run.path) as tr:
         doc = Analysis().compute(tr).to_dict()["cracks"]
-    assert doc["N_tracked_series"] == [CRACKS["n_cracks"]] * len(crack_run.times)
+    assert doc["N_series"] == [CRACKS["n_cracks"]] * len(doc["frames"])
+    assert doc["N_star"] == doc["N_final"] == CRACKS["n_cracks"]
     assert doc["born_after_star"] == 0
-    assert len(doc["N_shallow_series"]) == len(doc["N_series"])
+    assert len(doc["N_detected_series"]) == len(doc["N_series"])

@@ -43,7 +43,8 @@ Definitions (lengths in d, angles in degrees unless said otherwise)
    its ``asymmetry`` = |ccw - cw|. A face needs ``min_face_points`` rows (default 4).
 6. Tracking (:func:`track_cracks`): the primary cracks of successive frames are matched by
    the overlap of their angular spans; a crack exists once it has been seen in
-   ``persist`` (default 3) frames in a row, from the first of them on.
+   ``persist`` (default 3) frames, missing at most one frame between two sightings, from
+   the first of them until it was last seen. N(t) counts the cracks that exist at t.
 """
 
 from __future__ import annotations
@@ -579,10 +580,11 @@ def track_cracks(results: list[CrackResult], R_T: np.ndarray, persist: int = 3,
     whose last span (within the last ``gap`` + 1 frames) overlaps its own most, spans widened
     by ``max_arc`` d of arc at R_T on each side; each track takes at most one crack a frame
     (a crack that splits continues as its larger part, two that meet continue as the older
-    track). A track *exists* once it has been seen in ``persist`` consecutive frames, from
-    the first of them on; tracks that never do are dropped (flicker at the depth
-    threshold, and cracks first seen in the last ``persist`` - 1 frames).
-    Returns (the existing tracks, N(t): int (F,) existing tracks seen at each frame).
+    track). A track *exists* once it has been seen in ``persist`` frames with no more than
+    ``gap`` frames missed between two sightings, from the first of them on, until it was
+    last seen; tracks that never do are dropped (flicker at the depth threshold, and
+    cracks first seen in the last ``persist`` - 1 frames).
+    Returns (the existing tracks, N(t): int (F,) existing tracks alive at each frame).
     """
     tracks: list[Track] = []
     last_seen: list[int] = []
@@ -612,28 +614,22 @@ def track_cracks(results: list[CrackResult], R_T: np.ndarray, persist: int = 3,
                 tracks[best].cracks.append(res.cracks[ci])
                 last_seen[best] = k
                 taken.add(best)
-    existing = [t for t in tracks if _runs_of(t.frames) >= persist]
+    existing = [t for t in tracks if _first_persistent(t.frames, persist, gap) is not None]
     counts = np.zeros(len(results), np.int64)
     for t in existing:
-        first = _first_persistent(t.frames, persist)
-        counts[[f for f in t.frames if f >= first]] += 1
+        counts[_first_persistent(t.frames, persist, gap):t.frames[-1] + 1] += 1
     return existing, counts
 
 
-def _runs_of(frames: list[int]) -> int:
-    """Length of the longest run of consecutive frame indices."""
-    best = cur = 1
-    for a, b in zip(frames, frames[1:]):
-        cur = cur + 1 if b == a + 1 else 1
-        best = max(best, cur)
-    return best if frames else 0
-
-
-def _first_persistent(frames: list[int], persist: int) -> int:
-    """The first frame of the first run of ``persist`` consecutive frames."""
-    cur = 1
+def _first_persistent(frames: list[int], persist: int, gap: int) -> int | None:
+    """The first frame of the first stretch of ``persist`` sightings in which no two
+    successive ones lie more than ``gap`` frames apart; None when there is none."""
+    start, seen = 0, 1
     for i in range(1, len(frames)):
-        cur = cur + 1 if frames[i] == frames[i - 1] + 1 else 1
-        if cur >= persist:
-            return frames[i - persist + 1]
-    return frames[0]
+        if frames[i] - frames[i - 1] > gap + 1:
+            start, seen = i, 1
+        else:
+            seen += 1
+        if seen >= persist:
+            return frames[start]
+    return frames[0] if frames and persist <= 1 else None
