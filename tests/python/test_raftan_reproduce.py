@@ -49,8 +49,7 @@ def fake_run(phi: float, dgamma: float, seed: int, *, N: float, W_star: float,
                       for q, e in exps.items()},
         "jamming": {"jammed": True, "phi_star": phi_star, "t_star": 20.0, "R_star": R_star,
                     "W_star": W_star},
-        "cracks": {"N": N, "N_tracked_series": n_series, "times": [20.0 + i for i in
-                                                           range(len(n_series))]},
+        "cracks": {"N": N, "N_series": n_series, "times": [20.0 + i for i in range(len(n_series))]},
         "theory": {"N_over_N_strain": N / (2 * math.pi * R_star / W_star)},
         "alpha": {"mean_deg": alpha_mean, "std_deg": alpha_std, "faces_deg": [alpha_mean],
                   "cracks": [{"depth": depth}, {"depth": depth}]},
@@ -160,7 +159,7 @@ def test_other_crack_count_series():
     """ReportSettings.n_series picks another count series of analysis.json."""
     runs = synthetic_study()
     for r in runs:
-        r.doc["cracks"]["N_depth_free"] = [r.doc["cracks"]["N_tracked_series"][0]] * 5
+        r.doc["cracks"]["N_depth_free"] = [r.doc["cracks"]["N_series"][0]] * 5
     groups = groups_of(runs, GRID)
     by = {c.key: c.verdict for c in evaluate(groups, ReportSettings(n_series="N_depth_free"))}
     assert by["no_new_cracks"] == HOLDS
