@@ -61,7 +61,7 @@ __all__ = ["Face", "Crack", "CrackResult", "CrackDetector", "periodic_label", "T
 
 # The detector's settings, named once: analysis settings, the CLI and the studies read them.
 DETECTOR_DEFAULTS = {"cell": 0.25, "dilate": 0.15, "probe": 1.0,
-                     "edge_tol": 1.5, "depth_min": 1.5, "depth_frac": 0.2, "branch_min": 1.0,
+                     "edge_tol": 1.5, "edge_frac": 0.15, "depth_min": 1.5, "depth_frac": 0.2, "branch_min": 1.0,
                      "face_jump": 3.0}
 
 
@@ -180,6 +180,7 @@ class CrackDetector:
                  dilate: float = DETECTOR_DEFAULTS["dilate"],
                  probe: float = DETECTOR_DEFAULTS["probe"],
                  edge_tol: float = DETECTOR_DEFAULTS["edge_tol"],
+                 edge_frac: float = DETECTOR_DEFAULTS["edge_frac"],
                  depth_min: float = DETECTOR_DEFAULTS["depth_min"],
                  depth_frac: float = DETECTOR_DEFAULTS["depth_frac"],
                  branch_min: float = DETECTOR_DEFAULTS["branch_min"],
@@ -189,6 +190,7 @@ class CrackDetector:
         self.dilate = float(dilate)
         self.probe = float(probe)
         self.edge_tol = float(edge_tol)
+        self.edge_frac = float(edge_frac)
         self.depth_min = float(depth_min)
         self.depth_frac = float(depth_frac)
         self.branch_min = float(branch_min)
@@ -298,7 +300,7 @@ class CrackDetector:
         hole = _accessible_hole(~occ, r_rows, dr, dth, 0.5 * self.probe)
         runs = _Runs(hole)
         tree = _merge_tree(runs)
-        edge = R_T + self.edge_tol
+        edge = R_T + max(self.edge_tol, self.edge_frac * W)
         need = max(self.depth_min, self.depth_frac * W)
         first_row = max(0, int(np.ceil((R_T + self.face_from - r_in) / dr - 0.5)))
         primaries: list[Crack] = []
@@ -354,19 +356,21 @@ class CrackDetector:
         e_r = np.array([np.cos(tip_theta), np.sin(tip_theta)])
         faces = []
         if kind == "primary":
-            for side, cols in (("cw", lo), ("ccw", hi + 1)):
+            bulge_lo, bulge_hi = _bulges(lo, hi)
+            for side, cols, bulge in (("cw", lo, bulge_lo), ("ccw", hi + 1, bulge_hi)):
                 # The face ends where its wall turns: a sideways step of more than
                 # face_jump in one row (a roof, a ledge, the next tooth).
                 step = np.abs(np.diff(cols)) * dth * r_rows[rows[1:]]
                 turn = np.nonzero(step > self.face_jump)[0]
                 m = int(turn[0]) + 1 if turn.size else rows.size
-                if m < self.min_face_points:
+                keep = ~bulge[:m]
+                if keep.sum() < self.min_face_points:
                     continue
-                ang = (ref + cols[:m]) * dth
-                rr = r_rows[rows[:m]]
+                ang = (ref + cols[:m][keep]) * dth
+                rr = r_rows[rows[:m][keep]]
                 pts = np.column_stack([rr * np.cos(ang), rr * np.sin(ang)])
                 alpha, rms, segment = _face_angle_robust(pts, e_r, side)
-                faces.append(Face(side, alpha, m, rms, segment))
+                faces.append(Face(side, alpha, int(keep.sum()), rms, segment))
         ang_cw, ang_ccw = (ref + lo) * dth, (ref + hi + 1) * dth
         rad = np.concatenate([r_rows[rows][::-1], r_rows[rows]])
         ang = np.concatenate([ang_cw[::-1], ang_ccw])
@@ -404,6 +408,28 @@ def _channel(hole: np.ndarray, tip_row: int, first_row: int, lo: int, hi: int
         his.append(b)
         lo, hi = a, b
     return np.array(rows, dtype=np.int64), np.array(los), np.array(his)
+
+
+def _bulges(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The rows (ordered from the tip inwards) where a face bulges out: going from the
+    channel's lowest row towards its tip a wedge only narrows, so a row where the channel
+    widens by more than a cell has a void opening onto the face that moved outwards; that
+    face's point is left out (and the row below stays the reference)."""
+    n = lo.size
+    out_lo, out_hi = np.zeros(n, bool), np.zeros(n, bool)
+    if n == 0:
+        return out_lo, out_hi
+    ref_lo, ref_hi = lo[-1], hi[-1]
+    for i in range(n - 2, -1, -1):
+        if lo[i] < ref_lo - 1 and hi[i] - lo[i] > ref_hi - ref_lo + 1:
+            out_lo[i] = True
+        else:
+            ref_lo = lo[i]
+        if hi[i] > ref_hi + 1 and hi[i] - lo[i] > ref_hi - ref_lo + 1:
+            out_hi[i] = True
+        else:
+            ref_hi = hi[i]
+    return out_lo, out_hi
 
 
 def _face_angle_robust(pts: np.ndarray, e_r: np.ndarray, side: str
