@@ -17,8 +17,8 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from raftan.reproduce.claims import (FAILS, HOLDS, UNMEASURED, VERDICTS, CLAIMS, Estimate,
-                                     evaluate, interval_verdict, monotone_decrease)
+from raftan.reproduce.claims import (FAILS, HOLDS, UNDECIDED, UNMEASURED, VERDICTS, CLAIMS,
+                                     Estimate, evaluate, interval_verdict, monotone_decrease)
 from raftan.reproduce.document import Report, html_page, markdown
 from raftan.reproduce.runs import Run, groups_of
 from raftan.reproduce.settings import ReportSettings
@@ -62,7 +62,8 @@ def synthetic_study() -> list[Run]:
 
     - R_L and R_T exponents 0.75 +- 0.01 (hold), W's 0.60 (does not hold);
     - phi* = 0.72 +- 0.005, far below phi_RCP - 0.03 (does not hold);
-    - N = 0.5 * 4 pi phi_RCP / phi_init: monotone, slope -1, C2 = 0.5 (hold);
+    - N = 0.5 * 4 pi phi_RCP / phi_init: monotone, slope -1, C2 = 0.5 (hold); with
+      phi* in place of phi_RCP, C2* = 0.5 * 0.84 / 0.72 = 0.58 (holds);
       R* = N W*/(2 pi) (monotone, N = 2 pi R*/W* exactly: hold); W* = 6 d +- 0.05 (holds);
     - dgamma 3: N constant after t*; dgamma 6: half the final cracks born after t*;
     - alpha 34 +- 0.5 deg (holds), spread 15 deg (does not hold);
@@ -90,7 +91,8 @@ def synthetic_study() -> list[Run]:
 
 EXPECTED = {"exponent_R_L": HOLDS, "exponent_R_T": HOLDS, "exponent_W": FAILS,
             "phi_star": FAILS, "N_monotone": HOLDS, "R_star_monotone": HOLDS,
-            "W_star_flat": HOLDS, "N_strain": HOLDS, "N_mass": HOLDS, "alpha_mean": HOLDS,
+            "W_star_flat": HOLDS, "N_strain": HOLDS, "N_mass": HOLDS, "N_mass_star": HOLDS,
+            "alpha_mean": HOLDS,
             "alpha_spread": FAILS, "depth_dgamma": HOLDS}
 
 
@@ -169,7 +171,7 @@ def test_other_crack_count_series():
 @pytest.mark.parametrize("est, verdict", [
     (Estimate(0.76, 0.01, 4), HOLDS),        # 0.74 .. 0.78 inside [0.70, 0.80]
     (Estimate(0.86, 0.01, 4), FAILS),        # 0.84 .. 0.88 wholly above
-    (Estimate(0.79, 0.01, 4), UNMEASURED),   # 0.77 .. 0.81 straddles 0.80
+    (Estimate(0.79, 0.01, 4), UNDECIDED),    # 0.77 .. 0.81 straddles 0.80
     (Estimate(0.75, None, 1), UNMEASURED),   # one run: no standard error
     (None, UNMEASURED),
 ])
@@ -184,8 +186,85 @@ def test_monotone_rule():
     # A step up of 2 at 0.3 against SE 0.06: no longer monotone though rho < 0 overall.
     bump = 10 - 10 * x + noise + 3 * (x == 0.3)
     assert monotone_decrease(x, bump, 0.05)[0] == FAILS
-    assert monotone_decrease(x, 5 + noise, 0.05)[0] == UNMEASURED  # flat
+    assert monotone_decrease(x, 5 + noise, 0.05)[0] == UNDECIDED  # flat: measured, no trend
     assert monotone_decrease(x[:6], 10 - x[:6], 0.05)[0] == UNMEASURED  # two phi_init
+
+
+def test_reasons_say_what_the_rule_found():
+    """Outside the interval and straddling it, the reason gives mean +- 2 SE and the bound
+    (a straddle is 'cannot tell', not 'not measured': the runs were measured)."""
+    assert interval_verdict(Estimate(0.60, 0.01, 4), 0.70, 0.80, 2) == (
+        FAILS, "mean ± 2 SE = 0.58 to 0.62, wholly below 0.7")
+    assert interval_verdict(Estimate(0.79, 0.01, 4), 0.70, 0.80, 2) == (
+        UNDECIDED, "mean ± 2 SE = 0.77 to 0.81 straddles the bound 0.8: these runs cannot tell")
+    verdict, why = interval_verdict(Estimate(0.75, 0.01, 1), 0.70, 0.80, 2)
+    assert verdict == UNMEASURED and "need 2" in why
+
+
+def test_c2_row_names_the_rule_that_failed():
+    """N at a quarter of 0.5 * 4 pi phi_RCP / phi_init: the slope still holds, C2 = 0.125
+    does not: the reason names C2 as the rule that failed and says what it found (the old
+    reason was empty, or named only a part that could not tell)."""
+    runs = synthetic_study()
+    for r in runs:
+        r.row["N"] = r.doc["cracks"]["N"] = r.doc["cracks"]["N"] / 4
+    claim = next(c for c in evaluate(groups_of(runs, GRID)) if c.key == "N_mass")
+    assert claim.verdict == FAILS
+    for check in claim.checks:
+        assert check.verdict == FAILS
+        assert check.why.startswith("slope: holds; C2: does not hold, mean ± 2 SE = 0.1")
+        assert check.why.endswith("wholly below 0.333")
+
+
+def test_c2_row_tells_an_undecided_slope_from_a_failed_c2():
+    """N falling as phi_init^-1.25 with 20% scatter, C2 far below 1/3: the slope's part says
+    it cannot tell, C2's that it does not hold; the row does not hold because of C2."""
+    runs = synthetic_study()
+    rng = np.random.default_rng(3)
+    for r in runs:
+        r.row["N"] = r.doc["cracks"]["N"] = (0.3 * r.phi_init ** -1.25
+                                             * (1 + 0.2 * rng.standard_normal()))
+    claim = next(c for c in evaluate(groups_of(runs, GRID)) if c.key == "N_mass")
+    check = claim.checks[0]
+    slope, c2 = check.why.split("; ")
+    assert slope.startswith(f"slope: {UNDECIDED}, mean ± 2 SE = ")
+    assert "straddles the bound -1.25" in slope
+    assert c2.startswith(f"C2: {FAILS}, mean ± 2 SE = ") and c2.endswith("wholly below 0.333")
+    assert check.verdict == claim.verdict == FAILS
+
+
+def test_alpha_row_measured_but_undecided():
+    """dgamma 6 runs with alpha 38 +- 3 deg (four runs: mean +- 2 SE reaches past the rule's
+    39 deg): the row says it cannot tell and what the rule found, never 'not measured'."""
+    runs = synthetic_study()
+    rng = np.random.default_rng(2)
+    for r in runs:
+        if r.dgamma == 6:
+            r.doc["alpha"]["mean_deg"] = 38 + 3 * rng.standard_normal()
+    claims = evaluate(groups_of(runs, GRID))
+    claim = next(c for c in claims if c.key == "alpha_mean")
+    assert [k.verdict for k in claim.checks] == [HOLDS, UNDECIDED]
+    assert claim.verdict == UNDECIDED
+    assert "straddles the bound 39: these runs cannot tell" in claim.checks[1].why
+    row = next(ln for ln in markdown(Report("t", [], claims, []), {}).splitlines()
+               if ln.startswith(f"| {claim.claim}"))
+    assert UNMEASURED not in row and f"**{UNDECIDED}**" in row
+
+
+def test_mass_row_with_the_measured_phi_star():
+    """N = 4 pi phi*/phi_init exactly: C2* = 1 holds; N at a fifth of it: C2* = 0.2 fails,
+    while the phi_RCP row (C2 = 0.2 * 0.72 / 0.84 = 0.17) fails too."""
+    runs = synthetic_study()
+    for r in runs:
+        r.row["N"] = r.doc["cracks"]["N"] = 4 * math.pi * r.doc["jamming"]["phi_star"] / r.phi_init
+    got = verdicts(runs)
+    assert got["N_mass_star"] == HOLDS
+    claim = next(c for c in evaluate(groups_of(runs, GRID)) if c.key == "N_mass_star")
+    assert all(k.measured.startswith("C2* = 1.000 ± 0.000") for k in claim.checks)
+    for r in runs:
+        r.row["N"] = r.doc["cracks"]["N"] = r.doc["cracks"]["N"] / 5
+    got = verdicts(runs)
+    assert got["N_mass_star"] == FAILS and got["N_mass"] == FAILS
 
 
 # --------------------------------------------------------------------------- study files

@@ -18,8 +18,9 @@ Definitions (lengths in d, angles in degrees unless said otherwise)
    *mouth* (the saddle between it and its neighbour). The deepest component never ends;
    its mouth is the hole itself.
 4. Primary cracks and branches. A component is a **primary crack** when its mouth lies at
-   the band's trailing edge, mouth radius <= R_T + ``edge_tol`` (default 1.5 d), and its
-   tip lies at least max(``depth_min``, ``depth_frac`` W) (defaults 1.5 d and 0.2 W)
+   the band's trailing edge, mouth radius <= R_T + max(``edge_tol``, ``edge_frac`` W)
+   (defaults 1.5 d and 0.15 W: the teeth between the cracks of a wide band end a few d
+   apart), and its tip lies at least max(``depth_min``, ``depth_frac`` W) (defaults 1.5 d and 0.2 W)
    beyond the higher of its mouth and R_T: at jamming (W of 6 to 7 d) an opening 1.5 d
    deep counts, late in the run a crack must be deeper than the dents of a trailing edge
    that has grown rough with the band. A component whose mouth lies farther out opens
@@ -33,7 +34,9 @@ Definitions (lengths in d, angles in degrees unless said otherwise)
    row the extent of the hole's runs that overlap the row above (widened by a cell) gives
    one point on each face. A face ends where its wall turns, at the first row where it
    steps sideways by more than ``face_jump`` (default 3 d): a roof, a ledge or the next
-   tooth is not the face. A line is fitted to each face's points by Huber-weighted total
+   tooth is not the face. A wedge only narrows towards its tip, so where the channel
+   widens by more than a cell from one row to the next one out, a void opens onto the
+   face that moved outwards and that face's point is left out. A line is fitted to each face's points by Huber-weighted total
    least squares (a void opening onto the face loses weight instead of tilting the line).
    A face's alpha is its angle to the radial line through the tip, signed: positive when
    the face, followed inwards, turns away from the crack's axis towards its own side
@@ -166,7 +169,8 @@ class CrackDetector:
     cell : grid resolution
     dilate : dilation added to every disk radius
     probe : diameter of the disk that must fit through the hole
-    edge_tol : a primary crack's mouth lies within R_T + edge_tol
+    edge_tol, edge_frac : a primary crack's mouth lies within R_T + max(edge_tol,
+        edge_frac * W)
     depth_min, depth_frac : a primary crack's tip lies max(depth_min, depth_frac * W)
         beyond the higher of its mouth and R_T
     branch_min : a branch's tip lies this far beyond its mouth

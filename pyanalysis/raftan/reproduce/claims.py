@@ -2,19 +2,23 @@
 
 A claim is checked in every group of runs (one dgamma, :class:`~.runs.Group`) and its
 verdict is the strictest of the groups': "does not hold" when one group fails it, "holds"
-when every group holds it, otherwise "not measured at this size". The rules (docs/reproduce.md):
+when every group holds it, "cannot tell at this size" when a group measured it but its
+runs cannot decide, otherwise "not measured at this size". The rules (docs/reproduce.md):
 
 - Tolerance rules (exponents, phi*, alpha, ...): a per-run value's mean over the group's
   runs, with its standard error SE = std(ddof 1) / sqrt(n), against an interval
   [lo, hi]: it *holds* when mean +- 2 SE lies inside, it *does not hold* when mean +- 2 SE
-  lies wholly outside, and it is *not measured at this size* when the interval straddles a
-  bound (the runs cannot tell) or fewer than ``min_runs`` runs have the value. A fitted
-  value (a slope, C2) is tested the same way with the fit's standard error.
+  lies wholly outside, it *cannot tell at this size* when mean +- 2 SE straddles a bound,
+  and it is *not measured at this size* when fewer than ``min_runs`` runs have the value.
+  A fitted value (a slope, C2) is tested the same way with the fit's standard error. The
+  reason given beside a verdict says what the rule found (the interval and the bound).
 - Monotone decrease with phi_init: Spearman's rho over the individual runs, and the means
   at consecutive phi_init values; it *holds* when rho < 0 with p < ``p_value`` and no
   step up exceeds 2 combined SE (sqrt(SE_1^2 + SE_2^2); a single run has SE 0), it *does
-  not hold* when a step up exceeds that or rho > 0 with p < ``p_value``; needs three
-  phi_init values.
+  not hold* when a step up exceeds that or rho > 0 with p < ``p_value``, it cannot tell
+  when there is no significant trend; needs three phi_init values.
+- A claim made of two rules (the C2 row: a slope and a prefactor) gives each rule's
+  verdict and reason, so that the rule that failed is named.
 
 Every per-run value comes from the run's analysis.json (:mod:`raftan.analysis`).
 """
@@ -34,13 +38,14 @@ from ..sweep.study import fit_c2
 from .runs import DGAMMA_KEY, Group, Run
 from .settings import ReportSettings
 
-__all__ = ["HOLDS", "FAILS", "UNMEASURED", "VERDICTS", "Estimate", "Check", "Claim",
+__all__ = ["HOLDS", "FAILS", "UNDECIDED", "UNMEASURED", "VERDICTS", "Estimate", "Check", "Claim",
            "combine", "interval_verdict", "monotone_decrease", "evaluate", "CLAIMS"]
 
 HOLDS = "holds"
 FAILS = "does not hold"
-UNMEASURED = "not measured at this size"
-VERDICTS = (HOLDS, FAILS, UNMEASURED)
+UNDECIDED = "cannot tell at this size"     # measured; mean +- 2 SE straddles a bound
+UNMEASURED = "not measured at this size"   # too few runs (or phi_init values) to measure
+VERDICTS = (HOLDS, FAILS, UNDECIDED, UNMEASURED)
 
 
 @dataclass(frozen=True)
@@ -97,11 +102,14 @@ class Claim:
 
 
 def combine(verdicts: Iterable[str]) -> str:
-    """The strictest verdict: any "does not hold" wins, "holds" needs every part."""
+    """The strictest verdict: any "does not hold" wins, "holds" needs every part, a part
+    measured but undecided makes the whole undecided."""
     v = list(verdicts)
     if FAILS in v:
         return FAILS
-    return HOLDS if v and all(x == HOLDS for x in v) else UNMEASURED
+    if v and all(x == HOLDS for x in v):
+        return HOLDS
+    return UNDECIDED if UNDECIDED in v else UNMEASURED
 
 
 def interval_verdict(est: Estimate | None, lo: float, hi: float,
@@ -113,11 +121,15 @@ def interval_verdict(est: Estimate | None, lo: float, hi: float,
                             f"(need {min_n})")
     half = 2.0 * (est.se or 0.0)
     a, b = est.mean - half, est.mean + half
+    found = f"mean ± 2 SE = {a:.3g} to {b:.3g}"
     if lo <= a and b <= hi:
         return HOLDS, ""
-    if b < lo or a > hi:
-        return FAILS, ""
-    return UNMEASURED, "mean ± 2 SE straddles a bound of the rule: these runs cannot tell"
+    if b < lo:
+        return FAILS, f"{found}, wholly below {lo:.3g}"
+    if a > hi:
+        return FAILS, f"{found}, wholly above {hi:.3g}"
+    bound = lo if a < lo else hi
+    return UNDECIDED, f"{found} straddles the bound {bound:.3g}: these runs cannot tell"
 
 
 def monotone_decrease(x: Sequence[float], y: Sequence[float], p_value: float
@@ -136,7 +148,7 @@ def monotone_decrease(x: Sequence[float], y: Sequence[float], p_value: float
         rho, p = stats.spearmanr(x, y)
     measured = f"Spearman ρ = {rho:.2f} (p = {p:.2g}); means at φ_init {trend}"
     if not math.isfinite(rho):
-        return UNMEASURED, f"the same value at every φ_init; means {trend}", "no trend"
+        return UNDECIDED, f"the same value at every φ_init; means {trend}", "no trend"
     for (x0, m0), (x1, m1) in zip(zip(xs, means), zip(xs[1:], means[1:])):
         if m1.mean - m0.mean > 2.0 * math.hypot(m0.se or 0.0, m1.se or 0.0):
             return FAILS, measured, f"rises from φ_init {x0:g} to {x1:g} by more than 2 SE"
@@ -144,7 +156,7 @@ def monotone_decrease(x: Sequence[float], y: Sequence[float], p_value: float
         return HOLDS, measured, ""
     if rho > 0 and p < p_value:
         return FAILS, measured, ""
-    return UNMEASURED, measured, f"no significant trend (p >= {p_value:g})"
+    return UNDECIDED, measured, f"no significant trend (p >= {p_value:g})"
 
 
 # ------------------------------------------------------------------ per-run values
@@ -269,8 +281,30 @@ def n_mass_check(group: Group, s: ReportSettings) -> Check:
                                    s.c2_factor, s.min_runs)
     measured = (f"d ln N / d ln φ_init = {slope.slope:.2f} ± {slope.stderr:.2f}, "
                 f"C2 = {c2:.3f} ± {c2_err:.3f} ({_runs_text(len(used))})")
-    why = "; ".join(w for w in (why_s and f"slope: {why_s}", why_c and f"C2: {why_c}") if w)
-    return Check(group.label, measured, combine([v_slope, v_c2]), why, _names(used))
+    verdict = combine([v_slope, v_c2])
+    why = "" if verdict == HOLDS else "; ".join(
+        f"{name}: {v}" + (f", {w}" if w else "")
+        for name, v, w in (("slope", v_slope, why_s), ("C2", v_c2, why_c)))
+    return Check(group.label, measured, verdict, why, _names(used))
+
+
+def n_mass_star_check(group: Group, s: ReportSettings) -> Check:
+    """C2* of N = C2* 4 pi phi*/phi_init, each run's own phi* in place of phi_RCP."""
+    runs = [r for r in group.runs if (crack_count(r) or 0) > 0
+            and (jamming_value("phi_star")(r) or 0) > 0]
+    if len(runs) < 2:
+        return Check(group.label, f"{_runs_text(len(runs))} with N > 0 and φ*", UNMEASURED,
+                     f"{_runs_text(len(runs))} with N and φ* (need {max(2, s.min_runs)})",
+                     _names(runs))
+    n = np.array([crack_count(r) for r in runs])
+    phi_star = np.array([jamming_value("phi_star")(r) for r in runs])
+    # fit_c2's 4 pi phi_rcp / phi_init with phi_rcp = 1 and phi_init / phi* per run.
+    c2, c2_err = fit_c2(np.array([r.phi_init for r in runs]) / phi_star, n, 1.0)
+    verdict, why = interval_verdict(Estimate(c2, c2_err, len(runs)), 1.0 / s.c2_factor,
+                                    s.c2_factor, s.min_runs)
+    measured = (f"C2* = {c2:.3f} ± {c2_err:.3f}, φ* = {phi_star.mean():.3f} on average "
+                f"({_runs_text(len(runs))})")
+    return Check(group.label, measured, verdict, why, _names(runs))
 
 
 def depth_checks(groups: Sequence[Group], s: ReportSettings) -> list[Check]:
@@ -364,6 +398,12 @@ def evaluate(groups: Sequence[Group], s: ReportSettings | None = None) -> list[C
               f"[{-1 - s.n_mass_slope_tol:g}, {-1 + s.n_mass_slope_tol:g}] and the fitted C2 "
               f"within [{1 / s.c2_factor:.3g}, {s.c2_factor:g}] (each ± 2 SE of its fit)",
               [n_mass_check(g, s) for g in groups]),
+        Claim("N_mass_star", "N ~ 4π φ*/φ_init, with the measured φ*",
+              "text: mass conservation, the band's packing φ* taken as φ_RCP, gives "
+              "N ~ 4π φ_RCP/φ_init",
+              f"least-squares C2* of N = C2* 4π φ*/φ_init through the origin (each run's φ*) "
+              f"within [{1 / s.c2_factor:.3g}, {s.c2_factor:g}] (± 2 SE of the fit)",
+              [n_mass_star_check(g, s) for g in groups]),
         Claim("no_new_cracks", "no new cracks after t*",
               "text: the cracks form at t*, almost never a new one later",
               f"share of the final cracks born after t*, (N_final − N(t*)) / N_final "
@@ -371,9 +411,10 @@ def evaluate(groups: Sequence[Group], s: ReportSettings | None = None) -> list[C
               f"{s.new_crack_fraction:g}",
               [tolerance_check(g, new_crack_fraction(s), -math.inf, s.new_crack_fraction, s)
                for g in groups]),
-        Claim("alpha_mean", f"the crack faces' angle α has mean {s.alpha_mean_paper:g}°",
+        Claim("alpha_mean", f"the cracks' angle α has mean {s.alpha_mean_paper:g}°",
               f"Fig. 4a, b (experiments): mean α = {s.alpha_mean_paper:g}°",
-              f"per-run mean α (alpha frame): mean ± 2 SE within "
+              f"per-run mean of α, each primary crack's half-opening angle (the mean of its "
+              f"two signed face angles; alpha frame): mean ± 2 SE within "
               f"[{s.alpha_mean_paper - s.alpha_mean_tol:g}, "
               f"{s.alpha_mean_paper + s.alpha_mean_tol:g}]°",
               [tolerance_check(g, alpha_value("mean_deg"), s.alpha_mean_paper - s.alpha_mean_tol,
@@ -381,7 +422,7 @@ def evaluate(groups: Sequence[Group], s: ReportSettings | None = None) -> list[C
                for g in groups]),
         Claim("alpha_spread", "α is sharply distributed",
               f"Fig. 4a, b (experiments): standard deviation {s.alpha_std_paper:g}°",
-              f"per-run standard deviation of α: mean + 2 SE <= {alpha_hi:.3g}° "
+              f"per-run standard deviation of the cracks' α: mean + 2 SE <= {alpha_hi:.3g}° "
               f"({s.alpha_std_factor:g} times the paper's)",
               [tolerance_check(g, alpha_value("std_deg"), 0.0, alpha_hi, s, ".3g", "°")
                for g in groups]),
@@ -395,5 +436,5 @@ def evaluate(groups: Sequence[Group], s: ReportSettings | None = None) -> list[C
 
 
 CLAIMS = ("exponent_R_L", "exponent_R_T", "exponent_W", "phi_star", "N_monotone",
-          "R_star_monotone", "W_star_flat", "N_strain", "N_mass", "no_new_cracks",
+          "R_star_monotone", "W_star_flat", "N_strain", "N_mass", "N_mass_star", "no_new_cracks",
           "alpha_mean", "alpha_spread", "depth_dgamma")

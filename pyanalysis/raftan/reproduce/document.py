@@ -77,8 +77,11 @@ def markdown(report: Report, png_names: dict[str, str]) -> str:
     out += ["", "## Verdict rules", "",
             "Each claim is checked in every group of runs (one Δγ); its verdict is "
             "'does not hold' when a group fails it, 'holds' when every group holds it, "
-            "otherwise 'not measured at this size' (too few runs, or mean ± 2 standard "
-            "errors straddling a bound of the rule). SE = std(ddof 1) / sqrt(runs).", ""]
+            "'cannot tell at this size' when a group measured it but mean ± 2 standard "
+            "errors straddle a bound of the rule (or a trend is not significant), otherwise "
+            "'not measured at this size' (too few runs). Beside each group's verdict, what "
+            "the rule found; a claim of two rules gives each rule's verdict. "
+            "SE = std(ddof 1) / sqrt(runs).", ""]
     out += [f"- **{c.claim}**: {c.rule}." for c in report.claims]
     out += ["", "## Runs used", ""]
     for c in report.claims:
@@ -99,6 +102,7 @@ def html_page(report: Report, pngs: dict[str, bytes]) -> str:
              "table{border-collapse:collapse}td,th{border:1px solid #999;padding:.3em;"
              "vertical-align:top;font-size:90%}img{max-width:100%}"
              ".holds{background:#d8f0d8}.does-not-hold{background:#f6d6cf}"
+             ".cannot-tell-at-this-size{background:#f4ecc8}"
              ".not-measured-at-this-size{background:#eee}</style></head><body>",
              f"<h1>{e(report.title)}</h1>", "<ul>"]
     parts += [f"<li>{e(line)}</li>" for line in report.about]
