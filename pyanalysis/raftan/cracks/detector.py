@@ -36,8 +36,9 @@ Definitions (lengths in d, angles in degrees unless said otherwise)
    steps sideways by more than ``face_jump`` (default 3 d): a roof, a ledge or the next
    tooth is not the face. A wedge only narrows towards its tip, so where the channel
    widens by more than a cell from one row to the next one out, a void opens onto the
-   face that moved outwards and that face's point is left out. A line is fitted to each face's points by Huber-weighted total
-   least squares (a void opening onto the face loses weight instead of tilting the line).
+   face that moved outwards and that face's point is left out. A line is fitted to each
+   face's points by Huber-weighted total least squares (a void opening onto the face
+   loses weight instead of tilting the line).
    A face's alpha is its angle to the radial line through the tip, signed: positive when
    the face, followed inwards, turns away from the crack's axis towards its own side
    (an opening wedge), negative for an overhang. For a wedge of half-opening angle a tilted
