@@ -20,6 +20,7 @@ from click.testing import CliRunner
 from raftan.reproduce.claims import (FAILS, HOLDS, UNDECIDED, UNMEASURED, VERDICTS, CLAIMS,
                                      Estimate, evaluate, interval_verdict, monotone_decrease)
 from raftan.reproduce.document import Report, html_page, markdown
+from raftan.reproduce.figures import alpha_figure
 from raftan.reproduce.runs import Run, groups_of
 from raftan.reproduce.settings import ReportSettings
 from raftan.cli import main
@@ -265,6 +266,27 @@ def test_mass_row_with_the_measured_phi_star():
         r.row["N"] = r.doc["cracks"]["N"] = r.doc["cracks"]["N"] / 5
     got = verdicts(runs)
     assert got["N_mass_star"] == FAILS and got["N_mass"] == FAILS
+
+
+def test_alpha_figure_heads_with_the_cracks_half_opening_angles():
+    """In each run a tilted wedge with faces at 10 and 60 deg (half-opening 35 deg), a
+    second crack at 25 deg and a third with one face only, at 80 deg: the figure's mean
+    line is the cracks' 30 deg, not the faces' 40; the faces are drawn beside, and the
+    caption says what the mean is."""
+    runs = synthetic_study()
+    for r in runs:
+        r.doc["alpha"]["faces_deg"] = [10.0, 60.0, 25.0, 25.0, 80.0]
+        r.doc["alpha"]["cracks"] = [{"depth": 5.0, "alpha_deg": 35.0},
+                                    {"depth": 5.0, "alpha_deg": 25.0},
+                                    {"depth": 5.0, "alpha_deg": None}]
+    fig, caption = alpha_figure(groups_of(runs, GRID), ReportSettings())
+    for ax in fig.axes:
+        labels = [ln.get_label() for ln in ax.get_lines()]
+        assert any(lb.startswith("cracks' mean: 30.0 ± 5.") for lb in labels), labels
+        assert {"cracks' α", "faces"} <= {p.get_label() for p in ax.patches + ax.containers}
+        assert ax.get_title().endswith("36 cracks, 90 faces, 18 runs")
+    assert "half-opening angle" in caption and "mean of its two face angles" in caption
+    assert "the mean over those cracks" in caption
 
 
 # --------------------------------------------------------------------------- study files

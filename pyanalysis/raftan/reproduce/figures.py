@@ -112,35 +112,57 @@ def fronts_figure(groups: Sequence[Group], s: ReportSettings) -> FigureCaption |
                  "dash-dotted: each run's t* (the paper's Fig. 2b).")
 
 
+def crack_alphas(run: Run) -> list[float]:
+    """The half-opening angles of the run's primary cracks at its alpha frame, degrees."""
+    return [c["alpha_deg"] for c in run.block("alpha").get("cracks") or []
+            if isinstance(c.get("alpha_deg"), (int, float))]
+
+
 def alpha_figure(groups: Sequence[Group], s: ReportSettings) -> FigureCaption | None:
-    """Histograms of every face angle per group, with the paper's distribution (Fig. 4)."""
-    faces = [(g, [a for r in g.runs if r.jammed for a in r.block("alpha").get("faces_deg")
-                  or []]) for g in groups]
-    faces = [(g, a) for g, a in faces if a]
-    if not faces:
+    """Per group: the primary cracks' half-opening angles (the headline), the single faces'
+    signed angles beside them, and the paper's distribution (Fig. 4)."""
+    pooled = []
+    for g in groups:
+        runs = [r for r in g.runs if r.jammed]
+        cracks = [a for r in runs for a in crack_alphas(r)]
+        faces = [a for r in runs for a in r.block("alpha").get("faces_deg") or []]
+        if cracks or faces:
+            pooled.append((g, len(runs), np.asarray(cracks, float), np.asarray(faces, float)))
+    if not pooled:
         return None
-    fig, axes = _panels([g for g, _ in faces], 2.4)
-    grid = np.linspace(0, 90, 181)
+    fig, axes = _panels([g for g, *_ in pooled], 2.4)
+    bins = np.arange(-45, 95, 5)
+    grid = np.linspace(-45, 90, 271)
     paper = (np.exp(-0.5 * ((grid - s.alpha_mean_paper) / s.alpha_std_paper) ** 2)
              / (s.alpha_std_paper * math.sqrt(2 * math.pi)))
-    for ax, (g, a) in zip(axes, faces):
-        a = np.asarray(a)
-        ax.hist(a, bins=np.arange(0, 95, 5), density=True, color=OKABE_ITO[5],
-                edgecolor="white", lw=0.4)
+    for ax, (g, runs, cracks, faces) in zip(axes, pooled):
+        if cracks.size:
+            ax.hist(cracks, bins=bins, density=True, color=OKABE_ITO[5], edgecolor="white",
+                    lw=0.4, label="cracks' α")
+        if faces.size:
+            ax.hist(faces, bins=bins, density=True, histtype="step", color="0.35", lw=0.8,
+                    label="faces")
         ax.plot(grid, paper, color="k", lw=1.0,
                 label=f"paper: {s.alpha_mean_paper:g} ± {s.alpha_std_paper:g}°")
-        sd = f" ± {a.std(ddof=1):.1f}" if a.size > 1 else ""
-        ax.axvline(a.mean(), color=OKABE_ITO[1], lw=1.0, label=f"here: {a.mean():.1f}{sd}°")
-        ax.set_xlim(0, 90)
+        if cracks.size:
+            sd = f" ± {cracks.std(ddof=1):.1f}" if cracks.size > 1 else ""
+            ax.axvline(cracks.mean(), color=OKABE_ITO[1], lw=1.0,
+                       label=f"cracks' mean: {cracks.mean():.1f}{sd}°")
+        ax.set_xlim(-45, 90)
         ax.set_xlabel("α [deg]")
         ax.set_ylabel("density [1/deg]")
-        runs = sum(1 for r in g.runs if r.jammed)
-        ax.set_title(f"{g.label}: {a.size} faces, {runs} run{'s' if runs > 1 else ''}",
-                     fontsize=7)
-        ax.legend(loc="upper right")
-    return fig, ("Angle α between each fitted crack face and the radial line through its "
-                 "tip, every face of every jammed run at its alpha frame, per Δγ; black: "
-                 "the paper's experimental distribution as a normal density (Fig. 4a, b).")
+        ax.set_title(f"{g.label}: {cracks.size} cracks, {faces.size} faces, {runs} "
+                     f"run{'s' if runs > 1 else ''}", fontsize=7)
+        ax.legend(loc="upper left", fontsize=6)
+    return fig, ("α of each primary crack, its half-opening angle: the mean of its two face "
+                 "angles, each signed against the radial line through the tip (negative: an "
+                 "overhang), so a tilted wedge's α is its opening, not its tilt. Filled: every "
+                 "primary crack of every jammed run at its alpha frame, per Δγ; outline: the "
+                 "single faces, broader because many wedges are tilted (one face near "
+                 "radial, the other steep). Vertical line: the mean over those cracks, "
+                 "± their standard deviation in the legend; the claims test each run's mean. "
+                 "Black: the paper's experimental distribution as a normal density "
+                 "(Fig. 4a, b).")
 
 
 def depth_figure(groups: Sequence[Group]) -> FigureCaption | None:
@@ -205,7 +227,7 @@ def snapshots_figure(groups: Sequence[Group], s: ReportSettings) -> FigureCaptio
                      f"N = {alpha.get('N')}", fontsize=7)
     return fig, ("The raft of one run per Δγ at its alpha frame, every disk to scale; "
                  "dashed: R_T (blue) and R_L (vermillion); orange triangles: the tips of "
-                 "the detected cracks (the paper's Fig. 4a, b).")
+                 "the primary cracks (the paper's Fig. 4a, b).")
 
 
 def crack_count_figure(groups: Sequence[Group], s: ReportSettings) -> FigureCaption | None:
@@ -232,8 +254,10 @@ def crack_count_figure(groups: Sequence[Group], s: ReportSettings) -> FigureCapt
         ax.set_ylim(0, None)
         ax.set_title(g.label, fontsize=7)
         ax.legend(fontsize=6)
-    return fig, ("Crack count N from t* on against t/t*, every jammed run, one colour per "
-                 "φ_init: flat lines mean no new crack after jamming.")
+    return fig, (f"Crack count N(t) from t* on against t/t* (cracks.{s.n_series}; by "
+                 "default the primary cracks tracked forwards, each counted once it has "
+                 "persisted for --crack-persist frames), every jammed run, one colour per φ_init: flat lines mean no new "
+                 "crack after jamming.")
 
 
 def paper_figures(groups: Sequence[Group], series: list[Series], s: ReportSettings
