@@ -256,8 +256,8 @@ def crack_count_figure(groups: Sequence[Group], s: ReportSettings) -> FigureCapt
         ax.legend(fontsize=6)
     return fig, (f"Crack count N(t) from t* on against t/t* (cracks.{s.n_series}; by "
                  "default the primary cracks tracked forwards, each counted once it has "
-                 "persisted for --crack-persist frames), every jammed run, one colour per φ_init: flat lines mean no new "
-                 "crack after jamming.")
+                 "persisted for --crack-persist frames), every jammed run, one colour per "
+                 "φ_init: flat lines mean no new crack after jamming.")
 
 
 def paper_figures(groups: Sequence[Group], series: list[Series], s: ReportSettings
