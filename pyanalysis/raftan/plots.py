@@ -10,7 +10,8 @@
               covered area per pixel, :mod:`raftan.raster`), R_T, R_L and R_s as circles,
               each detected crack outlined and numbered (the order of ``alpha.cracks`` in
               the JSON), its fitted face lines drawn, N and alpha in the caption;
-``alpha``     the histogram of the face angles alpha with their mean and standard deviation;
+``alpha``     the histogram of the primary cracks' half-opening angles alpha with their mean
+              and standard deviation, the signed face angles beside;
 ``summary``   one A4 page with all of these and the key numbers (t*, R*, W*, phi*, N,
               alpha, exponents, theory comparison).
 
@@ -238,13 +239,14 @@ def snapshot_view(snap: Snapshot, R_sys: float | None, pixels: int = SNAPSHOT_PI
 
 
 def alpha_text(cr: CrackResult | None) -> str:
+    """N and the mean half-opening angle of one frame's primary cracks."""
     if cr is None:
         return "cracks not measured"
-    a = cr.alphas
+    a = cr.crack_alphas
     if a.size == 0:
-        return f"N = {cr.n}, no face fitted"
+        return f"N = {cr.n}, no crack with two faces"
     sd = f" \u00b1 {a.std(ddof=1):.1f}" if a.size > 1 else ""
-    return f"N = {cr.n}, \u03b1 = {a.mean():.1f}{sd}\u00b0 ({a.size} faces)"
+    return f"N = {cr.n}, \u03b1 = {a.mean():.1f}{sd}\u00b0 ({a.size} cracks)"
 
 
 def draw_snapshot(ax, snap: Snapshot, res: Results, cover: np.ndarray | None = None,
@@ -297,38 +299,46 @@ def snapshot_caption(snaps: list[Snapshot]) -> str:
         text += "; dotted: surfactant front R_s (purple)"
     text += "."
     if any(sn.cracks is not None and sn.cracks.cracks for sn in snaps):
-        text += (" Orange outlines: detected cracks beyond the depth threshold, numbered as "
-                 "in the JSON (alpha.cracks); sky blue: fitted faces; \u03b1: angle of a face "
-                 "to the radial line through its crack's tip.")
+        text += (" Orange outlines: the primary cracks, numbered as in the JSON "
+                 "(alpha.cracks); sky blue: fitted faces; \u03b1: a crack's half-opening "
+                 "angle, the mean of its two faces' signed angles to the radial line through "
+                 "its tip.")
     return text
 
 
 def draw_alpha(ax, res: Results) -> None:
-    """Histogram of alpha with mean and standard deviation."""
+    """Histogram of the primary cracks' half-opening angles with their mean and standard
+    deviation, the signed face angles beside as an outline."""
     st = res.alpha_stats()
-    a = res.alphas
+    a, faces = res.crack_alphas, res.alphas
     edges = np.asarray(st["histogram"]["edges_deg"])
     if a.size:
-        ax.hist(a, bins=edges, color=_C["sky"], edgecolor="white", linewidth=0.4, zorder=2)
+        ax.hist(a, bins=edges, color=_C["sky"], edgecolor="white", linewidth=0.4, zorder=2,
+                label="cracks")
+        ax.hist(faces, bins=edges, histtype="step", color=_C["black"], lw=0.6, zorder=3,
+                label="faces")
         m = float(a.mean())
-        ax.axvline(m, color=_C["black"], lw=1.0, zorder=3, label=f"mean {m:.1f}\u00b0")
+        ax.axvline(m, color=_C["vermillion"], lw=1.0, zorder=4, label=f"mean {m:.1f}\u00b0")
         ax.yaxis.set_major_locator(MaxNLocator(integer=True))
         if a.size > 1:
             s = float(a.std(ddof=1))
             ax.axvspan(m - s, m + s, color=_C["orange"], alpha=0.3, lw=0, zorder=1,
                        label=f"\u00b1 s.d. {s:.1f}\u00b0")
         ax.legend(loc="best")
-        hi = edges[np.nonzero(np.histogram(a, bins=edges)[0])[0].max() + 1]
-        ax.set_xlim(0, min(90.0, max(hi + 5.0, m + 3 * (a.std() if a.size > 1 else 5))))
+        both = np.concatenate([a, faces])
+        filled = np.nonzero(np.histogram(both, bins=edges)[0])[0]
+        ax.set_xlim(max(edges[0], edges[filled.min()] - 5.0),
+                    min(90.0, edges[filled.max() + 1] + 5.0))
     else:
         ax.text(0.5, 0.5, "alpha not measured", ha="center", va="center",
                 transform=ax.transAxes)
         ax.set_xlim(0, 90)
     ax.set_xlabel(r"$\alpha$ [deg]")
-    ax.set_ylabel("faces")
+    ax.set_ylabel("count")
     t = st["time"]
     ts = _scales(res)[1]
-    ax.set_title(f"{st['n_faces']} faces of {st['N'] if st['N'] is not None else 0} cracks"
+    ax.set_title(f"half-opening angle of {st['n_cracks_measured']} of "
+                 f"{st['N'] if st['N'] is not None else 0} cracks ({st['n_faces']} faces)"
                  + (f", t = {ts(t):.3g} {ts.unit}" if t is not None else ""), fontsize=7)
 
 
@@ -361,15 +371,23 @@ def key_numbers(res: Results) -> list[tuple[str, str]]:
                 continue                      # no front in the file (camera frames)
             rows.append((f"exponent {k}", "-" if not v else
                          f"{v['exponent']:.3f} \u00b1 {v['stderr']:.3f}"))
-        rows += [("N (median from t*)", f(c["N"], "d") + f"  (at t*: {f(c['N_star'], 'd')}, "
-                  f"final: {f(c['N_final'], 'd')})"),
-                 ("alpha", f"{f(a['mean_deg'], '.1f')} \u00b1 {f(a['std_deg'], '.1f')}\u00b0 "
-                  f"({a['n_faces']} faces)"),
-                 ("2\u03c0 R*/W*", f(th["N_strain"], ".3g") + f"  (N / it = "
+        rows += [("N (median of N(t) from t*)", f(c["N"], "d")
+                  + f"  (N* at t*: {f(c['N_star'], 'd')}, final: {f(c['N_final'], 'd')}, "
+                  f"born after t*: {f(c['born_after_star'], 'd')})"),
+                 ("\u03b1, half-opening", f"{f(a['mean_deg'], '.1f')} \u00b1 "
+                  f"{f(a['std_deg'], '.1f')}\u00b0 ({a['n_cracks_measured']} cracks)"),
+                 ("\u03b1, faces", f"{f(a['faces_mean_deg'], '.1f')} \u00b1 "
+                  f"{f(a['faces_std_deg'], '.1f')}\u00b0 ({a['n_faces']} faces)"),
+                 ("2\u03c0 R*/W*", f(th["N_strain"], ".3g") + "  (N / (2\u03c0 R*/W*) = "
                   f"{f(th['N_over_N_strain'], '.3f')})")]
         if th["N_mass"] is not None:
             rows.append(("4\u03c0 \u03c6_RCP/\u03c6_init", f(th["N_mass"], ".3g")
                          + f"  (C2 = {f(th['C2'], '.3f')})"))
+        if th["phi_init"] and j["phi_star"] is not None:
+            n_mass_star = 4.0 * math.pi * j["phi_star"] / th["phi_init"]
+            ratio = f"{c['N'] / n_mass_star:.3f}" if c["N"] is not None else "-"
+            rows.append(("4\u03c0 \u03c6*/\u03c6_init", f"{n_mass_star:.3g}  "
+                         f"(N / (4\u03c0 \u03c6*/\u03c6_init) = {ratio})"))
     else:
         rows.append(("jamming", "not reached: " + (j["reason"] or "")))
         if th["N_mass"] is not None:
@@ -428,7 +446,7 @@ def _summary(res: Results, snaps: list[Snapshot],
     and fronts; the snapshots; alpha when measured; the key numbers), and the snapshots'
     caption when they are drawn."""
     cells = [("profiles", None), ("fronts", None)] + [("snapshot", sn) for sn in snaps]
-    if res.alphas.size:
+    if res.crack_alphas.size:
         cells.append(("alpha", None))
     cells.append(("numbers", None))
     n_rows = (len(cells) + 1) // 2

@@ -82,11 +82,38 @@ def test_analyze_table_and_json(crack_run, tmp_path):
     assert doc["status"] == "ok"
     assert doc["cracks"]["N"] == CRACKS["n_cracks"]
     assert doc["cracks"]["N_min"] == doc["cracks"]["N_max"] == CRACKS["n_cracks"]
+    # Every wedge exists from t* on and has both faces: N* = N_final, none born later, and
+    # the per-crack half-opening angles and the faces agree on these symmetric wedges.
+    assert doc["cracks"]["N_star"] == doc["cracks"]["N_final"] == CRACKS["n_cracks"]
+    assert doc["cracks"]["born_after_star"] == 0
+    assert len(doc["cracks"]["tracks"]) == CRACKS["n_cracks"]
+    assert doc["alpha"]["n_cracks_measured"] == CRACKS["n_cracks"]
     assert abs(doc["alpha"]["mean_deg"] - CRACKS["crack_alpha_deg"]) < 2.0
+    assert abs(doc["alpha"]["faces_mean_deg"] - CRACKS["crack_alpha_deg"]) < 2.0
     assert sum(doc["alpha"]["histogram"]["counts"]) == 2 * CRACKS["n_cracks"]
     assert doc["theory"]["C2"] == pytest.approx(
         CRACKS["n_cracks"] / (4 * np.pi * 0.84 / 0.5))
     assert doc["si"] is None
+
+
+def test_plot_key_numbers_say_what_they_are(crack_run):
+    """The summary page's key numbers: alpha is the cracks' half-opening angle, the faces
+    beside; each theory row says what N is divided by (not "N / it"); the mass-conservation
+    estimate with the run's own phi* beside the one with phi_RCP."""
+    from raftan import plots
+    from raftan.analysis import Analysis
+    from raftan.io import open_trajectory
+    with open_trajectory(crack_run.path) as traj:
+        res = Analysis().compute(traj)
+    rows = dict(plots.key_numbers(res))
+    doc = res.to_dict()
+    n = CRACKS["n_cracks"]
+    assert rows["\u03b1, half-opening"].endswith(f"\u00b0 ({n} cracks)")
+    assert rows["\u03b1, faces"].endswith(f"\u00b0 ({2 * n} faces)")
+    assert not any("/ it" in v for v in rows.values())
+    mass_star = 4 * np.pi * doc["jamming"]["phi_star"] / 0.5
+    assert rows["4\u03c0 \u03c6*/\u03c6_init"] == (
+        f"{mass_star:.3g}  (N / (4\u03c0 \u03c6*/\u03c6_init) = {n / mass_star:.3f})")
 
 
 def test_every_documented_key_is_in_the_json(ramp_run):
