@@ -32,7 +32,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 __all__ = ["LabelFrame", "Label", "save_frame", "load_frame", "read_labels", "hand_faces",
-           "Evaluation", "evaluate", "draw_crop", "draw_strips"]
+           "Evaluation", "evaluate", "primaries_of", "draw_crop", "draw_strips", "main"]
 
 FACE_COLUMNS = ("tip_u", "tip_v", "cw_u1", "cw_v1", "cw_u2", "cw_v2",
                 "ccw_u1", "ccw_v1", "ccw_u2", "ccw_v2")
@@ -304,3 +304,51 @@ def draw_strips(fr: LabelFrame, stem: str, segment_deg: float = 30.0) -> list[st
         fig.savefig(p)
         paths.append(p)
     return paths
+
+
+def primaries_of(detector) -> Detection:
+    """The :data:`Detection` of a :class:`raftan.cracks.detector.CrackDetector`."""
+    def detect(fr: LabelFrame) -> list[tuple[float, float | None, tuple[float, float]]]:
+        res = detector.compute(fr.positions, fr.diameters, fr.R_T, fr.R_L)
+        return [(c.theta, c.alpha, tuple(np.degrees(c.span))) for c in res.cracks]
+    return detect
+
+
+def main(argv: list[str]) -> int:
+    """``python -m raftan.cracks.labels evaluate FOLDER`` scores the default detector on
+    the labelled set in FOLDER (labels.csv, frames/) and prints its JSON;
+    ``python -m raftan.cracks.labels crops FOLDER FRAME DEG... -o OUT`` draws crops to
+    label."""
+    import json
+    import sys
+
+    from .detector import CrackDetector
+
+    if len(argv) >= 2 and argv[0] == "evaluate":
+        folder = argv[1]
+        labels = read_labels(os.path.join(folder, "labels.csv"))
+        frames = [load_frame(os.path.join(folder, "frames"), n)
+                  for n in sorted({lb.frame for lb in labels})]
+        doc = {"total": evaluate(primaries_of(CrackDetector()), frames, labels).as_dict(),
+               "frames": {fr.name: {"source": fr.source, **evaluate(
+                   primaries_of(CrackDetector()), [fr], labels).as_dict()} for fr in frames}}
+        json.dump(doc, sys.stdout, indent=1)
+        print()
+        return 0
+    if len(argv) >= 5 and argv[0] == "crops" and "-o" in argv:
+        k = argv.index("-o")
+        out, (folder, name), degs = argv[k + 1], argv[1:3], argv[3:k]
+        fr = load_frame(os.path.join(folder, "frames"), name)
+        os.makedirs(out, exist_ok=True)
+        for d in degs:
+            draw_crop(fr, float(d), os.path.join(out, f"{name}_{float(d):05.1f}.png"),
+                      half_width=11.0)
+        return 0
+    print(main.__doc__, file=sys.stderr)
+    return 2
+
+
+if __name__ == "__main__":
+    import sys
+
+    sys.exit(main(sys.argv[1:]))
