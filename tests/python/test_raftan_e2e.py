@@ -67,10 +67,9 @@ def test_jamming_time_steady_when_the_run_is_cut_shorter(quick_doc):
 
 
 def test_cracks_present_and_steady_after_jamming(quick_doc):
-    """N > 0 from t* on, and steady once the cracks are deeper than the detection threshold:
-    from 2 t* on every count is within 40% of the median of those counts. (The quick raft is
-    small, R* ~ 17 d and W* ~ 6 d: just after t* the young cracks are about as deep as the
-    threshold max(2 d, 0.2 W), and single ones come and go across it.)"""
+    """N(t) > 0 from t* on, and steady: from 2 t* on every count is within 40% of the median
+    of those counts (the quick raft is small, R* ~ 17 d and W* ~ 6 d). Faces are fitted, and
+    the headline alpha is over cracks that have both."""
     c = quick_doc["cracks"]
     assert c["N"] > 0 and c["N_min"] > 0
     t_star = quick_doc["jamming"]["t_star"]
@@ -78,8 +77,10 @@ def test_cracks_present_and_steady_after_jamming(quick_doc):
     assert len(later) >= 5
     median = sorted(later)[len(later) // 2]
     assert all(abs(n - median) <= 0.4 * median for n in later)
-    assert quick_doc["alpha"]["n_faces"] > 0
-    assert 0 < quick_doc["alpha"]["mean_deg"] < 90
+    a = quick_doc["alpha"]
+    assert a["n_faces"] > 0 and 0 < a["n_cracks_measured"] <= a["N"]
+    assert a["n_faces"] >= 2 * a["n_cracks_measured"]
+    assert 0 < a["mean_deg"] < 90
 
 
 def test_exponents_near_three_quarters(quick_doc):
