@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 from .analysis import Results
@@ -95,12 +96,18 @@ def summary(res: Results) -> str:
         hist = ", ".join(f"{lo:g}-{lo + (h['edges_deg'][1] - h['edges_deg'][0]):g}:{n}"
                          for lo, n in zip(h["edges_deg"], h["counts"]) if n)
         if hist:
-            row("alpha histogram (deg)", hist)
+            row("faces histogram (deg)", hist)
         rows.append(("", "", ""))
         row("N_strain = 2 pi R*/W*", _f(th["N_strain"], ".3f"),
             f"strain-relief prediction; N / N_strain = {_f(th['N_over_N_strain'], '.3f')}")
         row("N_mass = 4 pi phi_RCP/phi_init", _f(th["N_mass"], ".3f"),
             f"mass-conservation prediction; C2 = N / N_mass = {_f(th['C2'], '.3f')}")
+        if th["phi_init"] and j["phi_star"] is not None:
+            # phi_RCP is the paper's stand-in for the band's packing; phi* is the measured one.
+            n_mass_star = 4.0 * math.pi * j["phi_star"] / th["phi_init"]
+            row("N_mass* = 4 pi phi*/phi_init", f"{n_mass_star:.3f}",
+                "the same with the measured phi*; N / N_mass* = "
+                + (f"{c['N'] / n_mass_star:.3f}" if c["N"] is not None else "-"))
     else:
         rows.append(("", "", ""))
         row("jamming", "not reached", j["reason"] or "")

@@ -79,6 +79,11 @@ def test_analyze_table_and_json(crack_run, tmp_path):
     assert r.exit_code == 0, r.output
     assert "phi*" in r.output and "N, cracks from t*" in r.output
     doc = json.loads(out.read_text())
+    # The mass-conservation row with the measured phi* (phi_init 0.5) beside phi_RCP's.
+    mass_star = 4 * np.pi * doc["jamming"]["phi_star"] / 0.5
+    assert re.search(rf"N_mass\* = 4 pi phi\*/phi_init +{mass_star:.3f} +the same with the "
+                     rf"measured phi\*; N / N_mass\* = {CRACKS['n_cracks'] / mass_star:.3f}",
+                     r.output), r.output
     assert doc["status"] == "ok"
     assert doc["cracks"]["N"] == CRACKS["n_cracks"]
     assert doc["cracks"]["N_min"] == doc["cracks"]["N_max"] == CRACKS["n_cracks"]
