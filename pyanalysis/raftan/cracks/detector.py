@@ -269,7 +269,7 @@ class CrackDetector:
         column j on [j, j+1) * 2 pi / n. The map is sampled bilinearly at the centres of the
         detector's grid (step 1); a cell is occupied where phi >= 1/2, and the occupied
         set is dilated by ``dilate`` (rounded to whole cells, at least one cell when
-        ``dilate`` > 0), as the disks are in :meth:`compute`. Steps 2-4 are the same.
+        ``dilate`` > 0), as the disks are in :meth:`compute`. Steps 2-5 are the same.
         """
         W = R_L - R_T
         if not (np.isfinite(R_T) and np.isfinite(R_L) and W > 0):
@@ -309,7 +309,7 @@ class CrackDetector:
         need = max(self.depth_min, self.depth_frac * W)
         first_row = max(0, int(np.ceil((R_T + self.face_from - r_in) / dr - 0.5)))
         primaries: list[Crack] = []
-        branches: list[tuple[Crack, int]] = []
+        branches: list[tuple[Crack, int | None]] = []
         for comp in tree:
             tip_r = r_in + (comp.tip_row + 1) * dr
             mouth_r = r_in + (comp.mouth_row + 1) * dr if comp.mouth_row >= 0 else r_in
@@ -347,7 +347,7 @@ class CrackDetector:
                kind: str) -> Crack:
         """One crack of the merge tree: its channel from the tip down to its mouth (or to
         R_T + face_from when the mouth lies lower), its faces and outline."""
-        n_r, n_theta = hole.shape
+        n_theta = hole.shape[1]
         dth = 2.0 * np.pi / n_theta
         ref = int(runs.start[comp.tip_run])
         lo0 = 0
@@ -382,7 +382,7 @@ class CrackDetector:
         outline = np.column_stack([rad * np.cos(ang), rad * np.sin(ang)])
         span = np.array([ang_cw.min(), ang_ccw.max()]) if rows.size else np.array(
             [tip_theta, tip_theta])
-        tip_r = r_in + (comp.tip_row + 1) * (r_rows[1] - r_rows[0] if n_r > 1 else self.cell)
+        tip_r = r_in + (comp.tip_row + 1) * self.cell
         return Crack(theta=float(np.degrees(tip_theta) % 360.0), tip_radius=float(tip_r),
                      depth=float(tip_r - R_T), n_cells=int(comp.cells), faces=faces,
                      outline=outline, mouth_radius=float(mouth_r), kind=kind, span=span,
