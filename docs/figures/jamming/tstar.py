@@ -33,7 +33,8 @@ def series(path):
     if path.endswith(".json"):
         d = json.load(open(path))
         p = d["parameters"]
-        name = os.path.basename(os.path.dirname(os.path.abspath(path)))
+        name = (os.path.basename(os.path.dirname(os.path.abspath(path)))
+                if os.path.basename(path) == "analysis.json" else os.path.basename(path)[:-5])
         return (name, p["R_sys"], p["dgamma"], p["phi_init"], p["seed"],
                 np.array(d["series"]["time"], float),
                 np.array(d["series"]["phi_peak"], float), d["phi_0"])
