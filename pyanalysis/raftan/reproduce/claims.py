@@ -399,8 +399,8 @@ def evaluate(groups: Sequence[Group], s: ReportSettings | None = None) -> list[C
               f"within [{1 / s.c2_factor:.3g}, {s.c2_factor:g}] (each ± 2 SE of its fit)",
               [n_mass_check(g, s) for g in groups]),
         Claim("N_mass_star", "N ~ 4π φ*/φ_init, with the measured φ*",
-              "text: mass conservation, the band's packing φ* taken as φ_RCP, gives "
-              "N ~ 4π φ_RCP/φ_init",
+              "text: mass conservation gives N ~ 4π φ_RCP/φ_init, φ_RCP standing in for "
+              "the band's packing",
               f"least-squares C2* of N = C2* 4π φ*/φ_init through the origin (each run's φ*) "
               f"within [{1 / s.c2_factor:.3g}, {s.c2_factor:g}] (± 2 SE of the fit)",
               [n_mass_star_check(g, s) for g in groups]),
