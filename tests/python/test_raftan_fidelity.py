@@ -40,14 +40,17 @@ def test_uncracked_lattice_band_packs_at_its_lattice_fraction():
 @pytest.mark.parametrize("n, depth_frac, alpha", [(4, 0.6, 20.0), (6, 0.4, 15.0)])
 def test_wedges_of_known_depth_and_opening(n, depth_frac, alpha):
     """Wedges carved with their vertex at R_T + depth: depth/W is the carved fraction (the
-    removed disks that touched the vertex deepen the tip by up to a disk, 1 d / W); the
+    removed disks that touched the vertex deepen the tip by up to a disk, 1 d / W, and the
+    detector's hole, what a disk of radius 1/2 d reaches, stops short of the apex by up to
+    (1/2) (1/sin(alpha) - 1) d); the
     cracked fraction of the circle at r_cut is the wedges' width there, 2 (R_T + depth -
     r_cut) tan(alpha) each, widened by up to a disk on each face (disks touching a face are
     removed) and narrowed by the detector's dilation (0.15 d a face). The band away from
     the wedges keeps the lattice's packing, while the whole band's drops."""
     m = _band(n, depth_frac, alpha)
     assert m.N == n
-    assert depth_frac <= m.depth_over_W <= depth_frac + 1.0 / W
+    short = 0.5 * (1.0 / np.sin(np.radians(alpha)) - 1.0)
+    assert depth_frac - short / W <= m.depth_over_W <= depth_frac + 1.0 / W
     width = 2 * (R_T + depth_frac * W - R_CUT) * np.tan(np.radians(alpha))
     circ = 2 * np.pi * R_CUT
     assert n * (width - 0.3) / circ <= m.cracked_fraction <= n * (width + 2.0) / circ

@@ -2,8 +2,8 @@
 of the fidelity study (docs/fidelity.md) that ``raftan analyze`` does not give.
 
 Lengths in d. For one frame with band edges R_T (trailing) and R_L (leading), and the cracks
-that :class:`raftan.cracks.CrackDetector` finds (openings from the hole beyond
-r_cut = R_T + max(2 d, 0.2 W)):
+that :class:`raftan.cracks.detector.CrackDetector` finds (primary cracks, whose tips lie
+beyond r_cut = R_T + max(1.5 d, 0.2 W)):
 
 - ``phi_band``: the packing of the band's interior by Voronoi cells
   (:func:`raftan.export.voronoi_packing`): the disks with R_T + margin <= r <= R_L - margin
@@ -63,13 +63,19 @@ def _in_sectors(theta: np.ndarray, sectors: np.ndarray) -> np.ndarray:
 
 
 def _mouths(res: CrackResult) -> np.ndarray:
-    """Angular extent [from, to] of each crack in its first row beyond r_cut (radians, the
-    ends of its outline), (n, 2): unlike the span of all its rows, not widened by the voids
-    that open onto it deeper in."""
+    """Angular extent [from, to] of each crack in its first row at or beyond r_cut (radians,
+    from its outline: the cw edge from the lowest row out to the tip, then the ccw edge
+    back), (n, 2): unlike the span of all its rows, not widened by the voids that open onto
+    it deeper in, nor by its mouth below r_cut."""
     out = np.zeros((len(res.cracks), 2))
     for k, c in enumerate(res.cracks):
-        a0 = np.arctan2(c.outline[0, 1], c.outline[0, 0])
-        a1 = np.arctan2(c.outline[-1, 1], c.outline[-1, 0])
+        half = len(c.outline) // 2
+        cw, ccw = c.outline[:half], c.outline[half:]
+        r = np.hypot(cw[:, 0], cw[:, 1])
+        above = np.nonzero(r >= res.r_cut)[0]
+        i = int(above[0]) if above.size else int(np.argmax(r))
+        a0 = np.arctan2(cw[i, 1], cw[i, 0])
+        a1 = np.arctan2(ccw[-1 - i, 1], ccw[-1 - i, 0])
         out[k] = np.mod(a0, 2 * np.pi), np.mod(a0, 2 * np.pi) + np.mod(a1 - a0, 2 * np.pi)
     return out
 
