@@ -476,25 +476,21 @@ def _polar_dilate(mask: np.ndarray, r_rows: np.ndarray, dr: float, dth: float,
     """Dilation of a polar-grid mask (rows of height dr at radii r_rows, periodic columns of
     angle dth) by a Euclidean disk of ``radius`` d; rows beyond the grid count as set when
     ``pad_below`` / ``pad_above``. A row offset k takes the disk's chord at k dr, converted
-    to columns at the source row's radius."""
+    to columns at the source row's radius (rows sharing a chord width are filtered at once)."""
     n_r, n = mask.shape
     K = int(np.floor(radius / dr + 1e-9))
+    padded = np.concatenate([np.full((K, n), pad_below), mask, np.full((K, n), pad_above)])
+    r_pad = np.concatenate([np.full(K, r_rows[0]), r_rows, np.full(K, r_rows[-1])])
     out = np.zeros_like(mask)
-    rows = np.arange(n_r)
-    cs = np.concatenate([np.zeros((n_r, 1), np.int64),
-                         np.cumsum(np.concatenate([mask, mask, mask], axis=1), axis=1)], axis=1)
     for k in range(-K, K + 1):
         half = np.sqrt(max(radius ** 2 - (k * dr) ** 2, 0.0))
-        src = rows + k
-        inside = (src >= 0) & (src < n_r)
-        s = np.clip(src, 0, n_r - 1)
-        w = np.minimum(np.floor(half / (np.maximum(r_rows[s], dr) * dth)).astype(np.int64), n)
-        j = np.arange(n)[None, :] + n
-        hi = np.minimum(j + w[:, None] + 1, 3 * n)
-        lo = np.maximum(j - w[:, None], 0)
-        hit = (np.take_along_axis(cs[s], hi, axis=1) - np.take_along_axis(cs[s], lo, axis=1)) > 0
-        outside = np.where(src < 0, pad_below, pad_above)
-        out |= np.where(inside[:, None], hit, outside[:, None])
+        src = padded[K + k:K + k + n_r]
+        w = np.minimum(np.floor(half / (np.maximum(r_pad[K + k:K + k + n_r], dr) * dth)),
+                       n // 2).astype(np.int64)
+        for width in np.unique(w):
+            rows = w == width
+            out[rows] |= ndimage.maximum_filter1d(src[rows].view(np.uint8), 2 * width + 1,
+                                                  axis=1, mode="wrap").astype(bool)
     return out
 
 
@@ -561,9 +557,9 @@ def _merge_tree(runs: _Runs) -> list[_Component]:
     ids = runs.ids
     a, b = ids[:-1].ravel(), ids[1:].ravel()          # row i and the row above it
     both = (a > 0) & (b > 0)
-    pairs = np.unique(np.column_stack([a[both], b[both]]), axis=0)
+    codes = np.unique(a[both].astype(np.int64) * (m + 1) + b[both])
     above: dict[int, list[int]] = {}
-    for lo, hi in pairs.tolist():
+    for lo, hi in zip((codes // (m + 1)).tolist(), (codes % (m + 1)).tolist()):
         above.setdefault(lo, []).append(hi)
     uf = np.arange(m + 1)
 
