@@ -12,7 +12,8 @@ Quantities (A and B are two :class:`raftan.analysis.Results`):
   The table's A and B columns show the final peak (phi_final) and final R_L, R_T.
 - ``phi_star`` (absolute), ``t_star`` (relative), ``t_sat`` (relative, the saturation time
   of :func:`raftan.fronts.saturation_time`, judged by the t* tolerance), ``N`` (absolute, the
-  median counts), ``alpha_mean`` (absolute, degrees).
+  median counts), ``alpha_mean`` (absolute, degrees: the mean half-opening angle of the
+  alpha frame's primary cracks).
 
 A quantity missing on both sides is not compared (ok = None); a difference that cannot be
 formed otherwise (missing on one side) fails. Every row says what its difference is
@@ -124,8 +125,8 @@ def compare_results(A: Results, B: Results, tol: Tolerances | None = None,
 
     sa = A.saturation.t_sat if A.saturation else None
     sb = B.saturation.t_sat if B.saturation else None
-    ma = float(A.alphas.mean()) if A.alphas.size else None
-    mb = float(B.alphas.mean()) if B.alphas.size else None
+    ma = float(A.crack_alphas.mean()) if A.crack_alphas.size else None
+    mb = float(B.crack_alphas.mean()) if B.crack_alphas.size else None
     rows += [
         _row("phi_star", ja.phi_star, jb.phi_star, absdiff(ja.phi_star, jb.phi_star),
              tol.phi_star, "", "|A - B|"),

@@ -60,8 +60,9 @@ ANALYSIS_OPTIONS = [
                       "pores and pore paths are band, not crack."),
     click.option("--crack-edge-tol", type=click.FloatRange(min=0), default=_D.crack_edge_tol,
                  show_default=True,
-                 help="A primary crack's mouth lies within R_T + CRACK_EDGE_TOL (d); an "
-                      "opening whose mouth lies farther out is a branch of another crack."),
+                 help="A primary crack's mouth lies within R_T + max(CRACK_EDGE_TOL, 0.15 W) "
+                      "(CRACK_EDGE_TOL in d); an opening whose mouth lies farther out is a "
+                      "branch of another crack."),
     click.option("--crack-depth", type=click.FloatRange(min=0), default=_D.crack_depth,
                  show_default=True,
                  help="A primary crack's tip lies max(CRACK_DEPTH, CRACK_DEPTH_FRAC * W) "
@@ -75,7 +76,8 @@ ANALYSIS_OPTIONS = [
                       "always)."),
     click.option("--crack-persist", type=click.IntRange(min=1), default=_D.crack_persist,
                  show_default=True,
-                 help="A crack exists once seen in this many counted frames in a row."),
+                 help="A crack exists once seen in this many counted frames, missing at "
+                      "most one between two sightings."),
     click.option("--alpha-frame", type=int, default=_D.alpha_frame, show_default=True,
                  help="Frame whose crack faces give alpha (negative counts from the end)."),
     click.option("--hist-bin", type=click.FloatRange(min=0, min_open=True),
