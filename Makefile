@@ -29,7 +29,8 @@ C_TESTS := $(patsubst tests/c/%.c,build/tests/%,$(wildcard tests/c/test_*.c))
 # repeats the temporary file names the writer draws (its __wrap_getrandom).
 TEST_LDFLAGS_test_output := -Wl,--wrap=calloc -Wl,--wrap=getrandom
 
-.PHONY: always all deps venv demo paper test test-c test-python check-sanitize check-fuzz fuzz fuzz-merge check-valgrind \
+.PHONY: always all deps venv demo paper test test-c test-python check-sanitize check-fuzz check-fuzz-reader fuzz \
+	fuzz-merge check-valgrind \
 	bench bench-default bench-lammps estimator-figures readme-results fidelity-figures clean
 
 all: raftbox
@@ -129,7 +130,7 @@ test-c: $(C_TESTS)
 test-python: raftbox
 	$(VENV)/bin/pytest -q -rfEsxXP --durations=25 tests/python tests/cross
 
-test: test-c check-sanitize check-fuzz check-valgrind test-python
+test: test-c check-sanitize check-fuzz check-fuzz-reader check-valgrind test-python
 
 # AddressSanitizer + UndefinedBehaviorSanitizer: the C unit tests and short runs of both
 # engines, an interrupted run and its resume. Any report fails (halt_on_error, no recovery).
@@ -176,7 +177,18 @@ check-fuzz: build/fuzz/fuzz_params
 	build/fuzz/fuzz_params -max_total_time=$(FUZZ_TIME) -timeout=5 -rss_limit_mb=1024 -print_final_stats=1 \
 		-dict=tests/fuzz/params.dict -artifact_prefix=build/fuzz/ build/fuzz/corpus tests/fuzz/corpus
 
-fuzz: check-fuzz
+# Atheris on raftan's trajectory reader (tests/fuzz/fuzz_reader.py), FUZZ_TIME seconds from a
+# tiny raftbox trajectory (R_sys = 5 d, 2 frames, 41 kB); new inputs go to build/fuzz/reader-corpus.
+READER_SEED := build/fuzz/reader-seed/tiny.h5
+$(READER_SEED): raftbox
+	@mkdir -p build/fuzz/reader-seed build/fuzz/reader-corpus
+	./raftbox params/quick.ini --set system.radius=5 --set run.frames=2 --threads 1 --quiet --force -o $@
+
+check-fuzz-reader: $(READER_SEED)
+	$(VENV_PY) tests/fuzz/fuzz_reader.py -max_total_time=$(FUZZ_TIME) -timeout=20 -rss_limit_mb=2048 \
+		-print_final_stats=1 -artifact_prefix=build/fuzz/reader- build/fuzz/reader-corpus build/fuzz/reader-seed
+
+fuzz: check-fuzz check-fuzz-reader
 
 fuzz-merge: build/fuzz/fuzz_params
 	build/fuzz/fuzz_params -merge=1 -dict=tests/fuzz/params.dict tests/fuzz/corpus build/fuzz/corpus

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import errno
 import json
 import os
+import stat
 import sys
 import uuid
 from pathlib import Path
@@ -17,13 +19,16 @@ def write_json(doc: dict[str, Any], path: str | os.PathLike) -> None:
 
     A file is written under a temporary name and renamed, so a reader never sees half of it
     and a failed write leaves an existing file as it was. Raises OSError when ``path``
-    cannot be written.
+    cannot be written, or is there and not a regular file (a link, FIFO or device, which the
+    rename would replace).
     """
     if os.fspath(path) == "-":
         json.dump(doc, sys.stdout, indent=1)
         sys.stdout.write("\n")
         return
     path = Path(path)
+    if os.path.lexists(path) and not stat.S_ISREG(os.lstat(path).st_mode):
+        raise OSError(errno.EEXIST, "exists and is not a regular file", str(path))
     tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:8]}")
     try:
         with open(tmp, "w") as fh:

@@ -13,17 +13,27 @@ import click
 
 from .. import __version__
 from ..errors import RaftanError
-from ._util import EXIT_BAD_INPUT, fail, fail_error  # noqa: F401  (EXIT_BAD_INPUT, fail: API)
+from ._util import EXIT_BAD_INPUT, fail, fail_error, fail_usage  # noqa: F401  (API)
+
 
 class RaftanGroup(click.Group):
     """Group that turns a :class:`~raftan.errors.RaftanError` into the one-line error, its
-    parameters named by the subcommand's options, and exit 2."""
+    parameters named by the subcommand's options, and exit 2; and click's own errors (a
+    usage error, a bad option value) into the same one line instead of a usage block."""
+
+    def make_context(self, *args, **kwargs) -> click.Context:
+        try:
+            return super().make_context(*args, **kwargs)
+        except click.ClickException as exc:
+            fail_usage(exc)
 
     def invoke(self, ctx: click.Context):
         try:
             return super().invoke(ctx)
         except RaftanError as exc:
             fail_error(exc, self.get_command(ctx, ctx.invoked_subcommand or "") or self)
+        except click.ClickException as exc:
+            fail_usage(exc)
 
 
 @click.group(cls=RaftanGroup, context_settings={"help_option_names": ["-h", "--help"],

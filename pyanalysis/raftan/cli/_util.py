@@ -8,6 +8,7 @@ Both refusals are bad input: one line on stderr, exit 2, nothing written.
 from __future__ import annotations
 
 import os
+import stat
 import sys
 from collections.abc import Iterable
 from pathlib import Path
@@ -28,6 +29,14 @@ def fail(message: str) -> None:
     """Print the one-line error and exit with code 2."""
     click.echo(f"raftan: error: {message}", err=True)
     sys.exit(EXIT_BAD_INPUT)
+
+
+def fail_usage(exc: click.ClickException) -> None:
+    """:func:`fail` with what click says of a usage error or a bad option value (instead of
+    its usage block), and where the command's help is."""
+    ctx = getattr(exc, "ctx", None)
+    where = f" (see {ctx.command_path} --help)" if ctx is not None else ""
+    fail(" ".join(exc.format_message().split()).rstrip(".") + where)
 
 
 def option_flags(command: click.Command) -> dict[str, str]:
@@ -70,8 +79,16 @@ def guard_outputs(outputs: Iterable[str | os.PathLike], *, inputs: Iterable[str 
         if hit is not None:
             fail(f"{option} {out}: is an input of this command ({hit}); choose another "
                  f"output (--force never replaces an input)")
-        if out.exists() and not force:
-            kind = "folder" if out.is_dir() else "file"
+        try:
+            mode = os.lstat(out).st_mode
+        except OSError:
+            continue
+        if not (stat.S_ISREG(mode) or stat.S_ISDIR(mode)):
+            # os.replace would put a regular file in place of the link, FIFO or device
+            fail(f"{option} {out}: exists and is not a regular file (a symbolic link, FIFO, "
+                 f"socket or device); --force replaces only regular files")
+        if not force:
+            kind = "folder" if stat.S_ISDIR(mode) else "file"
             fail(f"{option} {out}: {kind} exists (use --force to replace it)")
 
 

@@ -3,16 +3,19 @@
 The file format this module relies on is specified in docs/output-format.md: natural units
 (lengths in d, times in tau) and no ``unit`` attributes; a set of ``/parameters`` keys that
 is open (the reader keeps whatever it finds). A file may be read while raftbox writes it, or
-after its writer was killed, so it is opened with SWMR read access (after
-:func:`check_whole` has refused a file shorter than the end its superblock records: SWMR
-reading skips HDF5's own check and never gives up on such a file), and the number of
-*complete* frames is the minimum of ``/checkpoint@frames_complete`` (when present) and the
-lengths of position/value, position/time, position/step, velocity/value and the
-observables' values; frames beyond it are ignored and counted in
-:attr:`Trajectory.frames_skipped`. :attr:`Trajectory.completed` says whether the run
-finished (None for files without ``/checkpoint``).
+after its writer was killed, so such a file is opened with SWMR read access
+(:func:`raftan.io.base.open_hdf5`), and the number of *complete* frames is the minimum of
+``/checkpoint@frames_complete`` (when present) and the lengths of position/value,
+position/time, position/step, velocity/value and the observables' values; frames beyond it
+are ignored and counted in :attr:`Trajectory.frames_skipped`. :attr:`Trajectory.completed`
+says whether the run finished (None for files without ``/checkpoint``).
 
-Every problem with the input raises :class:`TrajectoryError` with a one-line message.
+What is read is checked against what raftbox can write, so that no number is computed from
+a damaged file: declared sizes against the bytes stored, one diameter and mass per particle,
+diameters in raftbox's range, finite and increasing times and steps, the parameters the
+analysis uses as numbers in their ranges, finite positions inside the wall (each frame as it
+is read). Every problem with the input raises :class:`TrajectoryError` with a one-line
+message.
 """
 
 from __future__ import annotations
@@ -24,12 +27,26 @@ from typing import Any, Iterator
 import h5py
 import numpy as np
 
-from ..errors import TrajectoryError, one_line
-from .base import H5MD, PHI_RCP, SI_KEYS, Units, plain_value, check_whole, register_reader
+from ..errors import TrajectoryError
+from .base import (H5MD, PHI_RCP, SI_KEYS, Units, check_stored, hdf5_errors, open_hdf5,
+                   plain_value, register_reader)
 
 __all__ = ["OBSERVABLES", "Trajectory"]
 
 OBSERVABLES = ("front_radius", "drag_coefficient", "max_overlap")
+
+# raftbox fails a run whose disk edge passes R_sys + 0.05 d (run.c); positions are stored as
+# float32, 0.008 d apart at its largest R_sys.
+WALL_TOLERANCE = 0.1
+# The parameters the analysis computes with, and the ranges raftbox allows them (params.c):
+# (section, key, low, high, low excluded).
+NUMERIC_PARAMETERS = (
+    ("system", "radius", 5.0, 1.0e5, False),
+    ("system", "phi_init", 0.0, 0.7, True),
+    ("system", "polydispersity", 0.0, 0.5, False),
+    ("surfactant", "phi_rcp", 0.0, 1.0, True),
+    *(("units", k, 0.0, np.inf, False) for k in ("d", "dgamma", "mu", "rho", *SI_KEYS)),
+)
 
 
 @dataclass
@@ -91,57 +108,49 @@ class Trajectory:
     def open(cls, path: str | os.PathLike) -> "Trajectory":
         """Open and validate ``path``; raises :class:`TrajectoryError` on bad input."""
         path = os.fspath(path)
-        check_whole(path)
+        return cls.read(path, open_hdf5(path))
+
+    @classmethod
+    def read(cls, path: str, f: h5py.File) -> "Trajectory":
+        """The trajectory in ``f`` (opened by :func:`raftan.io.base.open_hdf5`), validated;
+        ``f`` is closed when it raises :class:`TrajectoryError`."""
         try:
-            # locking=False: raftbox may hold the file open for writing while we read it;
-            # swmr=True: a file raftbox is writing, or whose writer was killed, opens only so.
-            f = h5py.File(path, "r", locking=False, swmr=True)
-        except OSError:
-            f = None
-        try:
-            if f is None:
-                f = h5py.File(path, "r", locking=False)
-        except OSError as exc:
-            msg = one_line(exc)
-            if "already open for write" in msg:
-                raise TrajectoryError(
-                    f"{path}: marked as open for writing by a process that is gone (run "
-                    f"`raftbox --resume {path}`, or `h5clear -s {path}`)"
-                ) from None
-            raise TrajectoryError(f"{path}: cannot open HDF5 file ({msg})") from None
-        try:
-            return cls._from_file(path, f)
-        except TrajectoryError:
+            with hdf5_errors(path):
+                return cls._from_file(path, f)
+        except BaseException:
             f.close()
             raise
-        except (OSError, KeyError, ValueError, TypeError) as exc:
-            f.close()
-            raise TrajectoryError(f"{path}: unreadable trajectory ({one_line(exc)})") from None
 
     @classmethod
     def _from_file(cls, path: str, f: h5py.File) -> "Trajectory":
         creator, traj, pos = _layout(path, f)
         value = pos["value"]
         n = int(value.shape[1])
-        diameter = np.asarray(traj["diameter"][...], dtype=np.float64).reshape(-1)
-        if diameter.shape != (n,):
-            raise TrajectoryError(
-                f"{path}: diameter has {diameter.size} entries, expected {n} (one per particle)"
-            )
-        mass = np.asarray(traj["mass"][...], dtype=np.float64) if "mass" in traj else None
-        obs_ds, stored, complete, completed, stop_reason = _frame_counts(f, traj, pos)
+        parameters, sections = _parameters(f)
+        _check_parameters(path, parameters, sections, n)
+        diameter = _per_particle(path, traj, "diameter", n)
+        low, high = _diameter_range(sections)
+        if not (np.all(diameter >= low) and np.all(diameter <= high)):
+            bad = float(diameter[~((diameter >= low) & (diameter <= high))][0])
+            raise TrajectoryError(f"{path}: damaged diameters: {bad!r} d, outside raftbox's "
+                                  f"[{low:g}, {high:g}] d")
+        mass = _per_particle(path, traj, "mass", n) if "mass" in traj else None
+        if mass is not None and not np.all((mass > 0) & np.isfinite(mass)):
+            raise TrajectoryError(f"{path}: damaged masses: not all finite and positive")
+        obs_ds, stored, complete, completed, stop_reason = _frame_counts(path, f, traj, pos)
 
+        for name, ds in (("position/time", pos["time"]), ("position/step", pos["step"]),
+                         *((f"observables/{k}", ds) for k, ds in obs_ds.items())):
+            check_stored(path, ds, name, slack_chunks=1)
         time = np.asarray(pos["time"][:complete], dtype=np.float64)
         step = np.asarray(pos["step"][:complete], dtype=np.int64)
-        # A frame whose slot was extended but not yet written reads as fill (time 0): keep
-        # only the leading run of strictly increasing times.
-        if complete > 1:
-            bad = np.nonzero(np.diff(time) <= 0)[0]
-            if bad.size:
-                complete = int(bad[0]) + 1
-                time, step = time[:complete], step[:complete]
+        complete = _increasing_frames(path, time, step)
+        time, step = time[:complete], step[:complete]
         observables = {k: np.asarray(ds[:complete], dtype=np.float64) for k, ds in obs_ds.items()}
-        parameters, sections = _parameters(f)
+        for k, v in observables.items():
+            if not np.all(np.isfinite(v) & (v >= 0)):
+                raise TrajectoryError(f"{path}: damaged observables/{k}: not all finite "
+                                      f"and non-negative")
         return cls(
             path=path,
             _file=f,
@@ -230,14 +239,18 @@ class Trajectory:
         name = f"/particles/trajectory/{element}/value"
         if name not in self._file:
             raise TrajectoryError(f"{self.path}: no {element} data (no {name})")
-        try:
-            xy = self._file[name][frame, :, :2]
-        except (OSError, ValueError) as exc:
-            what = "" if element == "position" else f"{element} of "
-            raise TrajectoryError(
-                f"{self.path}: cannot read {what}frame {frame} ({one_line(exc)})"
-            ) from None
-        return np.asarray(xy, dtype=np.float64)
+        what = "" if element == "position" else f"{element} of "
+        with hdf5_errors(self.path, f"cannot read {what}frame {frame}"):
+            xy = np.asarray(self._file[name][frame, :, :2], dtype=np.float64)
+        if xy.shape != (self.n_particles, 2) or not np.all(np.isfinite(xy)):
+            raise TrajectoryError(f"{self.path}: damaged {what}frame {frame}: "
+                                  f"not all finite")
+        R = self.system_radius
+        if element == "position" and R and np.any(
+                np.hypot(xy[:, 0], xy[:, 1]) + 0.5 * self.diameter > R + WALL_TOLERANCE):
+            raise TrajectoryError(f"{self.path}: damaged frame {frame}: a particle beyond "
+                                  f"the wall at R_sys = {R:g} d")
+        return xy
 
     def iter_positions(self, frames: Iterator[int] | list[int] | np.ndarray | None = None
                        ) -> Iterator[tuple[int, np.ndarray]]:
@@ -293,7 +306,7 @@ def _layout(path: str, f: h5py.File) -> tuple[dict[str, Any], h5py.Group, h5py.G
     return creator, traj, pos
 
 
-def _frame_counts(f: h5py.File, traj: h5py.Group, pos: h5py.Group) -> tuple[
+def _frame_counts(path: str, f: h5py.File, traj: h5py.Group, pos: h5py.Group) -> tuple[
         dict[str, h5py.Dataset], int, int, bool | None, str | None]:
     """(observables' value datasets, frames stored, frames complete, completed, stop
     reason): complete is the shortest per-frame dataset, capped by
@@ -311,10 +324,16 @@ def _frame_counts(f: h5py.File, traj: h5py.Group, pos: h5py.Group) -> tuple[
     completed = stop_reason = None
     if "checkpoint" in f:
         status = {k: plain_value(v) for k, v in f["checkpoint"].attrs.items()}
-        if "frames_complete" in status:
-            complete = min(complete, int(status["frames_complete"]))
+        fc, done = status.get("frames_complete", complete), status.get("completed", 0)
+        if not isinstance(fc, int) or fc < 0:
+            raise TrajectoryError(f"{path}: damaged /checkpoint@frames_complete (got "
+                                  f"{fc!r:.40}, expected a count of frames)")
+        if done not in (0, 1):
+            raise TrajectoryError(f"{path}: damaged /checkpoint@completed (got {done!r:.40}, "
+                                  f"expected 0 or 1)")
+        complete = min(complete, fc)
         if "completed" in status:
-            completed = bool(status["completed"])
+            completed = bool(done)
         if "stop_reason" in status:
             stop_reason = str(status["stop_reason"])
     return obs_ds, max(lengths), complete, completed, stop_reason
@@ -341,4 +360,62 @@ def _units(u: dict[str, Any]) -> Units:
     )
 
 
-register_reader(H5MD, Trajectory.open)
+def _check_parameters(path: str, parameters: dict[str, Any],
+                      sections: dict[str, dict[str, Any]], n: int) -> None:
+    """Refuse a damaged number among :data:`NUMERIC_PARAMETERS`, or a particle count that is
+    not the one ``/parameters`` records."""
+    for section, key, low, high, open_low in NUMERIC_PARAMETERS:
+        value = sections.get(section, {}).get(key)
+        if value is None:
+            continue
+        number = value if isinstance(value, (int, float)) and not isinstance(value, bool) \
+            else None
+        if number is None or not (low < number if open_low else low <= number) \
+                or not number <= high:
+            raise TrajectoryError(f"{path}: damaged parameter {section}.{key} (got "
+                                  f"{value!r:.40}, expected a number in "
+                                  f"{'(' if open_low else '['}{low:g}, {high:g}])")
+    count = parameters.get("particle_count")
+    if count is not None and count != n:
+        raise TrajectoryError(f"{path}: position/value holds {n} particles, /parameters "
+                              f"particle_count says {count!r:.40}")
+    if n == 0:
+        raise TrajectoryError(f"{path}: holds no particles")
+
+
+def _diameter_range(sections: dict[str, dict[str, Any]]) -> tuple[float, float]:
+    """The diameters raftbox draws: uniform in [1 - p, 1 + p], p the polydispersity (at
+    most 0.5, the bound when the file does not record it)."""
+    p = sections.get("system", {}).get("polydispersity", 0.5)
+    return 1.0 - p - 1e-9, 1.0 + p + 1e-9
+
+
+def _per_particle(path: str, traj: h5py.Group, name: str, n: int) -> np.ndarray:
+    """``traj[name]``, one float per particle, its size checked before it is read."""
+    ds = traj[name]
+    if not isinstance(ds, h5py.Dataset) or ds.shape not in ((n,), (n, 1)):
+        shape = ds.shape if isinstance(ds, h5py.Dataset) else "a group"
+        raise TrajectoryError(f"{path}: {name} has shape {shape}, expected ({n},) (one per "
+                              f"particle)")
+    check_stored(path, ds, name)
+    values = np.asarray(ds[...], dtype=np.float64).reshape(-1)
+    if not np.all(np.isfinite(values)):
+        raise TrajectoryError(f"{path}: damaged {name}s: not all finite")
+    return values
+
+
+def _increasing_frames(path: str, time: np.ndarray, step: np.ndarray) -> int:
+    """How many leading frames have finite, increasing times and steps. A frame slot that was
+    extended but not yet written reads as fill (time and step 0) and ends them; any other
+    break is damage."""
+    good = np.isfinite(time) & (time >= 0) & (step >= 0)
+    good[1:] &= (np.diff(time) > 0) & (np.diff(step) > 0)
+    complete = int(time.size) if good.all() else int(np.argmin(good))
+    if np.any(time[complete:] != 0) or np.any(step[complete:] != 0):
+        raise TrajectoryError(f"{path}: damaged times or steps at frame {complete} (got t = "
+                              f"{float(time[complete])!r} tau, step {int(step[complete])}; expected "
+                              f"finite and increasing)")
+    return complete
+
+
+register_reader(H5MD, Trajectory.read)

@@ -7,7 +7,7 @@ import h5py
 import numpy as np
 
 from ..errors import TrajectoryError, one_line
-from .base import PHI_RCP, Units, register_reader
+from .base import PHI_RCP, Units, check_stored, hdf5_errors, open_hdf5, register_reader
 
 __all__ = ["FORMAT_NAME", "FORMAT_VERSION", "ImageRecord"]
 
@@ -49,6 +49,8 @@ class ImageRecord:
         a = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in a.items()}
         self.attrs = a
         try:
+            for name in ("time", "frame_index", "profile/r_edges", "map/r_edges"):
+                check_stored(path, f[name], name)
             self.time = np.asarray(f["time"][...], dtype=float)
             self.step = np.asarray(f["frame_index"][...], dtype=np.int64)
             self.r_edges = np.asarray(f["profile/r_edges"][...], dtype=float)
@@ -73,13 +75,16 @@ class ImageRecord:
     @classmethod
     def open(cls, path: str) -> "ImageRecord":
         """Open ``path``; raises :class:`TrajectoryError` on bad input."""
+        return cls.read(path, open_hdf5(path))
+
+    @classmethod
+    def read(cls, path: str, f: h5py.File) -> "ImageRecord":
+        """The image results in ``f`` (opened by :func:`raftan.io.base.open_hdf5`); ``f`` is
+        closed when it raises :class:`TrajectoryError`."""
         try:
-            f = h5py.File(path, "r", locking=False)
-        except OSError as exc:
-            raise TrajectoryError(f"{path}: cannot open HDF5 file ({one_line(exc)})") from None
-        try:
-            return cls(path, f)
-        except TrajectoryError:
+            with hdf5_errors(path, "unreadable raftan image file"):
+                return cls(path, f)
+        except BaseException:
             f.close()
             raise
 
@@ -133,4 +138,4 @@ class ImageRecord:
         self.close()
 
 
-register_reader(FORMAT_NAME, ImageRecord.open)
+register_reader(FORMAT_NAME, ImageRecord.read)
