@@ -76,7 +76,13 @@ def open_hdf5(path: str) -> h5py.File:
     2^100 ns, so one flipped byte would hang the reader for ever."""
     writing = check_whole(path)
     try:
-        f = _open_swmr(path) if writing else h5py.File(path, "r", locking=False)
+        try:
+            f = _open_swmr(path) if writing else h5py.File(path, "r", locking=False)
+        except OSError:
+            if not writing:
+                raise
+            # not SWMR (an older format, a killed plain writer): HDF5 says what is wrong
+            f = h5py.File(path, "r", locking=False)
     except (OSError, RuntimeError, ValueError, KeyError) as exc:
         msg = one_line(exc)
         if "already open for write" in msg:
