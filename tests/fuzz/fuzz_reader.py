@@ -19,8 +19,15 @@ import atheris
 
 with atheris.instrument_imports(include=["raftan"]):
     from raftan.errors import TrajectoryError
-    from raftan.io import open_trajectory
+    from raftan.io import base, open_trajectory
     from raftan.report import info_dict
+
+# Waits for a live writer, of which there is none here: a file marked as being written that
+# is shorter than its superblock says waits 3 s for it, and a damaged piece of its metadata
+# is read 30 times over 1.07 s. The fuzzer finds that mark at once, and would spend its time
+# asleep; with 10 reads (1 us) the bound is still what keeps SWMR reading finite.
+base.LIVE_WRITER_WAIT_S = 0.0
+base.SWMR_READ_ATTEMPTS = 10
 
 MAX_FRAMES = 8
 _PATH = os.path.join(tempfile.mkdtemp(prefix="fuzz_reader."), "input.h5")

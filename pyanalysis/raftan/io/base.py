@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import functools
 import os
 import stat
 import time
@@ -105,6 +106,7 @@ def open_hdf5(path: str) -> h5py.File:
 SWMR_READ_ATTEMPTS = 30
 
 
+@functools.lru_cache(maxsize=1)
 def _hdf5_library() -> ctypes.CDLL | None:
     """The HDF5 library h5py runs on (dlopen of a loaded library returns its handle: the same
     library state), or None when it cannot be found."""
