@@ -1,7 +1,7 @@
 """raftan against a careless or hostile user (issue 31, items 1, 6 and 9): click's own errors
 as one line, outputs that are not regular files, a damaged file whose writer was killed (SWMR
-reading), and the reader's checks of what it reads. The corpus of damaged files is
-test_raftan_corpus.py."""
+reading), the reader's checks of what it reads (trajectories, ``raftan image`` files, a sweep
+point's frame count). The corpus of damaged files is test_raftan_corpus.py."""
 
 from __future__ import annotations
 
@@ -220,3 +220,54 @@ def test_files_that_would_read_other_files_are_refused(tiny, tmp_path, how):
             f["particles/trajectory"].create_virtual_dataset("diameter", layout)
     p = _copy(tiny, tmp_path, edit)
     one_line(run("analyze", p, "-q"), "refused", "raftbox never writes")
+
+
+def _image_file(path: Path, **damage) -> Path:
+    """A minimal ``raftan image`` result file (4 frames, 10 bins), with ``damage`` replacing
+    its datasets."""
+    data = {"time": np.arange(1.0, 5.0), "frame_index": np.arange(4),
+            "profile/r_edges": np.arange(11.0), "profile/phi": np.full((4, 10), 0.4),
+            "map/r_edges": np.arange(11.0), "map/phi": np.zeros((4, 10, 8), np.uint8)}
+    data.update(damage)
+    with h5py.File(path, "w") as f:
+        f.attrs["format"] = "raftan-image"
+        for name, value in data.items():
+            f[name] = value
+    return path
+
+
+@pytest.mark.parametrize("damage, words", [
+    ({"time": np.array([1.0, np.nan, 3.0, 4.0])}, "frame times"),
+    ({"time": np.array([1.0, 3.0, 2.0, 4.0])}, "frame times"),
+    ({"profile/r_edges": np.array([0.0, 1.0, np.inf, 3.0, 4, 5, 6, 7, 8, 9, 10])},
+     "profile/r_edges"),
+    ({"profile/phi": np.full((4, 7), 0.4)}, "profile/phi has shape"),
+])
+def test_a_damaged_image_result_file_is_refused(tmp_path, damage, words):
+    with open_trajectory(_image_file(tmp_path / "clean.h5")) as rec:
+        assert rec.n_frames == 4
+        assert rec.profiles(1.0)[1].shape == (4, 10)
+    with pytest.raises(TrajectoryError, match=words):
+        open_trajectory(_image_file(tmp_path / "bad.h5", **damage))
+
+
+def test_damaged_image_profiles_are_refused_when_read(tmp_path):
+    phi = np.full((4, 10), 0.4)
+    phi[2, 3] = np.nan
+    with open_trajectory(_image_file(tmp_path / "bad.h5", **{"profile/phi": phi})) as rec:
+        with pytest.raises(TrajectoryError, match="not all finite"):
+            rec.profiles(1.0)
+
+
+@pytest.mark.parametrize("where, value", [("run", "six"), ("parameters", "many")])
+def test_sweep_takes_a_damaged_frame_count_as_a_point_to_rerun(tiny, tmp_path, where, value):
+    from raftan.sweep.file import RaftboxKeys
+    from raftan.sweep.run import trajectory_problem
+
+    keys = RaftboxKeys.from_raftbox(str(ROOT / "raftbox"))
+    assert trajectory_problem(tiny, {}, keys) is None
+    group, key = ("parameters/run", "frames") if where == "run" else ("parameters",
+                                                                       "step_count")
+    p = _copy(tiny, tmp_path, lambda f: f[group].attrs.__setitem__(key, value))
+    kind, why = trajectory_problem(p, {}, keys)
+    assert kind == "incomplete" and "damaged run.frames or step_count" in why

@@ -60,6 +60,18 @@ class ImageRecord:
         except KeyError as exc:
             raise TrajectoryError(f"{path}: incomplete raftan image file ({one_line(exc)})") \
                 from None
+        if self.step.shape != self.time.shape or not _increasing(self.time):
+            raise TrajectoryError(f"{path}: damaged raftan image file: frame times not finite "
+                                  f"and increasing, or not one per frame index")
+        for name, edges in (("profile/r_edges", self.r_edges), ("map/r_edges", self.map_r_edges)):
+            if edges.size < 2 or not _increasing(edges):
+                raise TrajectoryError(f"{path}: damaged raftan image file: {name} not finite "
+                                      f"and increasing")
+        if self._phi.shape != (self.time.size, self.r_edges.size - 1):
+            raise TrajectoryError(f"{path}: damaged raftan image file: profile/phi has shape "
+                                  f"{self._phi.shape}, expected ({self.time.size}, "
+                                  f"{self.r_edges.size - 1})")
+        check_stored(path, self._phi, "profile/phi")
         self.n_frames = self.frames_stored = int(self.time.size)
         self.n_particles = 0
         self.diameter = np.zeros(0)
@@ -121,7 +133,12 @@ class ImageRecord:
                                   f"rerun raftan image with {{dr}} {dr:g} or analyse with "
                                   f"{{dr}} {stored:g}", params=["dr"])
         r = 0.5 * (self.r_edges[1:] + self.r_edges[:-1])
-        return r, np.asarray(self._phi[...], dtype=float)
+        with hdf5_errors(self.path, "unreadable raftan image file"):
+            phi = np.asarray(self._phi[...], dtype=float)
+        if not np.all(np.isfinite(phi)):     # (a calibrated image can read slightly below 0)
+            raise TrajectoryError(f"{self.path}: damaged raftan image file: profile/phi not "
+                                  f"all finite")
+        return r, phi
 
     def polar_map(self, frame: int) -> np.ndarray:
         """phi(r, theta) of ``frame``: float (M, n_theta) in [0, 1] on :attr:`map_r_edges`."""
@@ -136,6 +153,10 @@ class ImageRecord:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def _increasing(x: np.ndarray) -> bool:
+    return bool(np.all(np.isfinite(x)) and np.all(np.diff(x) > 0))
 
 
 register_reader(FORMAT_NAME, ImageRecord.read)

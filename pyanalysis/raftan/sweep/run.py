@@ -112,11 +112,15 @@ def trajectory_problem(path: Path, expected: dict[str, str], keys: RaftboxKeys
             return "mismatch", "; ".join(diffs[:3]) + more
         if traj.completed is False:
             return "incomplete", f"run not completed ({traj.stop_reason or 'no reason given'})"
-        frames = int(traj.param("run", "frames", 0))
-        last = traj.parameters.get("step_count")
-        if traj.frames_skipped or traj.n_frames != frames:
+        frames, last = traj.param("run", "frames", 0), traj.parameters.get("step_count")
+        try:
+            frames, last = int(frames), (None if last is None else int(last))
+        except (TypeError, ValueError, OverflowError):
+            return "incomplete", (f"damaged run.frames or step_count (got {frames!r:.40}, "
+                                  f"{last!r:.40})")
+        if traj.frames_skipped or traj.n_frames != frames or frames == 0:
             return "incomplete", (f"{traj.n_frames} of {frames} frames complete")
-        if last is None or int(traj.step[-1]) != int(last):
+        if last is None or int(traj.step[-1]) != last:
             return "incomplete", f"last frame at step {int(traj.step[-1])}, run ends at {last}"
     return None
 
