@@ -11,7 +11,10 @@ and from it, in OUT_DIR:
 - ``random-K.h5``: seeded random damage over the whole file: 1, 5 or 100 bytes, each
   XORed with a random non-zero mask;
 - ``crafted-NAME.h5``: one file for each damaged value or hostile HDF5 feature of
-  :data:`CRAFTED` (written with h5py into a copy of the clean file).
+  :data:`CRAFTED` (written with h5py into a copy of the clean file);
+- ``swmr-flip-OFFSET.h5`` (:func:`swmr_flips`): the same single-byte damage, every 128th
+  offset, to the file of a raftbox killed while it wrote (marked as being written, so read
+  with SWMR access, whose retries once hung on such damage).
 
 :func:`build` returns the cases; :func:`unchecksummed_regions` the byte ranges of the clean
 file that HDF5 stores without a checksum (raw data, global heaps), where damage can change
@@ -24,8 +27,10 @@ from __future__ import annotations
 import argparse
 import os
 import random
+import signal
 import subprocess
 import sys
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -42,8 +47,8 @@ CLEAN_RUN = ("--set", "system.radius=20", "--set", "run.frames=6", "--set",
 
 @dataclass
 class Case:
-    """One corpus file: ``kind`` is flip, random or crafted; ``offsets`` the damaged bytes
-    (flip and random); ``why`` what a crafted file holds."""
+    """One corpus file: ``kind`` is flip, swmr-flip, random or crafted; ``offsets`` the
+    damaged bytes (flips and random); ``why`` what a crafted file holds."""
     name: str
     path: Path
     kind: str
@@ -64,15 +69,38 @@ def _write(path: Path, data: bytes | bytearray) -> Path:
     return path
 
 
-def flips(clean: Path, folder: Path, stride: int) -> list[Case]:
+def killed_run(raftbox: Path, folder: Path) -> Path | None:
+    """A trajectory whose raftbox was killed while it wrote (its superblock marked as being
+    written), in ``folder``/killed.h5; None when the run ended before it could be killed."""
+    out = folder / "killed.h5"
+    proc = subprocess.Popen([str(raftbox), str(ROOT / "params" / "quick.ini"), "--set",
+                             "system.radius=20", "--set", "run.frames=400", "--threads", "1",
+                             "--quiet", "--force", "-o", str(out)])
+    try:
+        deadline = time.monotonic() + 120
+        while not out.exists() and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.02)
+        time.sleep(0.3)
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    marked = out.exists() and out.read_bytes()[11] & 0b101
+    return out if proc.returncode == -signal.SIGKILL and marked else None
+
+
+def flips(clean: Path, folder: Path, stride: int, prefix: str = "flip") -> list[Case]:
     data = clean.read_bytes()
     cases = []
     for off in range(0, min(METADATA_BYTES, len(data)), stride):
         x = bytearray(data)
         x[off] ^= 0xFF
-        p = _write(folder / f"flip-{off:05d}.h5", x)
-        cases.append(Case(p.stem, p, "flip", [off]))
+        p = _write(folder / f"{prefix}-{off:05d}.h5", x)
+        cases.append(Case(p.stem, p, prefix, [off]))
     return cases
+
+
+def swmr_flips(killed: Path, folder: Path, stride: int = 128) -> list[Case]:
+    return flips(killed, folder, stride, "swmr-flip")
 
 
 def random_damage(clean: Path, folder: Path, count: int, seed: int) -> list[Case]:
@@ -316,7 +344,7 @@ def unchecksummed_regions(path: Path) -> list[tuple[int, int]]:
     dataset's raw data (contiguous storage, chunks) and the global heap collections
     (variable-length strings)."""
     regions = []
-    with h5py.File(path, "r") as f:
+    with h5py.File(path, "r", swmr=True, locking=False) as f:
         def visit(name: str, obj) -> None:
             if not isinstance(obj, h5py.Dataset):
                 return
@@ -348,6 +376,9 @@ def main() -> int:
     a.out.mkdir(parents=True, exist_ok=True)
     clean = clean_run(a.raftbox, a.out)
     cases = build(clean, a.out, a.stride, a.random, a.seed)
+    killed = killed_run(a.raftbox, a.out)
+    if killed is not None:
+        cases += swmr_flips(killed, a.out)
     for c in cases:
         print(f"{c.kind}\t{c.path}\t{c.why or ','.join(map(str, c.offsets[:8]))}")
     return 0

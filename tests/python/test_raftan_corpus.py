@@ -96,17 +96,25 @@ def _normal(text: str, *paths: str) -> str:
 @pytest.fixture(scope="module")
 def corpus(tmp_path_factory):
     work = tmp_path_factory.mktemp("corpus")
-    clean = make_corpus.clean_run(ROOT / "raftbox", work)
-    cases = make_corpus.build(clean, work / "cases", STRIDE, RANDOM_CASES)
-    jobs = _jobs(clean, work)
+    bases = {"clean": make_corpus.clean_run(ROOT / "raftbox", work)}
+    cases = make_corpus.build(bases["clean"], work / "cases", STRIDE, RANDOM_CASES)
+    killed = make_corpus.killed_run(ROOT / "raftbox", work)
+    if killed is not None:
+        bases["killed"] = killed
+        cases += make_corpus.swmr_flips(killed, work / "cases")
+    jobs = [{**j, "base": name} for name, path in bases.items() for j in _jobs(path, work)]
     for c in cases:
+        base = "killed" if c.kind == "swmr-flip" else "clean"
         for j in _jobs(c.path, work):
-            jobs.append({**j, "case": c.name, "kind": c.kind, "offsets": c.offsets})
+            jobs.append({**j, "case": c.name, "kind": c.kind, "offsets": c.offsets,
+                         "base": base})
     results = _run_worker(jobs)
-    reference = {r["command"]: r for r in results[:3]}
+    n = 3 * len(bases)
+    reference = {(r["base"], r["command"]): r for r in results[:n]}
     assert all(r["code"] == 0 for r in reference.values()), reference
-    return {"clean": clean, "cases": cases, "reference": reference, "results": results[3:],
-            "regions": make_corpus.unchecksummed_regions(clean)}
+    return {"cases": cases, "reference": reference, "results": results[n:],
+            "regions": {name: make_corpus.unchecksummed_regions(path)
+                        for name, path in bases.items()}}
 
 
 def _outcome(r: dict, ref: dict, regions: list[tuple[int, int]]) -> str:
@@ -138,7 +146,8 @@ def test_every_damaged_or_hostile_file_is_read_right_or_refused(corpus):
     table: Counter = Counter()
     failures = []
     for r in corpus["results"]:
-        outcome = _outcome(r, corpus["reference"][r["command"]], corpus["regions"])
+        outcome = _outcome(r, corpus["reference"][(r["base"], r["command"])],
+                           corpus["regions"][r["base"]])
         table[(r["kind"], r["command"], outcome if outcome in (
             "same", "unchecksummed", "refused") else "FAIL")] += 1
         if outcome not in ("same", "unchecksummed", "refused"):
@@ -152,6 +161,8 @@ def test_every_damaged_or_hostile_file_is_read_right_or_refused(corpus):
         print("  ", *key, table[key])
     slowest = max(corpus["results"], key=lambda r: r["seconds"])
     print(f"slowest: {slowest['case']} {slowest['command']} {slowest['seconds']:.2f} s")
+    if "killed" not in corpus["regions"]:
+        print("no swmr-flip cases: raftbox finished before it could be killed")
     assert not failures, "\n".join(failures[:20])
 
 

@@ -413,8 +413,8 @@ def _increasing_frames(path: str, time: np.ndarray, step: np.ndarray) -> int:
     complete = int(time.size) if good.all() else int(np.argmin(good))
     if np.any(time[complete:] != 0) or np.any(step[complete:] != 0):
         raise TrajectoryError(f"{path}: damaged times or steps at frame {complete} (got t = "
-                              f"{float(time[complete])!r} tau, step {int(step[complete])}; expected "
-                              f"finite and increasing)")
+                              f"{float(time[complete])!r} tau, step {int(step[complete])}; "
+                              f"expected finite and increasing)")
     return complete
 
 
