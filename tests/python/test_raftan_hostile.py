@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import os
 import signal
+import stat
 import subprocess
 import sys
 import time
@@ -81,7 +82,11 @@ def test_force_replaces_only_regular_files(tiny, tmp_path, kind):
     elif kind == "dangling-symlink":
         node.symlink_to(tmp_path / "nowhere.json")
     else:
-        node = Path("/dev/null")
+        # a copy of /dev/null's node, never the real one: broken code would replace it
+        try:
+            os.mknod(node, stat.S_IFCHR | 0o666, os.makedev(1, 3))
+        except PermissionError:
+            pytest.skip("making a device node needs root")
     for force in ([], ["--force"]):
         one_line(run("analyze", tiny, "-q", "--json", node, *force), str(node),
                  "not a regular file")
