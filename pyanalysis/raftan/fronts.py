@@ -36,20 +36,20 @@ after a boxcar smoothing of width ``smooth`` (default 1.5 d) along r:
   The late line is the least-squares line of the peak against ln t over [t*, t_end]:
   phi* is its value at t*, the creep its slope (``creep``, and ``creep_ratio`` = creep / rise
   rate) and ``rise_after`` its rise over [t*, t_end].
-  The run has jammed when the last rise ends inside the frames g is defined on (so at
-  least one window of frames follows it), at least ``min_frames_after`` (default 3) frames
-  lie at or after t*, the late line's slope plus its standard error is below ``still`` of
-  the rise rate (else the peak may not have stopped rising: a steady rise seen through
-  noise can show a stretch of small local slopes) and phi* stands at least
-  ``min_contrast`` above phi_0. When g never
-  exceeds the threshold the peak is flat from the first frame on: t* is then the first
-  frame's time and only an upper bound (``t_star_upper_bound``); with too few frames for a
-  single window the series is flat when its straight-line rise over the run is below tol.
+  The run has jammed when the last rise ends inside the frames g is defined on (so that
+  at least one window half-width of frames, a factor 1.42 in t, follows it), at least
+  ``min_frames_after`` (default 3) frames lie at or after t*, the late line's slope plus
+  its standard error is below ``still`` of the rise rate (else the peak may not have
+  stopped rising: a steady rise seen through noise can show a stretch of small local
+  slopes) and phi* stands at least ``min_contrast`` above phi_0. When g never exceeds the
+  threshold the peak is flat from the first frame on: t* is then the first frame's time
+  and only an upper bound (``t_star_upper_bound``); with too few frames for a single
+  window the series is flat when its straight-line rise over the run is below tol.
   The uncertainty of t* is the 16th to 84th percentile (``t_star_lo``, ``t_star_hi``) of t*
   over ``n_boot`` (200) bootstrap resamplings of the frames (each frame weighted by the
-  number of times it is drawn; seeded: reproducible). The knee
-  is kept as ``t_knee`` when the run has not jammed for want of frames after it or of
-  contrast.
+  number of times it is drawn; seeded: reproducible). The knee is kept as ``t_knee`` when
+  the run has not jammed for want of frames after it, of contrast, or because the late
+  line rises too fast; it is None when the peak still rises at the end.
 - Saturation time t_sat (a second estimate of t*; :func:`saturation_time`): the first
   time the monotone (isotonic, non-decreasing in t) least-squares fit of the peak series
   reaches phi_0 + ``level`` (phi_late - phi_0), default level 0.95, where phi_late is the
