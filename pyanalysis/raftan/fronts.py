@@ -19,7 +19,7 @@ after a boxcar smoothing of width ``smooth`` (default 1.5 d) along r:
   g(x) = d phi_p / d ln t is the least-squares slope of the peak over the frames within
   ``window`` (default 0.35, a factor 1.42 in t) of each frame, where that window lies
   inside the series and holds at least 3 frames (elsewhere undefined). The rise rate is
-  the largest g. The threshold is the larger of ``still`` (default 1/4) of the rise rate
+  the largest g. The threshold is the larger of ``still`` (default 0.15) of the rise rate
   and tol / (2 window) (tol, default 0.02: a rise smaller than tol across one window is no
   rise). The peak rises where g exceeds the threshold by more than twice g's standard
   error (sigma / sqrt(S_xx) of its window, sigma the robust scatter, 1.4826 times the
@@ -39,8 +39,8 @@ after a boxcar smoothing of width ``smooth`` (default 1.5 d) along r:
   The run has jammed when the last rise ends inside the frames g is defined on (so that
   at least one window half-width of frames, a factor 1.42 in t, follows it), at least
   ``min_frames_after`` (default 3) frames lie at or after t*, the late line's slope plus
-  its standard error is below ``still`` of the rise rate (else the peak may not have
-  stopped rising: a steady rise seen through noise can show a stretch of small local
+  its standard error is below ``creep_max`` (default 1/4) of the rise rate (else the peak
+  may not have stopped rising: a steady rise seen through noise can show a stretch of small local
   slopes) and phi* stands at least ``min_contrast`` above phi_0. When g never exceeds the
   threshold the peak is flat from the first frame on: t* is then the first frame's time
   and only an upper bound (``t_star_upper_bound``); with too few frames for a single
@@ -264,14 +264,15 @@ def _find_knee(x: np.ndarray, y: np.ndarray, half_width: float, still: float, to
 
 def find_jamming(t: np.ndarray, peak: np.ndarray, phi_0: float, *, tol: float = 0.02,
                  min_frames_after: int = 3, min_contrast: float = 0.05,
-                 window: float = 0.35, still: float = 0.25, n_boot: int = 200,
-                 seed: int = 0) -> Jamming:
+                 window: float = 0.35, still: float = 0.15, creep_max: float = 0.25,
+                 n_boot: int = 200, seed: int = 0) -> Jamming:
     """phi* and t* from the peak series (the end of its last rise; module docstring).
 
     t : (F,) frame times, tau (> 0, increasing); peak : (F,) peak packing fraction.
     window: half-width of the local slopes' window in ln t; still: the peak still rises
-    where its local slope exceeds this fraction of its steepest; tol: the smallest rise of
-    the peak across a window that counts; n_boot bootstrap series (seeded by ``seed``, so
+    where its local slope exceeds this fraction of its steepest; creep_max: the run has not
+    jammed when the creep after t* reaches this fraction of the steepest slope; tol: the
+    smallest rise of the peak across a window that counts; n_boot bootstrap series (seeded by ``seed``, so
     that the result is reproducible) give t*'s interval.
     """
     t = np.asarray(t, dtype=float)
@@ -331,10 +332,10 @@ def find_jamming(t: np.ndarray, peak: np.ndarray, phi_0: float, *, tol: float = 
     if n_after < min_frames_after:
         reason = (f"too short to reach jamming: {n_after} frames after the end of the rise at "
                   f"t = {t_star:.4g} (at least {min_frames_after} needed)")
-    elif not upper and creep is not None and rate and creep + creep_err >= still * rate:
+    elif not upper and creep is not None and rate and creep + creep_err >= creep_max * rate:
         reason = (f"too short to reach jamming: the peak packing fraction may still rise after "
                   f"t = {t_star:.4g}, by {creep:.3g} +- {creep_err:.3g} per e-fold of t "
-                  f"({ratio:.2f} of its steepest rise; below {still} needed), up to "
+                  f"({ratio:.2f} of its steepest rise; below {creep_max} needed), up to "
                   f"{y[-1]:.3f} at the last frame")
     elif phi_star - phi_0 < min_contrast:
         reason = (f"too short to reach jamming: no compaction band (peak {phi_star:.3f} vs "

@@ -39,8 +39,8 @@ ANALYSIS_OPTIONS = [
                                                       max_open=True),
                  default=_D.jam_still, show_default=True,
                  help="The peak still rises where its local slope exceeds this fraction of "
-                      "its steepest; a run whose peak rises after t* at this fraction or "
-                      "more has not jammed."),
+                      "its steepest (a run whose peak creeps on after t* at 1/4 of it or "
+                      "more has not jammed)."),
     click.option("--min-frames-after", type=click.IntRange(min=1),
                  default=_D.min_frames_after, show_default=True,
                  help="Frames needed at or after t* for the run to count as jammed."),
