@@ -23,8 +23,8 @@ from .errors import TrajectoryError
 from .io import Trajectory
 from .profiles import PackingProfile
 
-__all__ = ["Settings", "settings_of", "Results", "Analysis", "save_profiles", "stride_frames", "cracks_at",
-           "band_edges_at", "CrackWindow", "window_frames", "profiles_path"]
+__all__ = ["Settings", "settings_of", "Results", "Analysis", "save_profiles", "stride_frames",
+           "cracks_at", "band_edges_at", "CrackWindow", "window_frames", "profiles_path"]
 
 
 def stride_frames(first: int, count: int, stride: int) -> list[int]:
@@ -137,7 +137,7 @@ class Settings:
     crack_depth: float = DETECTOR_DEFAULTS["depth_min"]  # tip beyond its mouth and R_T ...
     crack_depth_frac: float = DETECTOR_DEFAULTS["depth_frac"]  # ... by max(depth, frac * W)
     crack_stride: int = 1           # count cracks every this many frames after t*
-    crack_persist: int = 3          # a crack exists once seen in this many frames in a row
+    crack_persist: int = 3          # a crack exists once seen in this many crack frames
     crack_track_arc: float = 2.0    # a tracked crack moves at most this far a frame (arc)
     alpha_frame: int = -1           # frame for the face angles (negative: from the end)
     hist_bin: float = 5.0           # alpha histogram bin width, degrees
@@ -180,7 +180,7 @@ class Results:
     crack_frames: list[int]
     crack_results: list[CrackResult]
     tracks: list[Track]              # the primary cracks followed through the crack frames
-    tracked_counts: list[int]        # N(t): existing tracks seen in each crack frame
+    tracked_counts: list[int]        # N(t): existing tracks alive in each crack frame
     alpha_frame: int | None
     alpha_result: CrackResult | None
     sat_cracks: CrackWindow | None   # the cracks from t_sat on (as raftan ensemble counts)
