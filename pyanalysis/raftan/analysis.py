@@ -127,7 +127,7 @@ class Settings:
     min_contrast: float = 0.05      # peak - phi_0 needed for a band
     sat_tol: float = 0.02           # smallest rise of the peak across a jam_window that counts
     jam_window: float = 0.35        # half-width in ln t of the peak's local slopes
-    jam_still: float = 0.15         # the peak rises while its slope exceeds this of its steepest
+    jam_still: float = 0.25         # the peak rises while its slope exceeds this of its steepest
     min_frames_after: int = 3       # frames needed at or after t*
     fit_from: float = 0.4           # power-law fits over t >= fit_from * t*
     crack_cell: float = DETECTOR_DEFAULTS["cell"]       # polar grid resolution

@@ -19,7 +19,7 @@ after a boxcar smoothing of width ``smooth`` (default 1.5 d) along r:
   g(x) = d phi_p / d ln t is the least-squares slope of the peak over the frames within
   ``window`` (default 0.35, a factor 1.42 in t) of each frame, where that window lies
   inside the series and holds at least 3 frames (elsewhere undefined). The rise rate is
-  the largest g. The threshold is the larger of ``still`` (default 0.15) of the rise rate
+  the largest g. The threshold is the larger of ``still`` (default 1/4) of the rise rate
   and tol / (2 window) (tol, default 0.02: a rise smaller than tol across one window is no
   rise). The peak rises where g exceeds the threshold by more than twice g's standard
   error (sigma / sqrt(S_xx) of its window, sigma the robust scatter, 1.4826 times the
@@ -33,9 +33,11 @@ after a boxcar smoothing of width ``smooth`` (default 1.5 d) along r:
   knee is thereby found where it is. A rise that pauses (a shoulder) and resumes is not
   over: t* is where the peak stops rising for good, so extending a run moves t* only when
   the peak rises again.
-  The late line is the least-squares line of the peak against ln t over [t*, t_end]:
-  phi* is its value at t*, the creep its slope (``creep``, and ``creep_ratio`` = creep / rise
-  rate) and ``rise_after`` its rise over [t*, t_end].
+  phi* is the mean peak from t* on (not the value at t* of a line: t* may fall on one of two
+  shoulders of the rise, and the mean moves less between them). The late line is the
+  least-squares line of the peak against ln t over [t*, t_end]: the creep is its slope
+  (``creep``, and ``creep_ratio`` = creep / rise rate) and ``rise_after`` its rise over
+  [t*, t_end].
   The run has jammed when the last rise ends inside the frames g is defined on (so that
   at least one window half-width of frames, a factor 1.42 in t, follows it), at least
   ``min_frames_after`` (default 3) frames lie at or after t*, the late line's slope plus
@@ -264,7 +266,7 @@ def _find_knee(x: np.ndarray, y: np.ndarray, half_width: float, still: float, to
 
 def find_jamming(t: np.ndarray, peak: np.ndarray, phi_0: float, *, tol: float = 0.02,
                  min_frames_after: int = 3, min_contrast: float = 0.05,
-                 window: float = 0.35, still: float = 0.15, creep_max: float = 0.25,
+                 window: float = 0.35, still: float = 0.25, creep_max: float = 0.25,
                  n_boot: int = 200, seed: int = 0) -> Jamming:
     """phi* and t* from the peak series (the end of its last rise; module docstring).
 
@@ -311,11 +313,11 @@ def find_jamming(t: np.ndarray, peak: np.ndarray, phi_0: float, *, tol: float = 
     phi_star = float(np.mean(y[after])) if n_after else float(y[-1])
     if n_after >= 2 and np.ptp(x[after]) > 0:
         if n_after >= 4:
-            (slope, intercept), cov = np.polyfit(x[after] - c, y[after], 1, cov=True)
+            (slope, _), cov = np.polyfit(x[after] - c, y[after], 1, cov=True)
             creep_err = float(np.sqrt(max(cov[0, 0], 0.0)))
         else:
-            slope, intercept = np.polyfit(x[after] - c, y[after], 1)
-        creep, phi_star = float(slope), float(intercept)
+            slope, _ = np.polyfit(x[after] - c, y[after], 1)
+        creep = float(slope)
         rise = creep * float(x[-1] - c)
     lo = hi = None
     if not upper and n_boot > 0:

@@ -119,7 +119,9 @@ def test_a_creeping_peak_jams_at_its_knee():
     exact = find_jamming(t, creeping_peak(t, 0, noise=0.0), 0.3)
     assert exact.t_star == pytest.approx(20.0, rel=0.03)
     assert exact.creep == pytest.approx(0.02, rel=0.01)
-    assert exact.phi_star == pytest.approx(0.72, abs=0.002)
+    # phi* is the mean peak from t* on: 0.72 + 0.02 ln(t / 20) averaged over those frames.
+    late = t[t >= exact.t_star]
+    assert exact.phi_star == pytest.approx(np.mean(0.72 + 0.02 * np.log(late / 20.0)), abs=0.003)
 
 
 def test_a_peak_still_rising_is_not_jammed():
