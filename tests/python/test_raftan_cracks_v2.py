@@ -1,6 +1,7 @@
 """Crack detector v2 against configurations whose answer is known by construction: shoulders
 on a crack's wall, young shallow cracks in a narrow band, a tip that leaks into the band's
-pores through a narrow path, tilted and overhanging wedges, forward tracking; and against
+pores through a narrow path, splits sealed at the mouth, tilted and overhanging wedges,
+forward tracking; and against
 the cracks labelled by eye on real runs (docs/crack-labels/)."""
 
 from __future__ import annotations
@@ -130,6 +131,41 @@ def test_a_tip_leaking_into_the_pores_keeps_its_apex_and_faces():
     assert ref.n == 1 and res.n == 1
     assert res.cracks[0].tip_radius <= ref.cracks[0].tip_radius + 1.5
     assert res.cracks[0].alpha == pytest.approx(ref.cracks[0].alpha, abs=2.0)
+
+
+def _split_band(R_T: float, R_L: float, barrier: list[list[float]]) -> np.ndarray:
+    """A band with a split 2 d wide from the hole 12 d into it at theta 90 deg, its mouth
+    closed again by the disks ``barrier`` (centres, d)."""
+    split = np.array([[-0.9, R_T - 2.0], [0.9, R_T - 2.0], [0.9, R_T + 12.0],
+                      [-0.9, R_T + 12.0]])
+    return np.vstack([carve(hex_band(R_T, R_L), split), barrier])
+
+
+def test_a_split_sealed_by_a_chain_of_disks_counts():
+    # Two touching disks across the split's mouth, 1 d above R_T: no path from the hole
+    # reaches the split (v1 and v2 without the sealed pass: no crack), yet it is a crack
+    # 12 d deep, as labelled by eye on the real runs (docs/crack-labels.md).
+    R_T, R_L = 40.0, 56.0
+    pts = _split_band(R_T, R_L, [[-0.5, R_T + 1.0], [0.5, R_T + 1.0]])
+    assert detect(pts, R_T, R_L, seal=0.0).n == 0
+    res = detect(pts, R_T, R_L)
+    assert res.n == 1
+    c = res.cracks[0]
+    assert c.sealed and c.theta == pytest.approx(90.0, abs=1.0)
+    assert c.tip_radius == pytest.approx(R_T + 12.0, abs=1.0)
+
+
+def test_a_void_behind_a_thick_strand_or_a_round_pore_is_not_a_crack():
+    R_T, R_L = 40.0, 56.0
+    # The same split behind a strand two disks thick: a tear, not a crack.
+    strand = [[-0.5, R_T + 1.0], [0.5, R_T + 1.0], [0.0, R_T + 1.87]]
+    assert detect(_split_band(R_T, R_L, strand), R_T, R_L).n == 0
+    # A round pore 2.6 d across one disk behind the edge, its top beyond the depth test.
+    pore = np.array([[1.3 * np.cos(a), R_T + 2.6 + 1.3 * np.sin(a)]
+                     for a in np.linspace(0, 2 * np.pi, 24, endpoint=False)])
+    pts = carve(hex_band(R_T, R_L), pore)
+    assert detect(pts, R_T, R_L, seal_aspect=0.0).n == 1      # found without the shape test
+    assert detect(pts, R_T, R_L).n == 0
 
 
 @pytest.mark.parametrize("alpha,tilt", [(25.0, 15.0), (20.0, -10.0), (20.0, 30.0)])

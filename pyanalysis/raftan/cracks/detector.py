@@ -27,8 +27,17 @@ Definitions (lengths in d, angles in degrees unless said otherwise)
    from the wall of another crack: it is a **branch** (a notch or shoulder on that
    crack's wall) when its tip lies ``branch_min`` (default 1 d) beyond its mouth,
    reported with the primary crack it opens into, and not counted. N is the number of
-   primary cracks. A crack's depth is its tip radius - R_T. A crack whose mouth is sealed
-   by a chain of disks is not reached by the hole and is missed (docs/crack-labels.md).
+   primary cracks. A crack's depth is its tip radius - R_T.
+   Sealed splits: a split whose mouth a chain of touching disks has closed again is not
+   reached by the hole. A void of the opened free cells (step 2) that the hole does not
+   reach is a *sealed* primary crack when it lies within ``seal`` of the hole at the
+   trailing edge (below R_T + max(``edge_tol``, ``edge_frac`` W); default 1.3 d: a chain
+   one disk thick, the disks dilated by 0.15 d on each side, while a strand two disks thick
+   keeps its void apart), its tip passes the depth test above, it is at least
+   ``seal_aspect`` (default 2) times deeper than its mean width (a split, not a pore behind
+   the edge), and its tip lies in no crack or branch reached by the hole (a void beside an
+   open crack's wall is that crack's, not a crack of its own). Its faces are fitted on the
+   void alone. Sealed cracks count in N (``Crack.sealed``); ``seal`` = 0 turns this off.
 5. Faces. Each primary crack's channel is followed in the hole from its tip row down to
    its mouth, or to R_T + ``face_from`` (default 1 d) when the mouth lies lower: in each
    row the extent of the hole's runs that overlap the row above (widened by a cell) gives
@@ -66,7 +75,7 @@ __all__ = ["Face", "Crack", "CrackResult", "CrackDetector", "periodic_label", "T
 # The detector's settings, named once: analysis settings, the CLI and the studies read them.
 DETECTOR_DEFAULTS = {"cell": 0.25, "dilate": 0.15, "probe": 1.0,
                      "edge_tol": 1.5, "edge_frac": 0.15, "depth_min": 1.5, "depth_frac": 0.2, "branch_min": 1.0,
-                     "face_jump": 3.0}
+                     "face_jump": 3.0, "seal": 1.3, "seal_aspect": 2.0}
 
 
 @dataclass
@@ -97,6 +106,7 @@ class Crack:
     """Angular extent [from, to] of the channel, radians, unwrapped (to >= from)."""
     parent: int | None = None            # for a branch: index of its primary crack
     component: int = -1                  # merge-tree component id (within one frame)
+    sealed: bool = False                 # found only across a barrier (docstring, step 4)
 
     def _face(self, side: str) -> Face | None:
         return next((f for f in self.faces if f.side == side), None)
@@ -176,6 +186,8 @@ class CrackDetector:
         beyond the higher of its mouth and R_T
     branch_min : a branch's tip lies this far beyond its mouth
     face_jump : a face ends where the wall steps sideways by more than this in one row
+    seal : a sealed split lies at most this far from the hole at the trailing edge (0: off)
+    seal_aspect : a sealed split is this many times deeper than its mean width
     margin : the grid starts at R_T - margin
     min_face_points : rows needed to fit a face
     face_from : the faces start at R_T + face_from (or at the mouth, if higher)
@@ -189,7 +201,9 @@ class CrackDetector:
                  depth_min: float = DETECTOR_DEFAULTS["depth_min"],
                  depth_frac: float = DETECTOR_DEFAULTS["depth_frac"],
                  branch_min: float = DETECTOR_DEFAULTS["branch_min"],
-                 face_jump: float = DETECTOR_DEFAULTS["face_jump"], margin: float = 3.0,
+                 face_jump: float = DETECTOR_DEFAULTS["face_jump"],
+                 seal: float = DETECTOR_DEFAULTS["seal"],
+                 seal_aspect: float = DETECTOR_DEFAULTS["seal_aspect"], margin: float = 3.0,
                  min_face_points: int = 4, face_from: float = 1.0):
         self.cell = float(cell)
         self.dilate = float(dilate)
@@ -200,6 +214,8 @@ class CrackDetector:
         self.depth_frac = float(depth_frac)
         self.branch_min = float(branch_min)
         self.face_jump = float(face_jump)
+        self.seal = float(seal)
+        self.seal_aspect = float(seal_aspect)
         self.margin = float(margin)
         self.min_face_points = int(min_face_points)
         self.face_from = float(face_from)
@@ -302,35 +318,28 @@ class CrackDetector:
         n_r, n_theta = occ.shape
         dr, dth = self.cell, 2.0 * np.pi / n_theta
         r_rows = r_in + (np.arange(n_r) + 0.5) * dr
-        hole = _accessible_hole(~occ, r_rows, dr, dth, 0.5 * self.probe)
-        runs = _Runs(hole)
-        tree = _merge_tree(runs)
+        opened = _opened(~occ, r_rows, dr, dth, 0.5 * self.probe)
+        hole = _connected_to_inner(opened)
         edge = R_T + max(self.edge_tol, self.edge_frac * W)
         need = max(self.depth_min, self.depth_frac * W)
         first_row = max(0, int(np.ceil((R_T + self.face_from - r_in) / dr - 0.5)))
+        runs = _Runs(hole)
+        tree = _merge_tree(runs)
         primaries: list[Crack] = []
         branches: list[tuple[Crack, int | None]] = []
-        for comp in tree:
-            tip_r = r_in + (comp.tip_row + 1) * dr
-            mouth_r = r_in + (comp.mouth_row + 1) * dr if comp.mouth_row >= 0 else r_in
-            own_depth = tip_r - max(mouth_r, R_T)
-            if mouth_r <= edge:
-                if own_depth < need:
-                    continue
-                kind = "primary"
-            elif tip_r - mouth_r >= self.branch_min:
-                kind = "branch"
-            else:
-                continue
+        for comp, kind, mouth_r in self._classify(tree, r_in, R_T, edge, need):
             crack = self._crack(hole, runs, comp, r_in, r_rows, R_T, mouth_r, first_row, kind)
             if kind == "primary":
                 primaries.append(crack)
             else:
                 branches.append((crack, comp.merged_into))
+        if self.seal > 0:
+            primaries += self._sealed(opened, hole, r_in, r_rows, R_T, edge, need,
+                                      primaries + [b for b, _ in branches])
         primaries.sort(key=lambda k: k.theta)
         # A branch belongs to the primary crack its mouth opens into: the component it
         # merged into, followed down the tree to the first one counted as primary.
-        by_comp = {c.component: i for i, c in enumerate(primaries)}
+        by_comp = {c.component: i for i, c in enumerate(primaries) if not c.sealed}
         parent_of = {comp.id: comp.merged_into for comp in tree}
         out_branches = []
         for crack, into in branches:
@@ -341,6 +350,54 @@ class CrackDetector:
         out_branches.sort(key=lambda k: k.theta)
         return CrackResult(len(primaries), primaries, float(R_T + need), occ.shape,
                            branches=out_branches, mouth_limit=float(edge))
+
+    def _classify(self, tree: list["_Component"], r_in: float, R_T: float, edge: float,
+                  need: float) -> list[tuple["_Component", str, float]]:
+        """The components of the merge tree that are primary cracks or branches (module
+        docstring, step 4), each with its kind and mouth radius (d)."""
+        out = []
+        for comp in tree:
+            tip_r = r_in + (comp.tip_row + 1) * self.cell
+            mouth_r = r_in + (comp.mouth_row + 1) * self.cell if comp.mouth_row >= 0 else r_in
+            if mouth_r <= edge:
+                if tip_r - max(mouth_r, R_T) >= need:
+                    out.append((comp, "primary", mouth_r))
+            elif tip_r - mouth_r >= self.branch_min:
+                out.append((comp, "branch", mouth_r))
+        return out
+
+    def _sealed(self, opened: np.ndarray, hole: np.ndarray, r_in: float,
+                r_rows: np.ndarray, R_T: float, edge: float, need: float,
+                found: list[Crack]) -> list[Crack]:
+        """The sealed primary cracks (module docstring, step 4): the voids of ``opened``
+        that the hole does not reach, lying within ``seal`` of the hole at the trailing
+        edge, deep and narrow enough, their tips in none of ``found``."""
+        dr, dth = self.cell, 2.0 * np.pi / opened.shape[1]
+        voids, n = periodic_label(opened & ~hole)
+        if n == 0:
+            return []
+        near = _polar_dilate(hole, r_rows, dr, dth, self.seal, True, False)
+        near[r_rows > edge] = False
+        pad = 0.5 * self.seal / max(R_T, 1.0)
+        out = []
+        for v in np.unique(voids[near & (voids > 0)]):
+            mask = voids == v
+            runs = _Runs(mask)
+            comp = next(c for c in _merge_tree(runs) if c.mouth_row < 0)
+            low = int(np.nonzero(mask.any(axis=1))[0][0])
+            tip_r = r_in + (comp.tip_row + 1) * dr
+            height = tip_r - max(r_in + low * dr, R_T)
+            width = mask.sum() * dr * dr / max(height, dr)
+            if tip_r - R_T < need or height < self.seal_aspect * width:
+                continue
+            crack = self._crack(mask, runs, comp, r_in, r_rows, R_T, r_in + low * dr, low,
+                                "primary")
+            if any(_in_span(np.radians(crack.theta), c.span, pad) for c in found):
+                continue
+            crack.sealed = True
+            crack.component = -1
+            out.append(crack)
+        return out
 
     def _crack(self, hole: np.ndarray, runs: "_Runs", comp: "_Component", r_in: float,
                r_rows: np.ndarray, R_T: float, mouth_r: float, first_row: int,
@@ -494,19 +551,28 @@ def _polar_dilate(mask: np.ndarray, r_rows: np.ndarray, dr: float, dth: float,
     return out
 
 
-def _accessible_hole(free: np.ndarray, r_rows: np.ndarray, dr: float, dth: float,
-                     radius: float) -> np.ndarray:
-    """The free cells a disk of ``radius`` d can reach from the innermost row: the opening
-    of ``free`` by that disk (the grid's inside counts as free, its outside as band), its
-    part connected to row 0."""
-    if radius > 0:
-        eroded = ~_polar_dilate(~free, r_rows, dr, dth, radius, False, True)
-        opened = _polar_dilate(eroded, r_rows, dr, dth, radius, True, False) & free
-    else:
-        opened = free
-    lab, _ = periodic_label(opened)
+def _opened(free: np.ndarray, r_rows: np.ndarray, dr: float, dth: float,
+            radius: float) -> np.ndarray:
+    """The free cells a disk of ``radius`` d fits in: the opening of ``free`` by that disk
+    (the grid's inside counts as free, its outside as band)."""
+    if radius <= 0:
+        return free
+    eroded = ~_polar_dilate(~free, r_rows, dr, dth, radius, False, True)
+    return _polar_dilate(eroded, r_rows, dr, dth, radius, True, False) & free
+
+
+def _connected_to_inner(mask: np.ndarray) -> np.ndarray:
+    """The part of ``mask`` connected (4-connectivity, periodic) to its innermost row."""
+    lab, _ = periodic_label(mask)
     inner = np.unique(lab[0][lab[0] > 0])
-    return np.isin(lab, inner) if inner.size else np.zeros_like(free)
+    return np.isin(lab, inner) if inner.size else np.zeros_like(mask)
+
+
+def _in_span(theta: float, span: np.ndarray, pad: float) -> bool:
+    """Whether the angle ``theta`` (radians) lies in ``span`` (unwrapped, radians) widened
+    by ``pad`` radians on each side."""
+    shift = 2.0 * np.pi * np.round((0.5 * (span[0] + span[1]) - theta) / (2.0 * np.pi))
+    return bool(span[0] - pad <= theta + shift <= span[1] + pad)
 
 
 class _Runs:

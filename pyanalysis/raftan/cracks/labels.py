@@ -14,7 +14,8 @@ right on the crop). The opening's angle is that of its hand-marked tip (the crop
 when no tip is marked).
 
 Matching: a detected crack matches the nearest labelled opening whose tip lies within the
-detected crack's angular span, widened by ``match_arc`` (default 2 d) of arc at R_T; a labelled primary crack matched by a detected
+detected crack's angular span, widened by ``match_arc`` (default 2 d) of arc at R_T (a labelled
+primary crack whose tip lies within the unwidened span first); a labelled primary crack matched by a detected
 primary crack is a true positive, a detected primary matched to no labelled primary a
 false positive (precision = TP / detected), a labelled primary left unmatched a miss
 (recall = TP / labelled). The alpha error of a match is the detected half-opening angle
@@ -175,7 +176,10 @@ def evaluate(detect: Detection, frames: Sequence[LabelFrame], labels: Sequence[L
     degrees or None, angular span (from, to) in degrees). A detection and a labelled
     opening match when the label's tip lies within the detection's span widened by
     ``match_arc`` d of arc at R_T on each side; each is matched at most once, nearest tips
-    first."""
+    first, except that a labelled primary crack whose tip lies within the detection's own
+    (unwidened) span is matched before any other label: the detection is that opening,
+    whatever its tip (a primary crack whose apex is a slot narrower than a disk, with a
+    labelled corner on the opening's roof below it, is found as the opening)."""
     labelled = detected = tp = 0
     errs: list[float] = []
     fps: list[tuple[str, float]] = []
@@ -193,10 +197,12 @@ def evaluate(detect: Detection, frames: Sequence[LabelFrame], labels: Sequence[L
             for li, lb in enumerate(mine):
                 rel = (lb.theta_deg - mid + 180.0) % 360.0 - 180.0
                 if mid + rel >= lo - widen and mid + rel <= hi + widen:
-                    pairs.append((abs((lb.theta_deg - th + 180.0) % 360.0 - 180.0), di, li))
+                    inside = lb.kind == "primary" and lo <= mid + rel <= hi
+                    pairs.append((not inside,
+                                  abs((lb.theta_deg - th + 180.0) % 360.0 - 180.0), di, li))
         used_d: set[int] = set()
         taken: set[int] = set()
-        for _, di, li in sorted(pairs):
+        for _, _, di, li in sorted(pairs):
             if di in used_d or li in taken:
                 continue
             used_d.add(di)
