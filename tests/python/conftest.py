@@ -1,6 +1,7 @@
 """Fixtures shared by the raftbox test modules."""
 from __future__ import annotations
 
+import os
 import subprocess
 from pathlib import Path
 
@@ -45,3 +46,24 @@ def small_unjammed(tmp_path_factory) -> Path:
     while the band's peak still rises, so it does not jam; 0.2 s of CPU."""
     return _small_run(tmp_path_factory, "unjammed", "system.radius=20",
                       "run.frame_spacing=linear", "run.frames=12")
+
+
+@pytest.fixture
+def small_tmpfs(tmp_path):
+    """Mounts a tmpfs of the given size ("1M", "4M") under tmp_path and returns its path;
+    unmounted afterwards. Skips the test where mounting is not allowed (root only)."""
+    mounts: list[Path] = []
+
+    def mount(size: str) -> Path:
+        path = tmp_path / f"disk{len(mounts)}"
+        path.mkdir()
+        if os.geteuid() != 0 or subprocess.run(
+                ["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(path)],
+                capture_output=True).returncode != 0:
+            pytest.skip("needs root and the right to mount a tmpfs")
+        mounts.append(path)
+        return path
+
+    yield mount
+    for path in mounts:
+        subprocess.run(["umount", str(path)], check=True)

@@ -10,6 +10,10 @@ construction parameters (returned as ground-truth objects), never outputs of the
 from __future__ import annotations
 
 import os
+import signal
+import subprocess
+from pathlib import Path
+from typing import Callable
 
 import h5py
 import numpy as np
@@ -26,6 +30,26 @@ RAMP = dict(R_sys=120.0, R_T0=12.0, exponent=0.75, phi_start=0.45, t_jam=30.0,
 
 
 _BUILT: dict = {}
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def kill_while_writing(out: Path, meanwhile: Callable[[subprocess.Popen], None]) -> None:
+    """Start raftbox (quick.ini at 40 d, 400 frames) writing ``out``, call ``meanwhile``
+    with the process, then SIGKILL it: ``out`` is left as a killed writer leaves it, marked
+    as being written. Skips the test when raftbox finished before it could be killed."""
+    proc = subprocess.Popen([str(ROOT / "raftbox"), str(ROOT / "params" / "quick.ini"),
+                             "--set", "system.radius=40", "--set", "run.frames=400",
+                             "-o", str(out), "--threads", "1", "--quiet"])
+    try:
+        meanwhile(proc)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    if proc.returncode != -signal.SIGKILL:
+        pytest.skip("raftbox finished before it could be killed")
 
 
 def one_line_error(r, *words):

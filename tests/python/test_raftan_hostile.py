@@ -6,7 +6,6 @@ point's frame count). The corpus of damaged files is test_raftan_corpus.py."""
 from __future__ import annotations
 
 import os
-import signal
 import stat
 import subprocess
 import sys
@@ -21,6 +20,7 @@ from click.testing import CliRunner
 from raftan.cli import main
 from raftan.errors import TrajectoryError
 from raftan.io import open_trajectory
+from raftan_fixtures import kill_while_writing
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -105,21 +105,14 @@ def test_damaged_file_of_a_killed_writer_fails_in_seconds(tmp_path):
     access, whose metadata retries (sleeps doubling from 1 ns, 100 times) hung for ever on
     one damaged byte; bounded, the file is refused within seconds. Undamaged, it reads."""
     out = tmp_path / "killed.h5"
-    proc = subprocess.Popen([str(ROOT / "raftbox"), str(ROOT / "params" / "quick.ini"),
-                             "--set", "system.radius=40", "--set", "run.frames=400",
-                             "-o", str(out), "--threads", "1", "--quiet"])
-    try:
+
+    def until_written(proc):
         deadline = time.monotonic() + 120
         while not out.exists() and time.monotonic() < deadline:
             time.sleep(0.05)
         time.sleep(0.5)
-        proc.send_signal(signal.SIGKILL)
-        proc.wait()
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    if proc.returncode != -signal.SIGKILL:
-        pytest.skip("raftbox finished before it could be killed")
+
+    kill_while_writing(out, until_written)
     assert run("info", out).exit_code == 0
     data = bytearray(out.read_bytes())
     assert data[11] & 0b101, "not marked as being written"

@@ -18,6 +18,7 @@ import pytest
 from click.testing import CliRunner
 
 from raftan.cli import main
+from raftan_fixtures import kill_while_writing
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -137,29 +138,20 @@ def test_a_live_run_still_reads_and_a_killed_one_cut_short_does_not_hang(tmp_pat
     """A run being written (SWMR) reads as it did, though its file may lag the end its
     superblock records for a moment; killed (the file stays marked as being written) and
     then cut short, it is refused within 5 s."""
-    import signal
-
     out = tmp_path / "live.h5"
-    proc = subprocess.Popen([str(ROOT / "raftbox"), str(ROOT / "params" / "quick.ini"),
-                             "--set", "system.radius=40", "--set", "run.frames=400",
-                             "-o", str(out), "--threads", "1", "--quiet"])
-    try:
-        reads = 0
-        while proc.poll() is None and reads < 20:
+    reads = []
+
+    def read_while_live(proc):
+        while proc.poll() is None and len(reads) < 20:
             if out.exists():
                 r = run("info", out, "--json")
                 if proc.poll() is not None:
                     break          # finished meanwhile: not a read of a live file
                 assert r.exit_code == 0, r.stderr
-                reads += 1
-        assert reads >= 1
-        proc.send_signal(signal.SIGKILL)
-        proc.wait()
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    if proc.returncode != -signal.SIGKILL:
-        pytest.skip("raftbox finished before it could be killed")
+                reads.append(r)
+        assert reads
+
+    kill_while_writing(out, read_while_live)
     assert run("info", out).exit_code == 0          # killed: still readable, with a warning
     cut = tmp_path / "cut.h5"
     cut.write_bytes(out.read_bytes()[: 2 * out.stat().st_size // 3])

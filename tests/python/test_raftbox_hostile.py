@@ -172,19 +172,8 @@ def test_files_cut_short_by_a_size_limit_exit_1_without_a_crash(tmp_path):
         check_full(result, out, "(File too large)")
 
 
-@pytest.fixture
-def tiny_disk(tmp_path):
-    """A 4 MiB tmpfs (root only; skipped where mounting is not allowed), unmounted afterwards."""
-    mount = tmp_path / "disk"
-    mount.mkdir()
-    if os.geteuid() != 0 or subprocess.run(["mount", "-t", "tmpfs", "-o", "size=4M", "tmpfs", str(mount)],
-                                           capture_output=True).returncode != 0:
-        pytest.skip("needs root and the right to mount a tmpfs")
-    yield mount
-    subprocess.run(["umount", str(mount)], check=True)
-
-
-def test_a_nearly_full_disk_exits_1_without_a_crash(tiny_disk, tmp_path):
+def test_a_nearly_full_disk_exits_1_without_a_crash(small_tmpfs, tmp_path):
+    tiny_disk = small_tmpfs("4M")
     ini = tmp_path / "tiny.ini"
     ini.write_text(TINY)
     out = tiny_disk / "o.h5"

@@ -442,20 +442,8 @@ def test_writer_whose_file_was_replaced_fails_at_close(tmp_path, replace):
     assert out.read_bytes() == b"another run" if replace == "renamed" else not out.exists()
 
 
-@pytest.fixture
-def small_disk(tmp_path):
-    """A 1 MiB tmpfs (root only), unmounted afterwards."""
-    mount = tmp_path / "disk"
-    mount.mkdir()
-    if os.geteuid() != 0 or subprocess.run(["mount", "-t", "tmpfs", "-o", "size=1M", "tmpfs", str(mount)],
-                                           capture_output=True).returncode != 0:
-        pytest.skip("needs root to mount a small tmpfs")
-    yield mount
-    subprocess.run(["umount", str(mount)], check=True)
-
-
-def test_disk_full_is_exit_1_and_the_file_is_not_claimed_complete(small_disk):
-    out = small_disk / "full.h5"
+def test_disk_full_is_exit_1_and_the_file_is_not_claimed_complete(small_tmpfs):
+    out = small_tmpfs("1M") / "full.h5"
     result = run(str(QUICK), *BUSY, "-o", str(out))
     assert result.returncode == 1, result.stderr
     assert result.stderr.count("\n") == 1
