@@ -231,7 +231,8 @@ class Results:
                 fa = {f.side: f for f in c.faces}
                 entry = {"theta_deg": c.theta, "tip_radius": c.tip_radius, "depth": c.depth,
                          "mouth_radius": c.mouth_radius, "alpha_deg": c.alpha,
-                         "tilt_deg": c.tilt, "asymmetry_deg": c.asymmetry}
+                         "tilt_deg": c.tilt, "asymmetry_deg": c.asymmetry,
+                         "sealed": c.sealed}
                 for side in ("cw", "ccw"):
                     f = fa.get(side)
                     entry[f"alpha_{side}_deg"] = f.alpha if f else None

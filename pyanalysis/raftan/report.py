@@ -58,7 +58,7 @@ def summary(res: Results) -> str:
     rows.append(("", "", ""))
     if j["jammed"]:
         row("phi* (saturated peak)", f"{j['phi_star']:.4f}",
-            "the late line of peak phi against ln t, at t*"
+            "mean peak phi from t* on"
             + (f"; it creeps {j['creep']:+.4f} per e-fold of t ({j['creep_ratio']:+.2f} of the "
                f"rise)" if j["creep"] is not None and j["creep_ratio"] is not None else ""))
         row("t* (jamming)", f"{j['t_star']:.4g} tau",

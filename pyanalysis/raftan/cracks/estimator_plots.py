@@ -66,19 +66,27 @@ def table(st: dict[str, dict[str, Study]]) -> str:
     return "\n".join(rows) + "\n"
 
 
+def _angle_floor(st: dict[str, Study]) -> float:
+    """The lower end of the angle axes, degrees: 0, or below the most negative (overhanging)
+    face estimated or drawn, in steps of 5."""
+    low = min(min(s.face_est.min(initial=0.0), s.face_true.min(initial=0.0)) for s in st.values())
+    return 5.0 * np.floor(low / 5.0)
+
+
 def draw_alpha_error(st: dict[str, Study], path: str) -> None:
     fig, axs = plt.subplots(1, 3, figsize=(13, 4.2))
+    lo = _angle_floor(st)
     for ax, (name, s) in zip(axs[:2], st.items()):
         ax.scatter(s.face_true, s.face_est, s=9, c=s.face_depth, cmap="viridis", vmin=0,
                    vmax=12)
-        ax.plot([0, 70], [0, 70], "k--", lw=0.8)
+        ax.plot([lo, 70], [lo, 70], "k--", lw=0.8)
         m = s.summary()
         ax.set_title(f"{name}\nbias {m['alpha_bias']:+.1f}, error std "
                      f"{m['alpha_err_std']:.1f} deg", fontsize=10)
         ax.set_xlabel(r"true face angle $\alpha$ [deg]")
         ax.set_ylabel(r"estimated $\alpha$ [deg]")
-        ax.set_xlim(0, 70)
-        ax.set_ylim(0, 70)
+        ax.set_xlim(lo, 70)
+        ax.set_ylim(lo, 70)
     centres = 0.5 * (DEPTH_EDGES[1:] + DEPTH_EDGES[:-1])
     for name, s in st.items():
         err = s.face_est - s.face_true
@@ -98,7 +106,7 @@ def draw_alpha_error(st: dict[str, Study], path: str) -> None:
 
 def draw_alpha_hist(st: dict[str, Study], path: str) -> None:
     fig, ax = plt.subplots(figsize=(6.5, 4.2))
-    bins = np.arange(0, 75, 5.0)
+    bins = np.arange(_angle_floor(st), 75, 5.0)
     first = next(iter(st.values()))
     t = first.face_true
     ax.hist(t, bins, histtype="stepfilled", color="0.8",
