@@ -21,7 +21,7 @@ RB_CFLAGS = -std=c17 -D_DEFAULT_SOURCE -Wall -Wextra -ffp-contract=off -Ibuild \
 	-I$(BOX2D)/include $(shell pkg-config --cflags gsl hdf5 inih 2>/dev/null)
 RB_LIBS = $(BOX2D)/lib64/libbox2d.a $(shell pkg-config --libs gsl hdf5 inih 2>/dev/null) -lm -pthread
 
-CORE := status signals params particles flow cells forces init tasks engine engine_box2d engine_reference h5 output checkpoint run
+CORE := status signals params particles flow cells forces stress init tasks engine engine_box2d engine_reference h5 output checkpoint run
 CORE_OBJECTS := $(CORE:%=build/%.o)
 HEADERS := $(wildcard csrc/*.h)
 C_TESTS := $(patsubst tests/c/%.c,build/tests/%,$(wildcard tests/c/test_*.c))

@@ -474,6 +474,10 @@ rbStatus rb_checkpoint_resume( rbOutput** out, const char* path, const char* bui
 		// Frames past the last complete one may be partly written: cut every series back.
 		for ( int s = 0; s < RB_SERIES_COUNT; ++s )
 		{
+			if ( output->series[s].optional && output->series[s].value < 0 )
+			{
+				continue; // a run without run.stress
+			}
 			hsize_t dims[3] = { (hsize_t)checkpoint->frame_count, (hsize_t)particle_count, 3 };
 			status |= H5Dset_extent( output->series[s].step, dims );
 			status |= H5Dset_extent( output->series[s].time, dims );

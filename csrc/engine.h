@@ -7,6 +7,7 @@
 #include "flow.h"
 #include "params.h"
 #include "particles.h"
+#include "stress.h"
 #include "tasks.h"
 
 typedef struct rbEngine rbEngine; // each engine defines its own
@@ -48,6 +49,12 @@ typedef struct rbEngineClass
 	// Wall time spent so far in the contact library itself (Box2D's world step) [s], so a run can
 	// report what the model's own forces cost beside it; NULL when contacts are not a separate call.
 	double ( *contact_seconds )( const rbEngine* engine );
+
+	// The virial W_i of each disk's contact forces, pairs and wall (stress.h), in the caller's
+	// order into virial (overwritten), and the total normal force on the wall [k] into
+	// *wall_force: box2d from the impulses of the last sub-step over its length (zero before the
+	// first step), reference from its springs at the current state (run.stress).
+	rbStatus ( *contact_virial )( rbEngine* engine, rbVirial* virial, double* wall_force, rbError* error );
 } rbEngineClass;
 
 // A monotonic wall clock [s].

@@ -95,6 +95,11 @@ struct rbEngine
 	uint8_t* outside; // not in cells: out of Box2D when cells was last sorted
 	double cutoff;			// attraction cutoff between centres [d]
 	double contact_seconds; // wall time inside b2World_Step [s]
+	double last_dt;			// the last step's length, 0 before the first [tau]
+	double last_substep;	// and its sub-step [tau]
+	rbFlowState last_flow;	// and its flow (run.stress: the drag each disk felt)
+	b2ContactData* contacts; // run.stress: one body's contacts (contact_capacity of them)
+	int contact_capacity;
 };
 
 static void rb_box2d_describe( char* buffer, int capacity )
@@ -137,6 +142,7 @@ static void rb_box2d_destroy( rbEngine* engine )
 	rb_cells_destroy( &engine->cells );
 	rb_cells_destroy( &engine->resting );
 	free( engine->outside );
+	free( engine->contacts );
 	rb_particles_destroy( &engine->state );
 	free( engine );
 }
@@ -597,6 +603,9 @@ static rbStatus rb_box2d_step( rbEngine* engine, const rbFlowState* flow, double
 	double started = rb_engine_clock();
 	b2World_Step( engine->world, (float)dt, substeps );
 	engine->contact_seconds += rb_engine_clock() - started;
+	engine->last_dt = dt;
+	engine->last_substep = h;
+	engine->last_flow = *flow;
 
 	b2BodyEvents events = b2World_GetBodyEvents( engine->world );
 	memset( engine->awake, 0, (size_t)(unsigned)count );
@@ -657,6 +666,104 @@ static double rb_box2d_contact_seconds( const rbEngine* engine )
 	return engine->contact_seconds;
 }
 
+// The contact virial from Box2D's contact data (stress.h). Per manifold point Box2D 3.1 keeps
+// normalImpulse, the accumulated impulse of the last sub-step after its relax iteration: the
+// impulse that sub-step applied (its warm start plus the solve's and the relax's increments,
+// contact_solver.c), so normalImpulse / h is the normal force of the step's last sub-step, h the
+// sub-step. (Its totalNormalImpulse is no such measure in 3.1: it adds the accumulated impulse
+// after both the solve and the relax of every sub-step, about twice the applied impulse, the
+// biased solve's push included; tests/c/test_stress.c measured 1.95 times the load.) Friction is
+// read the same way, tangentImpulse / h. Restitution is 0, so no impulse follows the sub-steps.
+// The impulse J is not yet the model's contact force: rb_box2d_drive scales the body force by
+// 1 / (1 + h c/m) and Box2D divides the velocity by the same factor before the contacts act, so
+// a disk's velocity after a sub-step is v' = (v + h (F + c u)/m) / (1 + h c/m) + J/m, which is
+// the backward-Euler step of model.md, v' = (v + h (F + c u + F_c)/m) / (1 + h c/m), with the
+// contact force F_c = (J / h) (1 + h c/m). So disk i's share of each of its contacts is scaled by
+// its own 1 + h c_i/m_i (c_i its drag in the last step): a pair of unequal masses then breaks
+// Newton's third law by h c |1/m_i - 1/m_j|, under 2% (h c at most 0.02 in a run), as the
+// scheme itself does. Without it a pair at rest under a load L carried L / (1 + h c/m).
+// The manifold normal n points from shape A to shape B: B receives +(F_n n + F_t t), t =
+// b2RightPerp(n), A the opposite. A pair adds (1/2) r_ij (x) f_ij to each disk; the wall (the one
+// static body) adds -b (x) f, b = (R_sys - r_i) e_r. Contacts of a sleeping island keep the
+// impulses of the step it fell asleep; disks out of Box2D (box2d.disable_resting, which
+// run.stress refuses) have none.
+static rbStatus rb_box2d_contact_virial( rbEngine* engine, rbVirial* virial, double* wall_force, rbError* error )
+{
+	int count = engine->state.count;
+	assert( virial->count == count );
+	rb_virial_clear( virial );
+	*wall_force = 0.0;
+	if ( engine->last_dt <= 0.0 )
+	{
+		return RB_OK; // no step solved yet: no impulse to read
+	}
+	const double* x = engine->state.x;
+	const double* y = engine->state.y;
+	double radius = engine->params.radius;
+	double wall = 0.0;
+	for ( int i = 0; i < count; ++i )
+	{
+		if ( engine->disabled[i] )
+		{
+			continue;
+		}
+		int capacity = b2Body_GetContactCapacity( engine->bodies[i] );
+		if ( capacity > engine->contact_capacity )
+		{
+			b2ContactData* grown = realloc( engine->contacts, (size_t)capacity * sizeof( b2ContactData ) );
+			if ( grown == NULL )
+			{
+				return rb_error_set( error, RB_ERR_RUNTIME, "engine box2d: error: run.stress: out of memory for the "
+									 "%d contacts of disk %d", capacity, i );
+			}
+			engine->contacts = grown;
+			engine->contact_capacity = capacity;
+		}
+		int found = b2Body_GetContactData( engine->bodies[i], engine->contacts, capacity );
+		double scale = 1.0 + engine->last_substep * rb_flow_drag_at( &engine->last_flow, x[i], y[i] ) /
+								 engine->state.mass[i];
+		for ( int c = 0; c < found; ++c )
+		{
+			const b2ContactData* data = engine->contacts + c;
+			const b2Manifold* manifold = &data->manifold;
+			b2BodyId body_a = b2Shape_GetBody( data->shapeIdA );
+			b2BodyId body_b = b2Shape_GetBody( data->shapeIdB );
+			bool is_a = B2_ID_EQUALS( body_a, engine->bodies[i] );
+			assert( is_a || B2_ID_EQUALS( body_b, engine->bodies[i] ) );
+			b2BodyId other = is_a ? body_b : body_a;
+			double normal_impulse = 0.0, tangent_impulse = 0.0;
+			for ( int p = 0; p < manifold->pointCount; ++p )
+			{
+				normal_impulse += manifold->points[p].normalImpulse;
+				tangent_impulse += manifold->points[p].tangentImpulse;
+			}
+			double normal_force = scale * normal_impulse / engine->last_substep;
+			double tangent_force = scale * tangent_impulse / engine->last_substep;
+			double nx = manifold->normal.x, ny = manifold->normal.y;
+			double tx = ny, ty = -nx; // b2RightPerp
+			double sign = is_a ? -1.0 : 1.0;
+			double fx = sign * ( normal_force * nx + tangent_force * tx );
+			double fy = sign * ( normal_force * ny + tangent_force * ty );
+			if ( b2Body_GetType( other ) == b2_staticBody )
+			{
+				double ri = sqrt( x[i] * x[i] + y[i] * y[i] );
+				if ( ri > 0.0 )
+				{
+					double ex = x[i] / ri, ey = y[i] / ri;
+					rb_virial_add( virial, i, -( radius - ri ), ex, ey, fx, fy );
+				}
+				wall += normal_force;
+				continue;
+			}
+			int j = (int)(intptr_t)b2Body_GetUserData( other );
+			assert( 0 <= j && j < count && j != i );
+			rb_virial_add( virial, i, 0.5, x[i] - x[j], y[i] - y[j], fx, fy );
+		}
+	}
+	*wall_force = wall;
+	return RB_OK;
+}
+
 const rbEngineClass rb_engine_box2d = {
 	.name = "box2d",
 	.describe = rb_box2d_describe,
@@ -666,4 +773,5 @@ const rbEngineClass rb_engine_box2d = {
 	.read_state = rb_box2d_read_state,
 	.destroy = rb_box2d_destroy,
 	.contact_seconds = rb_box2d_contact_seconds,
+	.contact_virial = rb_box2d_contact_virial,
 };

@@ -266,6 +266,22 @@ static void rb_reference_sort( rbEngine* engine )
 	rb_cells_build( &engine->cells, engine->state.x, engine->state.y, count );
 }
 
+// The repulsion f of a pair overlapping by delta, v_n = (v_j - v_i).n (> 0: separating): the
+// spring-dashpot of the header, f = k_n delta - gamma m_red v_n; the force on i is -f n.
+static inline double rb_reference_contact_force( double k, double gamma, double overlap, double normal_speed,
+												 double mass_i, double mass_j )
+{
+	double reduced_mass = mass_i * mass_j / ( mass_i + mass_j );
+	return k * overlap - gamma * reduced_mass * normal_speed;
+}
+
+// The wall's push f on a disk overlapping it by delta, moving outward at v_r: -f e_r on the disk.
+static inline double rb_reference_wall_force( double k, double gamma, double overlap, double radial_speed,
+											  double mass )
+{
+	return k * overlap + gamma * mass * radial_speed;
+}
+
 // What one block of the contact loop needs, and the first non-finite particle it found.
 typedef struct rbReferenceTask
 {
@@ -323,6 +339,8 @@ static void rb_reference_block( int start_item, int end_item, uint32_t block, vo
 				{
 					double normal_speed = ( vx[j] - vxi ) * nx + ( vy[j] - vyi ) * ny;
 					double reduced_mass = mi * mass[j] / ( mi + mass[j] );
+					// The spring-dashpot of rb_reference_contact_force, summed term by term into f
+					// as it always was (the same bits for a seed).
 					f += k * ( contact - r ) - gamma * reduced_mass * normal_speed;
 				}
 				force_x -= f * nx;
@@ -334,7 +352,7 @@ static void rb_reference_block( int start_item, int end_item, uint32_t block, vo
 		if ( wall_overlap > 0.0 && ri > 0.0 )
 		{
 			double nx = xi / ri, ny = yi / ri;
-			double f = k * wall_overlap + gamma * mi * ( vxi * nx + vyi * ny );
+			double f = rb_reference_wall_force( k, gamma, wall_overlap, vxi * nx + vyi * ny, mi );
 			force_x -= f * nx;
 			force_y -= f * ny;
 		}
@@ -410,6 +428,64 @@ static void rb_reference_read_state( rbEngine* engine, rbParticles* state )
 	}
 }
 
+// The contact virial at the current state (stress.h): the same springs and dashpots the next step
+// applies. A pair overlapping by delta pushes i by -f n, n = (x_j - x_i)/r, and r_ij = -r n, so
+// (1/2) r_ij (x) f_ij = (1/2) f r n (x) n; the wall pushes by -f e_r at the branch
+// b = (R_sys - r_i) e_r, which adds -b (x) (-f e_r) = f (R_sys - r_i) e_r (x) e_r.
+static rbStatus rb_reference_contact_virial( rbEngine* engine, rbVirial* virial, double* wall_force, rbError* error )
+{
+	int count = engine->state.count;
+	(void)error; // nothing to fail
+	assert( virial->count == count );
+	const double* x = engine->state.x;
+	const double* y = engine->state.y;
+	const double* vx = engine->state.vx;
+	const double* vy = engine->state.vy;
+	const double* diameter = engine->state.diameter;
+	const double* mass = engine->state.mass;
+	double k = engine->stiffness, gamma = engine->damping, radius = engine->radius;
+	const rbCells* cells = &engine->cells;
+	rb_cells_build( &engine->cells, x, y, count );
+	rb_virial_clear( virial );
+	double wall = 0.0;
+	for ( int i = 0; i < count; ++i )
+	{
+		int out = engine->order[i]; // the caller's index
+		int start[3], end[3];
+		int rows = rb_cells_block( cells, cells->particle_cell[i], start, end );
+		for ( int row = 0; row < rows; ++row )
+		{
+			for ( int slot = start[row]; slot < end[row]; ++slot )
+			{
+				int j = cells->cell_particle[slot];
+				double dx = x[j] - x[i], dy = y[j] - y[i];
+				double contact = 0.5 * ( diameter[i] + diameter[j] );
+				double r2 = dx * dx + dy * dy;
+				if ( j == i || r2 == 0.0 || r2 >= contact * contact )
+				{
+					continue;
+				}
+				double r = sqrt( r2 );
+				double nx = dx / r, ny = dy / r;
+				double normal_speed = ( vx[j] - vx[i] ) * nx + ( vy[j] - vy[i] ) * ny;
+				double f = rb_reference_contact_force( k, gamma, contact - r, normal_speed, mass[i], mass[j] );
+				rb_virial_add( virial, out, 0.5 * f * r, nx, ny, nx, ny );
+			}
+		}
+		double ri = sqrt( x[i] * x[i] + y[i] * y[i] );
+		double wall_overlap = ri + 0.5 * diameter[i] - radius;
+		if ( wall_overlap > 0.0 && ri > 0.0 )
+		{
+			double nx = x[i] / ri, ny = y[i] / ri;
+			double f = rb_reference_wall_force( k, gamma, wall_overlap, vx[i] * nx + vy[i] * ny, mass[i] );
+			rb_virial_add( virial, out, f * ( radius - ri ), nx, ny, nx, ny );
+			wall += f;
+		}
+	}
+	*wall_force = wall;
+	return RB_OK;
+}
+
 const rbEngineClass rb_engine_reference = {
 	.name = "reference",
 	.describe = rb_reference_describe,
@@ -418,4 +494,5 @@ const rbEngineClass rb_engine_reference = {
 	.step = rb_reference_step,
 	.read_state = rb_reference_read_state,
 	.destroy = rb_reference_destroy,
+	.contact_virial = rb_reference_contact_virial,
 };

@@ -252,7 +252,11 @@ rbOutput* rb_output_alloc( const char* path, int particle_count )
 	for ( int s = 0; s < RB_SERIES_COUNT; ++s )
 	{
 		output->series[s].step = output->series[s].time = output->series[s].value = H5I_INVALID_HID;
-		output->series[s].rank = s <= RB_SERIES_VELOCITY ? 2 : 0;
+		output->series[s].rank = s <= RB_SERIES_VELOCITY || s == RB_SERIES_VIRIAL_CONTACT ||
+										 s == RB_SERIES_VIRIAL_ATTRACTION
+									 ? 2
+									 : 0;
+		output->series[s].optional = s >= RB_SERIES_VIRIAL_CONTACT;
 	}
 	for ( int k = 0; k < RB_SLOT_COUNT; ++k )
 	{
@@ -274,11 +278,17 @@ int rb_output_open_handles( rbOutput* output )
 {
 	static const char* const series_paths[RB_SERIES_COUNT] = {
 		"particles/trajectory/position",	   "particles/trajectory/velocity", "observables/front_radius",
-		"observables/drag_coefficient", "observables/max_overlap",
+		"observables/drag_coefficient", "observables/max_overlap",	  "particles/trajectory/virial_contact",
+		"particles/trajectory/virial_attraction", "observables/wall_force",
 	};
 	int failed = 0;
 	for ( int s = 0; s < RB_SERIES_COUNT; ++s )
 	{
+		// A file written without run.stress has none of its series (their parents exist).
+		if ( output->series[s].optional && H5Lexists( output->file, series_paths[s], H5P_DEFAULT ) <= 0 )
+		{
+			continue;
+		}
 		hid_t group = H5Gopen2( output->file, series_paths[s], H5P_DEFAULT );
 		output->series[s].step = H5Dopen2( group, "step", H5P_DEFAULT );
 		output->series[s].time = H5Dopen2( group, "time", H5P_DEFAULT );
@@ -362,6 +372,13 @@ static int rb_output_layout( rbOutput* output, const rbParams* params, const rbR
 										 output->series + RB_SERIES_POSITION );
 	failed = failed || rb_output_series( trajectory, "velocity", particles->count, 2, params->compress,
 										 output->series + RB_SERIES_VELOCITY );
+	if ( params->stress )
+	{
+		failed = failed || rb_output_series( trajectory, "virial_contact", particles->count, 2, params->compress,
+											 output->series + RB_SERIES_VIRIAL_CONTACT );
+		failed = failed || rb_output_series( trajectory, "virial_attraction", particles->count, 2, params->compress,
+											 output->series + RB_SERIES_VIRIAL_ATTRACTION );
+	}
 	failed = failed || rb_output_static( trajectory, "diameter", particles->count, particles->diameter ) < 0;
 	failed = failed || rb_output_static( trajectory, "mass", particles->count, particles->mass ) < 0;
 	H5Gclose( trajectory );
@@ -371,6 +388,11 @@ static int rb_output_layout( rbOutput* output, const rbParams* params, const rbR
 	failed = failed ||
 			 rb_output_series( observables, "drag_coefficient", 0, 0, false, output->series + RB_SERIES_DRAG );
 	failed = failed || rb_output_series( observables, "max_overlap", 0, 0, false, output->series + RB_SERIES_OVERLAP );
+	if ( params->stress )
+	{
+		failed = failed ||
+				 rb_output_series( observables, "wall_force", 0, 0, false, output->series + RB_SERIES_WALL_FORCE );
+	}
 	H5Gclose( observables );
 	failed = failed || rb_output_parameters( output->file, params, info, particles->count );
 	failed = failed || rb_checkpoint_layout( output->file, particles->count );
@@ -538,23 +560,38 @@ rbStatus rb_output_write_frame( rbOutput* output, long long step, double time, c
 	for ( int s = 0; s < RB_SERIES_COUNT; ++s )
 	{
 		rbSeries* series = output->series + s;
+		if ( series->optional && series->value < 0 )
+		{
+			continue; // not in this file (run.stress off)
+		}
 		if ( series->rank > 0 )
 		{
-			const double* a = s == RB_SERIES_POSITION ? particles->x : particles->vx;
-			const double* b = s == RB_SERIES_POSITION ? particles->y : particles->vy;
+			const rbVirial* virial = s == RB_SERIES_VIRIAL_CONTACT		 ? observables->contact_virial
+									 : s == RB_SERIES_VIRIAL_ATTRACTION ? observables->attraction_virial
+																		: NULL;
+			if ( series->optional && ( virial == NULL || virial->count != count ) )
+			{
+				return rb_error_set( error, RB_ERR_RUNTIME, "%s: error: frame %lld: the file has stress series but the "
+									 "run computes no stress (run.stress in its config?)", output->path, frame );
+			}
+			// Positions and velocities (x, y, 0), a virial (xx, yy, xy).
+			const double* a = virial != NULL ? virial->xx : s == RB_SERIES_POSITION ? particles->x : particles->vx;
+			const double* b = virial != NULL ? virial->yy : s == RB_SERIES_POSITION ? particles->y : particles->vy;
+			const double* c = virial != NULL ? virial->xy : NULL;
 			for ( int i = 0; i < count; ++i )
 			{
 				output->buffer[3 * i + 0] = (float)a[i];
 				output->buffer[3 * i + 1] = (float)b[i];
-				output->buffer[3 * i + 2] = 0.0f;
+				output->buffer[3 * i + 2] = c != NULL ? (float)c[i] : 0.0f;
 			}
 			status |= rb_output_append( series->value, H5T_NATIVE_FLOAT, frame, 2, count, output->buffer );
 		}
 		else
 		{
-			double value = s == RB_SERIES_FRONT ? observables->front_radius
-						   : s == RB_SERIES_DRAG ? observables->drag_coefficient
-												 : observables->max_overlap;
+			double value = s == RB_SERIES_FRONT	  ? observables->front_radius
+						   : s == RB_SERIES_DRAG	  ? observables->drag_coefficient
+						   : s == RB_SERIES_OVERLAP ? observables->max_overlap
+													: observables->wall_force;
 			status |= rb_output_append( series->value, H5T_NATIVE_DOUBLE, frame, 0, count, &value );
 		}
 		status |= rb_output_append( series->step, H5T_NATIVE_LLONG, frame, 0, count, &step );

@@ -14,6 +14,7 @@
 
 #include "params.h"
 #include "particles.h"
+#include "stress.h"
 
 #include <stdbool.h>
 
@@ -40,6 +41,11 @@ typedef struct rbObservables
 	double front_radius;	 // R_s [d]
 	double drag_coefficient; // c [k tau / d]
 	double max_overlap;		 // deepest pair overlap [d]
+	// run.stress (NULL otherwise): each disk's virial of its contact forces and of its attraction
+	// (stress.h) [k d], and the total normal force on the wall [k].
+	const rbVirial* contact_virial;
+	const rbVirial* attraction_virial;
+	double wall_force;
 } rbObservables;
 
 // Creates path and writes the static part: /h5md, the box, diameters, masses, /parameters and

@@ -8,7 +8,7 @@
 
 #include <sys/types.h>
 
-#define RB_SERIES_COUNT 5 // position, velocity and the three observables
+#define RB_SERIES_COUNT 8 // position, velocity, the three observables; run.stress: two virials and the wall force
 #define RB_SLOT_COUNT 2			// frame k's state in slot k % 2: the previous one survives a torn write
 #define RB_REASON_CAPACITY 256	// fixed-length stop_reason: rewritten in place under SWMR
 
@@ -30,6 +30,7 @@ typedef struct rbSeries
 	hid_t time;
 	hid_t value;
 	int rank; // of one frame of value: 0 (scalar) or 2 (N x 3)
+	bool optional; // written only with run.stress: its handles stay invalid in a file without it
 } rbSeries;
 
 struct rbOutput
@@ -55,6 +56,9 @@ enum
 	RB_SERIES_FRONT,
 	RB_SERIES_DRAG,
 	RB_SERIES_OVERLAP,
+	RB_SERIES_VIRIAL_CONTACT,	 // run.stress
+	RB_SERIES_VIRIAL_ATTRACTION, // run.stress
+	RB_SERIES_WALL_FORCE,		 // run.stress
 };
 
 // With every handle invalid and the buffers for particle_count particles; NULL out of memory.

@@ -43,6 +43,7 @@ rbParams rb_params_default( void )
 		.frame_spacing = "log",
 		.output = "out.h5",
 		.compress = true,
+		.stress = false,
 		.sleep = true,
 		.sleep_velocity = 0.05,
 		.disable_resting = false,
@@ -110,6 +111,8 @@ static const rbParamInfo rb_param_table[] = {
 	  "trajectory file (H5MD); relative to the working directory" },
 	{ "run", "compress", RB_TYPE_BOOL, RB_FIELD( compress ), 0, 0, false, NULL, "-",
 	  "deflate the frames' positions and velocities: about half the file; false writes frames faster" },
+	{ "run", "stress", RB_TYPE_BOOL, RB_FIELD( stress ), 0, 0, false, NULL, "-",
+	  "write every disk's virial of its contact and attraction forces in every frame (docs/output-format.md#stress)" },
 	{ "box2d", "sleep", RB_TYPE_BOOL, RB_FIELD( sleep ), 0, 0, false, NULL, "-",
 	  "let resting islands sleep; a sleeper is woken inside the front or next to a moving disk" },
 	{ "box2d", "sleep_velocity", RB_TYPE_DOUBLE, RB_FIELD( sleep_velocity ), 0.0, 10.0, false, NULL, "d/tau",
@@ -667,6 +670,14 @@ rbStatus rb_params_validate( const rbParams* p, rbError* error )
 							 "%s: error: system.phi_init: at or above close packing (got %g, expected below "
 							 "surfactant.phi_rcp = %g)",
 							 where, p->phi_init, p->phi_rcp );
+	}
+	if ( p->stress && p->disable_resting && strcmp( p->engine, "box2d" ) == 0 )
+	{
+		rb_params_where( p, "run.stress", where, sizeof( where ) );
+		return rb_error_set( error, RB_ERR_INPUT,
+							 "%s: error: run.stress: the box2d engine has no contacts for the disks it takes out "
+							 "(got box2d.disable_resting = true, expected false with run.stress)",
+							 where );
 	}
 	if ( ( p->unit_d > 0.0 ) != ( p->unit_dgamma > 0.0 ) )
 	{

@@ -45,6 +45,7 @@ typedef struct rbParams
 	char frame_spacing[RB_NAME_CAPACITY]; // log | linear spacing of frames in time
 	char output[RB_PATH_CAPACITY];		 // trajectory file (H5MD); -o overrides it
 	bool compress;						 // deflate the frames' positions and velocities [-]
+	bool stress;						 // write each disk's contact and attraction virial per frame [-]
 
 	// [box2d]
 	bool sleep;			   // let Box2D put resting islands to sleep [-]

@@ -12,6 +12,7 @@
 #include "checkpoint.h"
 #include "particles.h"
 #include "signals.h"
+#include "stress.h"
 #include "tasks.h"
 
 #include <assert.h>
@@ -315,6 +316,10 @@ typedef struct rbRun
 	rbInitReport init_report;
 	rbSchedule schedule;
 	rbCells contact_cells;
+	// run.stress: cells of side d_max + attraction range, the two virials of every disk
+	rbCells stress_cells;
+	rbVirial contact_virial;
+	rbVirial attraction_virial;
 	rbTaskPool* pool; // every parallel loop's threads, Box2D's included
 	rbEngine* engine;
 	rbOutput* output;
@@ -541,6 +546,20 @@ static rbStatus rb_run_open( rbRun* run, rbError* error )
 		max_diameter = fmax( max_diameter, run->state.diameter[i] );
 	}
 	rbStatus status = rb_cells_create( &run->contact_cells, params->radius, max_diameter, run->state.count, error );
+	if ( status == RB_OK && params->stress )
+	{
+		rbForceDef forces = rb_forces_make( params );
+		status = rb_cells_create( &run->stress_cells, params->radius, rb_forces_cutoff( &forces, max_diameter ),
+								  run->state.count, error );
+		status = status == RB_OK ? rb_virial_create( &run->contact_virial, run->state.count, error ) : status;
+		status = status == RB_OK ? rb_virial_create( &run->attraction_virial, run->state.count, error ) : status;
+		if ( status == RB_OK && run->engine_class->contact_virial == NULL )
+		{
+			status = rb_error_set( error, RB_ERR_INPUT, "parameters: error: run.stress: engine %s cannot report its "
+								   "contact forces (got run.stress = true)", run->engine_class->name );
+			rb_params_blame( params, "run.stress", error );
+		}
+	}
 	if ( status == RB_OK )
 	{
 		rbEngineDef engine_def = {
@@ -583,6 +602,21 @@ static rbStatus rb_run_write_frame( rbRun* run, rbError* error )
 		.drag_coefficient = rb_flow_drag_coefficient( &run->flow, run->t ),
 		.max_overlap = rb_forces_max_overlap( &run->contact_cells, &run->state, run->pool ),
 	};
+	if ( run->params->stress )
+	{
+		// The contact forces the engine resolved (box2d: over its last step), the attraction at
+		// the frame's positions (stress.h).
+		status = run->engine_class->contact_virial( run->engine, &run->contact_virial, &observables.wall_force, error );
+		if ( status != RB_OK )
+		{
+			return status;
+		}
+		rbForceDef forces = rb_forces_make( run->params );
+		rb_cells_build( &run->stress_cells, run->state.x, run->state.y, run->state.count );
+		rb_stress_attraction( &forces, &run->stress_cells, &run->state, &run->attraction_virial, run->pool );
+		observables.contact_virial = &run->contact_virial;
+		observables.attraction_virial = &run->attraction_virial;
+	}
 	run->deepest = fmax( run->deepest, observables.max_overlap );
 	status = rb_output_write_frame( run->output, run->step, run->t, &run->state, &observables, error );
 	run->frame += status == RB_OK;
@@ -780,6 +814,9 @@ rbStatus rb_run_execute( const rbRunDef* def, rbError* error )
 		run.engine_class->destroy( run.engine );
 	}
 	rb_cells_destroy( &run.contact_cells );
+	rb_cells_destroy( &run.stress_cells );
+	rb_virial_destroy( &run.contact_virial );
+	rb_virial_destroy( &run.attraction_virial );
 	rb_run_schedule_destroy( &run.schedule );
 	rb_particles_destroy( &run.state );
 	rb_tasks_destroy( run.pool );
