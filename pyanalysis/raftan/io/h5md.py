@@ -31,9 +31,13 @@ from ..errors import TrajectoryError
 from .base import (H5MD, PHI_RCP, SI_KEYS, Units, check_stored, hdf5_errors, open_hdf5,
                    plain_value, register_reader)
 
-__all__ = ["OBSERVABLES", "Trajectory"]
+__all__ = ["OBSERVABLES", "STRESS_OBSERVABLES", "VIRIALS", "Trajectory"]
 
 OBSERVABLES = ("front_radius", "drag_coefficient", "max_overlap")
+# Written with run.stress (docs/output-format.md#stress): signed, so not among OBSERVABLES.
+STRESS_OBSERVABLES = ("wall_force",)
+# The per-disk virials of run.stress: (xx, yy, xy) per disk and frame, k d.
+VIRIALS = ("contact", "attraction")
 
 # raftbox fails a run whose disk edge passes R_sys + 0.05 d (run.c); positions are stored as
 # float32, 0.008 d apart at its largest R_sys.
@@ -70,7 +74,8 @@ class Trajectory:
     diameter : ndarray, float64, shape (N,), d
     mass : ndarray, float64, shape (N,) or None
     observables : dict[str, ndarray float64 (n_frames,)]
-        Whatever of front_radius (d), drag_coefficient, max_overlap (d) the file holds.
+        Whatever of front_radius (d), drag_coefficient, max_overlap (d) the file holds, and
+        with run.stress wall_force (k, the total normal force of the wall on the disks).
     parameters : dict
         Top-level attributes of ``/parameters`` as plain Python values.
     sections : dict[str, dict]
@@ -148,9 +153,10 @@ class Trajectory:
         time, step = time[:complete], step[:complete]
         observables = {k: np.asarray(ds[:complete], dtype=np.float64) for k, ds in obs_ds.items()}
         for k, v in observables.items():
-            if not np.all(np.isfinite(v) & (v >= 0)):
-                raise TrajectoryError(f"{path}: damaged observables/{k}: not all finite "
-                                      f"and non-negative")
+            signed = k in STRESS_OBSERVABLES     # a dashpot can pull (reference engine)
+            if not np.all(np.isfinite(v) & ((v >= 0) | signed)):
+                raise TrajectoryError(f"{path}: damaged observables/{k}: not all finite"
+                                      f"{'' if signed else ' and non-negative'}")
         return cls(
             path=path,
             _file=f,
@@ -229,6 +235,37 @@ class Trajectory:
         when the file holds no velocities.
         """
         return self._frame_xy("velocity", frame)
+
+    @property
+    def has_stress(self) -> bool:
+        """Whether the file holds the per-disk virials of ``run.stress``."""
+        return all(f"/particles/trajectory/virial_{k}/value" in self._file for k in VIRIALS)
+
+    def virial(self, frame: int, kind: str = "contact") -> np.ndarray:
+        """Each disk's virial W_i = (1/2) sum_j r_ij (x) f_ij of its ``contact`` forces (the
+        wall's included) or its ``attraction`` at complete frame ``frame``
+        (docs/output-format.md#stress).
+
+        Returns float64 array of shape (N, 3): W_xx, W_yy, W_xy in k d (compression
+        positive: a pressed contact has tr W > 0). Raises :class:`TrajectoryError` when the
+        file has no stress (a run without ``run.stress``) or the frame is damaged.
+        """
+        if kind not in VIRIALS:
+            raise ValueError(f"virial kind {kind!r} (expected one of {', '.join(VIRIALS)})")
+        if frame < 0:
+            frame += self.n_frames
+        if not 0 <= frame < self.n_frames:
+            raise IndexError(f"frame {frame} out of range (0..{self.n_frames - 1})")
+        name = f"/particles/trajectory/virial_{kind}/value"
+        if name not in self._file:
+            raise TrajectoryError(f"{self.path}: no stress in this file (no {name}; run "
+                                  f"raftbox with run.stress = true)")
+        with hdf5_errors(self.path, f"cannot read the {kind} virial of frame {frame}"):
+            w = np.asarray(self._file[name][frame], dtype=np.float64)
+        if w.shape != (self.n_particles, 3) or not np.all(np.isfinite(w)):
+            raise TrajectoryError(f"{self.path}: damaged {kind} virial at frame {frame}: "
+                                  f"not (N, 3) finite values")
+        return w
 
     def _frame_xy(self, element: str, frame: int) -> np.ndarray:
         """x and y of ``/particles/trajectory/<element>/value`` at one complete frame."""
@@ -314,9 +351,16 @@ def _frame_counts(path: str, f: h5py.File, traj: h5py.Group, pos: h5py.Group) ->
     lengths = [pos["value"].shape[0], pos["time"].shape[0], pos["step"].shape[0]]
     if "velocity" in traj and "value" in traj["velocity"]:
         lengths.append(traj["velocity"]["value"].shape[0])
+    for kind in VIRIALS:
+        if f"virial_{kind}" in traj and "value" in traj[f"virial_{kind}"]:
+            ds = traj[f"virial_{kind}"]["value"]
+            if ds.ndim != 3 or ds.shape[1:] != pos["value"].shape[1:2] + (3,):
+                raise TrajectoryError(f"{path}: virial_{kind}/value has shape {ds.shape}, "
+                                      f"expected (frames, N, 3)")
+            lengths.append(ds.shape[0])
     obs_ds = {}
     if "observables" in f:
-        for key in OBSERVABLES:
+        for key in OBSERVABLES + STRESS_OBSERVABLES:
             if key in f["observables"] and "value" in f["observables"][key]:
                 obs_ds[key] = f["observables"][key]["value"]
                 lengths.append(obs_ds[key].shape[0])
