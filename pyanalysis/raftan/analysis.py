@@ -22,6 +22,7 @@ from .fronts import (BandEdges, Jamming, PowerLaw, Saturation, band_edges, find_
 from .errors import TrajectoryError
 from .io import Trajectory
 from .profiles import PackingProfile
+from . import stress as stress_mod
 
 __all__ = ["Settings", "settings_of", "Results", "Analysis", "save_profiles", "stride_frames",
            "cracks_at", "band_edges_at", "CrackWindow", "window_frames", "profiles_path"]
@@ -136,6 +137,7 @@ class Settings:
     crack_edge_tol: float = DETECTOR_DEFAULTS["edge_tol"]  # a crack's mouth within R_T + this
     crack_depth: float = DETECTOR_DEFAULTS["depth_min"]  # tip beyond its mouth and R_T ...
     crack_depth_frac: float = DETECTOR_DEFAULTS["depth_frac"]  # ... by max(depth, frac * W)
+    stress_dr: float = 1.0          # annulus width of the stress profiles (run.stress files)
     crack_stride: int = 1           # count cracks every this many frames after t*
     crack_persist: int = 3          # a crack exists once seen in this many crack frames
     crack_track_arc: float = 2.0    # a tracked crack moves at most this far a frame (arc)
@@ -192,6 +194,8 @@ class Results:
     saved_to: str | None = None
     run: dict[str, Any] = field(default_factory=lambda: {"completed": None, "stop_reason": None})
     warnings: list[str] = field(default_factory=list)
+    band_stress: "stress_mod.BandStress | None" = None   # run.stress files only
+    stress: dict[str, Any] | None = None                 # its JSON section
 
     # ----------------------------------------------------------------- derived
     @property
@@ -342,6 +346,7 @@ class Results:
             "profile": {"dr": self.settings.dr, "r": self.r.tolist(),
                         "phi_final": self.phi[-1].tolist() if self.n_frames else [],
                         "saved_to": self.saved_to},
+            "stress": self.stress,
         }
         return _clean(doc)
 
@@ -471,6 +476,17 @@ class Analysis:
                                           persist=s.crack_persist, max_arc=s.crack_track_arc)
             tracked = counts.tolist()
 
+        band_stress = stress = None
+        if getattr(traj, "has_stress", False):
+            band_stress = stress_mod.band_stress(traj, edges.R_T, edges.R_L, s.stress_dr)
+            births = []
+            for tr in tracks:
+                if tr.born > 0:        # born after t*: the frame before it is crack-free there
+                    births.append((crack_frames[tr.born], tr.cracks[0].theta))
+            hoop = stress_mod.crack_birth_hoop(traj, edges.R_T, edges.W, births)
+            stress = stress_mod.stress_summary(
+                band_stress, traj.time, jam.frame_star if jam.jammed else None,
+                traj.param("surfactant", "dgamma"), hoop)
         params = {
             "engine": traj.parameters.get("engine", traj.param("run", "engine")),
             "seed": traj.parameters.get("seed"),
@@ -494,7 +510,8 @@ class Analysis:
             alpha_frame=alpha_frame, alpha_result=alpha_result, sat_cracks=sat_cracks,
             parameters=params,
             units=traj.units.as_dict(), phi_rcp=traj.phi_rcp, phi_init=phi_init,
-            messages=messages, run=traj.run_status, warnings=warnings)
+            messages=messages, run=traj.run_status, warnings=warnings,
+            band_stress=band_stress, stress=stress)
 
 
 def profiles_path(path: str) -> str:
@@ -506,7 +523,8 @@ def profiles_path(path: str) -> str:
 def save_profiles(results: Results, path: str) -> None:
     """Write phi_theta(r, t) and the band-edge series to ``path``: an ``.npz`` file, or HDF5
     for ``.h5``/``.hdf5``. Arrays: r (K,) d, r_edges (K+1,) d, time (F,) tau, phi (F, K),
-    R_T, R_L, W, phi_peak (F,)."""
+    R_T, R_L, W, phi_peak (F,); with run.stress also stress_r (K',) d and sigma_rr, sigma_tt,
+    pressure (F, K') in k/d (raftan.stress)."""
     dr = results.settings.dr
     arrays = {
         "r": results.r,
@@ -519,6 +537,10 @@ def save_profiles(results: Results, path: str) -> None:
         "W": results.edges.W,
         "phi_peak": results.edges.peak,
     }
+    bs = results.band_stress
+    if bs is not None:      # run.stress: the stress profiles (k/d) on their own grid
+        arrays.update({"stress_r": bs.r, "sigma_rr": bs.sigma_rr, "sigma_tt": bs.sigma_tt,
+                       "pressure": bs.pressure})
     path = profiles_path(path)
     if path.lower().endswith((".h5", ".hdf5")):
         import h5py

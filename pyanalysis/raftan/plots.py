@@ -42,10 +42,12 @@ from .io import Trajectory
 from .raster import View, coverage
 from .scales import Scale, length_scale, time_scale
 
-__all__ = ["OKABE_ITO", "Snapshot", "snapshots_of", "plot_run", "FORMATS", "FIGURES"]
+__all__ = ["OKABE_ITO", "Snapshot", "snapshots_of", "plot_run", "FORMATS", "FIGURES", "ALL_FIGURES"]
 
 FORMATS = ("png", "pdf", "svg")
 FIGURES = ("profiles", "fronts", "snapshots", "alpha", "summary")
+# With run.stress files also the band's stress (raftan.stress_plots).
+ALL_FIGURES = FIGURES + ("stress",)
 COLUMN_IN = 3.4       # one journal column, inches
 PAGE_IN = 7.0         # two columns
 A4_IN = (8.27, 11.69)
@@ -480,10 +482,11 @@ def _summary(res: Results, snaps: list[Snapshot],
 
 
 def plot_run(res: Results, traj: Trajectory, outdir: str, fmt: str = "png",
-             figures: tuple[str, ...] = FIGURES) -> dict[str, str]:
+             figures: tuple[str, ...] = ALL_FIGURES) -> dict[str, str]:
     """Write the figures of ``res`` (analysis of ``traj``) as ``outdir/NAME.fmt``; returns
     {name: path}. For a ``raftan image`` result (no positions) there is no snapshots figure
-    and the summary has no snapshot panels. ``fmt``: png (300 dpi), pdf or svg (vector, snapshots embedded as images)."""
+    and the summary has no snapshot panels; the stress figure is drawn for run.stress files
+    only. ``fmt``: png (300 dpi), pdf or svg (vector, snapshots embedded as images)."""
     if fmt not in FORMATS:
         raise ValueError(f"format must be one of {FORMATS} (got {fmt!r})")
     out: dict[str, str] = {}
@@ -516,4 +519,9 @@ def plot_run(res: Results, traj: Trajectory, outdir: str, fmt: str = "png",
             out["alpha"] = _save(fig, outdir, "alpha", fmt)
         if "summary" in figures:
             out["summary"] = _summary(res, snaps[:2], rasters, outdir, fmt)
+        if "stress" in figures and res.band_stress is not None:    # run.stress files
+            from .stress_plots import draw_stress
+            fig = Figure(figsize=(PAGE_IN, 2.6), layout="constrained")
+            draw_stress(fig, res, traj)
+            out["stress"] = _save(fig, outdir, "stress", fmt)
     return out

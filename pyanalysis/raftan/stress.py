@@ -35,10 +35,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .export import voronoi_packing
 
 __all__ = ["polar_components", "disk_pressure", "drag_forces", "radial_stress", "RadialStress",
-           "band_balance", "BandBalance", "hoop_near", "virial_sum"]
+           "band_balance", "BandBalance", "hoop_near", "virial_sum", "BandStress", "band_stress",
+           "crack_birth_hoop", "stress_summary", "SERIES_KEYS"]
 
 
 def polar_components(positions: np.ndarray, W: np.ndarray) -> tuple[np.ndarray, np.ndarray,
@@ -60,6 +60,7 @@ def disk_pressure(positions: np.ndarray, diameters: np.ndarray, W: np.ndarray,
                   wall_radius: float | None) -> np.ndarray:
     """Each disk's pressure p_i = tr W_i / (2 A_i), A_i its Voronoi cell (d^2), in k/d,
     float64 (N,); NaN where the cell is unbounded. Compression positive."""
+    from .export import voronoi_packing     # export imports analysis, which imports this
     local_phi = voronoi_packing(positions, diameters, wall_radius)
     cell = np.pi * (0.5 * np.asarray(diameters, float)) ** 2 / local_phi
     return (W[:, 0] + W[:, 1]) / (2.0 * cell)
@@ -199,3 +200,111 @@ def virial_sum(positions: np.ndarray, W: np.ndarray, forces: np.ndarray) -> tupl
     virial theorem, stress.h)."""
     return (float(np.sum(W[:, 0] + W[:, 1])),
             float(-np.sum(positions[:, 0] * forces[:, 0] + positions[:, 1] * forces[:, 1])))
+
+
+# ------------------------------------------------------------------ the band over a run
+# The ring at the trailing edge whose hoop stress is reported: [R_T, R_T + TRAILING_RING) (d).
+TRAILING_RING = 2.0
+# The band's balance is taken across [R_T - BALANCE_MARGIN, R_L + BALANCE_MARGIN] (d): the
+# inner end in the hole, the outer ahead of the band, each read on an annulus 2 d wide.
+BALANCE_MARGIN = 2.0
+
+
+@dataclass
+class BandStress:
+    """The band's stress over a run (k/d; docs/mechanics.md): azimuthal profiles
+    ``sigma_rr``, ``sigma_tt``, ``pressure`` (F, K) on annuli ``dr`` wide (``r`` their
+    centres, d), the total virial's (contact plus attraction); and per frame (F,) the balance
+    terms of :func:`band_balance` across [R_T - 2 d, R_L + 2 d] and the hoop stress
+    ``sigma_tt_trailing`` of the ring [R_T, R_T + 2 d). NaN where a frame has no band.
+    ``contact_pressure`` is the pressure of the contact virial alone at ``r_peak`` (the
+    cohesive prestress the attraction balances, plus the load)."""
+
+    r: np.ndarray
+    dr: float
+    sigma_rr: np.ndarray
+    sigma_tt: np.ndarray
+    pressure: np.ndarray
+    series: dict[str, np.ndarray]
+
+
+SERIES_KEYS = ("P_peak", "r_peak", "contact_pressure", "drag", "push", "hoop", "jump",
+               "residual", "sigma_tt_trailing")
+
+
+def band_stress(traj, R_T: np.ndarray, R_L: np.ndarray, dr: float = 1.0) -> BandStress:
+    """:class:`BandStress` of every complete frame of ``traj`` (a trajectory with
+    ``has_stress``), the band between ``R_T`` and ``R_L`` (F,) in d."""
+    F = traj.n_frames
+    R_sys = traj.system_radius or float(np.nanmax(R_L) + 10)
+    K = int(np.ceil(R_sys / dr))
+    prof = {k: np.full((F, K), np.nan) for k in ("sigma_rr", "sigma_tt", "pressure")}
+    series = {k: np.full(F, np.nan) for k in SERIES_KEYS}
+    front = traj.observables.get("front_radius")
+    drag_c = traj.observables.get("drag_coefficient")
+    region = str(traj.param("surfactant", "drag_region", "everywhere"))
+    for i in range(F):
+        x = traj.positions(i)
+        Wc = traj.virial(i, "contact")
+        W = Wc + traj.virial(i, "attraction")
+        p = radial_stress(x, W, dr, K)
+        prof["sigma_rr"][i], prof["sigma_tt"][i], prof["pressure"][i] = \
+            p.sigma_rr, p.sigma_tt, p.pressure
+        if not (np.isfinite(R_T[i]) and np.isfinite(R_L[i])) or front is None:
+            continue
+        v = traj.velocities(i)
+        Fd = drag_forces(x, v, float(traj.time[i]), float(front[i]), float(drag_c[i]), region)
+        b = band_balance(x, W, Fd, max(R_T[i] - BALANCE_MARGIN, 0.5), R_L[i] + BALANCE_MARGIN,
+                         dr=dr)
+        for k in ("P_peak", "r_peak", "drag", "push", "hoop", "jump", "residual"):
+            series[k][i] = getattr(b, k)
+        if np.isfinite(b.r_peak):
+            pc = radial_stress(x, Wc, dr, K).pressure
+            series["contact_pressure"][i] = pc[int(b.r_peak // dr)]
+        series["sigma_tt_trailing"][i] = hoop_near(x, W, R_T[i], R_T[i] + TRAILING_RING)
+    return BandStress(r=(np.arange(K) + 0.5) * dr, dr=dr, series=series, **prof)
+
+
+def crack_birth_hoop(traj, R_T: np.ndarray, W: np.ndarray, births: list[tuple[int, float]]
+                     ) -> list[dict[str, float]]:
+    """For each crack born at frame f at angle theta (degrees), the hoop stress (k/d) of the
+    trailing-edge ring [R_T, R_T + 2 d) in the sector theta +- max(W, 2 d) / R_T at the frame
+    before its birth (where it opens: the crack is not there yet) and at its birth, and the
+    whole ring's at the frame before."""
+    out = []
+    for f, theta in births:
+        entry: dict[str, float] = {"born_frame": int(f), "theta_deg": float(theta)}
+        for key, g in (("before", f - 1), ("at_birth", f)):
+            if g < 0 or not np.isfinite(R_T[g]):
+                entry[f"sigma_tt_sector_{key}"] = float("nan")
+                continue
+            x = traj.positions(g)
+            Wt = traj.virial(g, "contact") + traj.virial(g, "attraction")
+            half = max(float(W[g]) if np.isfinite(W[g]) else 2.0, 2.0) / max(R_T[g], 1.0)
+            entry[f"sigma_tt_sector_{key}"] = hoop_near(x, Wt, R_T[g], R_T[g] + TRAILING_RING,
+                                                        np.radians(theta), half)
+            if key == "before":
+                entry["sigma_tt_ring_before"] = hoop_near(x, Wt, R_T[g], R_T[g] + TRAILING_RING)
+        out.append(entry)
+    return out
+
+
+def stress_summary(bs: BandStress, time: np.ndarray, frame_star: int | None,
+                   dgamma: float | None, births: list[dict[str, float]]) -> dict:
+    """The JSON section ``stress`` of ``raftan analyze`` (docs/analysis.md#stress): the
+    series, their values at t* (``frame_star``) and their means from t* on (``late``), the
+    late push and peak pressure over dgamma, and the hoop stress at each crack's birth."""
+    ser = {k: v.tolist() for k, v in bs.series.items()}
+    at_star = late = None
+    if frame_star is not None:
+        at_star = {k: float(v[frame_star]) for k, v in bs.series.items()}
+        late = {k: float(np.nanmean(v[frame_star:])) if np.any(np.isfinite(v[frame_star:]))
+                else float("nan") for k, v in bs.series.items()}
+    ratios = None
+    if late is not None and dgamma:
+        ratios = {"push_over_dgamma": late["push"] / dgamma,
+                  "P_peak_over_dgamma": late["P_peak"] / dgamma,
+                  "contact_pressure_over_dgamma": late["contact_pressure"] / dgamma}
+    return {"dr": bs.dr, "balance_margin": BALANCE_MARGIN, "trailing_ring": TRAILING_RING,
+            "series": ser, "at_t_star": at_star, "late": late, "dgamma": dgamma,
+            "ratios": ratios, "crack_births": births}

@@ -193,3 +193,23 @@ def test_engines_agree_on_the_band_stress(tmp_path_factory):
              for e in ("box2d", "reference")}
     for key in ("drag", "push"):
         assert means["box2d"][key] == pytest.approx(means["reference"][key], rel=0.30), means
+
+
+def test_analyze_and_plot_report_the_band_stress(tmp_path_factory, small_jammed):
+    # A run.stress file gets the JSON section and the stress figure; a file without gets none.
+    path = _run(tmp_path_factory, "analyze", "system.radius=40", "run.stop_front_fraction=0.9",
+                "run.frames=30")
+    with open_trajectory(path) as t:
+        res = Analysis().compute(t)
+        doc = res.to_dict()["stress"]
+        assert doc is not None and doc["dgamma"] == 3
+        assert set(doc["series"]) >= {"P_peak", "push", "drag", "hoop", "residual",
+                                      "sigma_tt_trailing"}
+        assert len(doc["series"]["push"]) == t.n_frames
+        assert doc["at_t_star"] is not None and doc["late"]["push"] > 0
+        assert res.band_stress.pressure.shape[0] == t.n_frames
+        from raftan.plots import plot_run
+        out = plot_run(res, t, str(tmp_path_factory.mktemp("plot")), figures=("stress",))
+        assert Path(out["stress"]).stat().st_size > 10_000
+    with open_trajectory(small_jammed) as t:
+        assert Analysis().compute(t).to_dict()["stress"] is None

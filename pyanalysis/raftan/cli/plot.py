@@ -8,7 +8,7 @@ import click
 
 from ..analysis import Analysis
 from ..io import open_trajectory
-from ..plots import FIGURES, FORMATS, plot_run
+from ..plots import ALL_FIGURES, FORMATS, plot_run
 from ._util import echo_notes, fail, force_option, guard_outputs
 from .options import analysis_options, settings_from
 
@@ -27,7 +27,9 @@ def plot(trajectory: str, outdir: str, fmt: str, force: bool, **kwargs) -> None:
     figures to OUTDIR: profiles (phi_theta/phi* against r over time), fronts (R_L, R_T, W,
     R_s against t with the power-law fits), snapshots (the raft at t* and at the last frame
     with its cracks and faces), alpha (histogram of the crack face angles) and summary (one
-    page with all of them and the key numbers).
+    page with all of them and the key numbers), and for a run.stress file stress (the band's
+    pressure profiles, its force balance and hoop stress against t, the disks coloured by
+    their pressure at t*).
 
     Exits 2 with a one-line message on bad input, an unwritable folder or a figure that
     exists (without --force); for a run that did not jam it draws what could be measured.
@@ -35,7 +37,7 @@ def plot(trajectory: str, outdir: str, fmt: str, force: bool, **kwargs) -> None:
     settings = settings_from(kwargs)
     if os.path.exists(outdir) and not os.path.isdir(outdir):
         fail(f"{outdir}: exists and is not a folder")
-    guard_outputs([os.path.join(outdir, f"{name}.{fmt}") for name in FIGURES],
+    guard_outputs([os.path.join(outdir, f"{name}.{fmt}") for name in ALL_FIGURES],
                   inputs=[trajectory], force=force)
     try:
         os.makedirs(outdir, exist_ok=True)
@@ -50,6 +52,6 @@ def plot(trajectory: str, outdir: str, fmt: str, force: bool, **kwargs) -> None:
         except OSError as exc:
             fail(f"{outdir}: cannot write ({exc.strerror or exc})")
     echo_notes(res)
-    for name in FIGURES:
+    for name in ALL_FIGURES:
         if name in paths:
             click.echo(paths[name])
