@@ -59,6 +59,8 @@
 #define RB_BOX2D_MAX_SPEED 100.0	 // [d / tau], far above the front speed, so Box2D never caps it
 #define RB_BOX2D_MIN_RANGE 512		 // fewest bodies per block of the force loop
 #define RB_BOX2D_WALL_SEGMENT 0.25	 // wall segment length [d]: chords sag by R (pi/n)^2 / 2 < 1e-4 d
+#define RB_BOX2D_WALL_SLIP 1e-4	 // [d] the moving wall is placed anew when it is further off its R_w
+#define RB_BOX2D_WALL_BODY ( -1 )	 // the user data of the moving wall's bodies (a disk's is its index)
 #define RB_BOX2D_DISABLE_INTERVAL 25 // steps between two searches for resting clusters
 #define RB_BOX2D_TIME_TO_REST 0.5	 // [tau] below box2d.sleep_velocity this long, a disk rests (Box2D's time to sleep)
 // ... or sooner, once this fraction of the disks has come to rest since the last search: on the
@@ -100,6 +102,14 @@ struct rbEngine
 	rbFlowState last_flow;	// and its flow (run.stress: the drag each disk felt)
 	b2ContactData* contacts; // run.stress: one body's contacts (contact_capacity of them)
 	int contact_capacity;
+	// The equation-of-state run (eos.wall_speed > 0): a second wall of kinematic segments, one body
+	// each, tangent to the circle R_w at their middles and moving inward with it (the static wall
+	// at R_sys stays); segments overlap more as the circle shrinks, which kinematic bodies allow.
+	b2BodyId* wall_bodies;
+	double* wall_angles; // of each segment's middle [rad]
+	int wall_count;
+	double wall_radius; // R_w at the state (the end of the last step) [d]
+	double wall_speed;	// the segments' inward speed [d / tau]
 };
 
 static void rb_box2d_describe( char* buffer, int capacity )
@@ -143,6 +153,8 @@ static void rb_box2d_destroy( rbEngine* engine )
 	rb_cells_destroy( &engine->resting );
 	free( engine->outside );
 	free( engine->contacts );
+	free( engine->wall_bodies );
+	free( engine->wall_angles );
 	rb_particles_destroy( &engine->state );
 	free( engine );
 }
@@ -299,6 +311,40 @@ static void rb_box2d_find_idle( rbEngine* engine, const rbParticles* initial )
 	}
 }
 
+// The moving wall's segments, at R_sys and at rest: kinematic bodies, each a segment of
+// RB_BOX2D_WALL_SEGMENT along its local y axis, its local x axis along e_r.
+static rbStatus rb_box2d_create_moving_wall( rbEngine* engine )
+{
+	double radius = engine->params.radius;
+	int count = (int)ceil( 2.0 * M_PI * radius / RB_BOX2D_WALL_SEGMENT );
+	count = count < 64 ? 64 : count;
+	engine->wall_bodies = calloc( (size_t)count, sizeof( b2BodyId ) );
+	engine->wall_angles = calloc( (size_t)count, sizeof( double ) );
+	if ( engine->wall_bodies == NULL || engine->wall_angles == NULL )
+	{
+		return RB_ERR_RUNTIME;
+	}
+	b2ShapeDef shape_def = b2DefaultShapeDef();
+	shape_def.material.friction = (float)engine->params.friction;
+	shape_def.material.restitution = 0.0f;
+	double half = 0.5 * RB_BOX2D_WALL_SEGMENT;
+	b2Segment segment = { .point1 = { 0.0f, (float)-half }, .point2 = { 0.0f, (float)half } };
+	for ( int k = 0; k < count; ++k )
+	{
+		double angle = 2.0 * M_PI * ( k + 0.5 ) / count;
+		b2BodyDef body_def = b2DefaultBodyDef();
+		body_def.type = b2_kinematicBody;
+		body_def.position = ( b2Vec2 ){ (float)( radius * cos( angle ) ), (float)( radius * sin( angle ) ) };
+		body_def.rotation = b2MakeRot( (float)angle );
+		body_def.userData = (void*)(intptr_t)RB_BOX2D_WALL_BODY; // not a disk: no index
+		engine->wall_bodies[k] = b2CreateBody( engine->world, &body_def );
+		engine->wall_angles[k] = angle;
+		b2CreateSegmentShape( engine->wall_bodies[k], &shape_def, &segment );
+	}
+	engine->wall_count = count;
+	return RB_OK;
+}
+
 static rbStatus rb_box2d_create( const rbEngineDef* def, rbEngine** out, rbError* error )
 {
 	const rbParticles* initial = def->initial;
@@ -385,8 +431,26 @@ static rbStatus rb_box2d_create( const rbEngineDef* def, rbEngine** out, rbError
 	{
 		rb_box2d_sort( engine, &engine->resting, 1 ); // at Box2D's positions
 	}
+	engine->wall_radius = engine->params.radius;
+	if ( engine->params.wall_speed > 0.0 && rb_box2d_create_moving_wall( engine ) != RB_OK )
+	{
+		rb_box2d_destroy( engine );
+		return rb_error_set( error, RB_ERR_RUNTIME, "engine box2d: error: out of memory for the moving wall" );
+	}
 	*out = engine;
 	return RB_OK;
+}
+
+// Places the moving wall's segments on the circle of the given radius, moving inward at speed.
+static void rb_box2d_place_moving_wall( rbEngine* engine, double radius, double speed )
+{
+	for ( int k = 0; k < engine->wall_count; ++k )
+	{
+		double c = cos( engine->wall_angles[k] ), s = sin( engine->wall_angles[k] );
+		b2Body_SetTransform( engine->wall_bodies[k], ( b2Vec2 ){ (float)( radius * c ), (float)( radius * s ) },
+							 b2MakeRot( (float)engine->wall_angles[k] ) );
+		b2Body_SetLinearVelocity( engine->wall_bodies[k], ( b2Vec2 ){ (float)( -speed * c ), (float)( -speed * s ) } );
+	}
 }
 
 typedef struct rbBox2dForceTask
@@ -600,6 +664,22 @@ static rbStatus rb_box2d_step( rbEngine* engine, const rbFlowState* flow, double
 	rbBox2dForceTask task = { .engine = engine, .flow = *flow, .h = h };
 	rb_tasks_parallel_for( engine->tasks, active_count, RB_BOX2D_MIN_RANGE, rb_box2d_apply_forces, &task );
 
+	double wall_speed = 0.0;
+	if ( engine->wall_count > 0 )
+	{
+		// The flow's R_w is at the middle of the step: the wall starts the step half a step out.
+		// A flow without a moving wall (the relaxation) leaves it at R_sys, at rest.
+		wall_speed = flow->wall_radius > 0.0 ? flow->wall_speed : 0.0;
+		double start = flow->wall_radius > 0.0 ? flow->wall_radius + 0.5 * dt * wall_speed : engine->params.radius;
+		// Box2D moves the kinematic segments itself; they are placed only where they are not
+		// already (the first step, after the relaxation or a resume) or when the speed changes.
+		if ( fabs( start - engine->wall_radius ) > RB_BOX2D_WALL_SLIP || wall_speed != engine->wall_speed )
+		{
+			rb_box2d_place_moving_wall( engine, start, wall_speed );
+			engine->wall_speed = wall_speed;
+		}
+		engine->wall_radius = start - dt * wall_speed;
+	}
 	double started = rb_engine_clock();
 	b2World_Step( engine->world, (float)dt, substeps );
 	engine->contact_seconds += rb_engine_clock() - started;
@@ -613,6 +693,10 @@ static rbStatus rb_box2d_step( rbEngine* engine, const rbFlowState* flow, double
 	{
 		const b2BodyMoveEvent* event = events.moveEvents + e;
 		int i = (int)(intptr_t)event->userData;
+		if ( i == RB_BOX2D_WALL_BODY )
+		{
+			continue; // a segment of the moving wall
+		}
 		assert( 0 <= i && i < count );
 		if ( engine->params.disable_resting )
 		{
@@ -699,8 +783,7 @@ static rbStatus rb_box2d_contact_virial( rbEngine* engine, rbVirial* virial, dou
 	}
 	const double* x = engine->state.x;
 	const double* y = engine->state.y;
-	double radius = engine->params.radius;
-	double wall = 0.0;
+		double wall = 0.0;
 	for ( int i = 0; i < count; ++i )
 	{
 		if ( engine->disabled[i] )
@@ -744,8 +827,11 @@ static rbStatus rb_box2d_contact_virial( rbEngine* engine, rbVirial* virial, dou
 			double sign = is_a ? -1.0 : 1.0;
 			double fx = sign * ( normal_force * nx + tangent_force * tx );
 			double fy = sign * ( normal_force * ny + tangent_force * ty );
-			if ( b2Body_GetType( other ) == b2_staticBody )
+			b2BodyType other_type = b2Body_GetType( other );
+			if ( other_type != b2_dynamicBody )
 			{
+				// The static wall at R_sys, or the moving one at R_w (kinematic).
+				double radius = other_type == b2_kinematicBody ? engine->wall_radius : engine->params.radius;
 				double ri = sqrt( x[i] * x[i] + y[i] * y[i] );
 				if ( ri > 0.0 )
 				{

@@ -59,6 +59,8 @@ struct rbEngine
 	rbForceDef forces;
 	double dt;		  // [tau]
 	double radius;	  // wall radius R_sys [d]
+	double wall_radius; // the wall the next step presses with: R_sys, or the equation-of-state run's R_w [d]
+	double wall_speed;	// and its inward speed [d / tau]
 	double stiffness; // k_n [k / d]
 	double damping;	  // gamma [1 / tau]
 	rbTaskPool* pool; // the run's threads, or NULL
@@ -196,6 +198,7 @@ static rbStatus rb_reference_create( const rbEngineDef* def, rbEngine** out, rbE
 	engine->forces = rb_forces_make( def->params );
 	engine->dt = def->dt;
 	engine->radius = def->params->radius;
+	engine->wall_radius = engine->radius;
 	engine->stiffness = def->params->stiffness;
 	engine->damping = def->params->damping;
 	engine->pool = def->pool;
@@ -308,6 +311,14 @@ static void rb_reference_block( int start_item, int end_item, uint32_t block, vo
 	const double* diameter = engine->state.diameter;
 	const double* mass = engine->state.mass;
 	double k = engine->stiffness, gamma = engine->damping, radius = engine->radius;
+	// The equation-of-state run's wall at R_w (the middle of the step), moving inward: its dashpot
+	// takes the disk's speed relative to it.
+	double wall_speed = 0.0;
+	if ( task->flow.wall_radius > 0.0 )
+	{
+		radius = fmin( radius, task->flow.wall_radius );
+		wall_speed = task->flow.wall_speed;
+	}
 	double h = task->h;
 	int first_bad = engine->state.count;
 	for ( int i = start_item; i < end_item; ++i )
@@ -352,7 +363,12 @@ static void rb_reference_block( int start_item, int end_item, uint32_t block, vo
 		if ( wall_overlap > 0.0 && ri > 0.0 )
 		{
 			double nx = xi / ri, ny = yi / ri;
-			double f = rb_reference_wall_force( k, gamma, wall_overlap, vxi * nx + vyi * ny, mi );
+			double radial_speed = vxi * nx + vyi * ny;
+			if ( wall_speed != 0.0 )
+			{
+				radial_speed += wall_speed;
+			}
+			double f = rb_reference_wall_force( k, gamma, wall_overlap, radial_speed, mi );
 			force_x -= f * nx;
 			force_y -= f * ny;
 		}
@@ -378,6 +394,11 @@ static rbStatus rb_reference_step( rbEngine* engine, const rbFlowState* flow, do
 	assert( 0.0 < h && h <= engine->dt * ( 1.0 + 1e-12 ) );
 	int count = engine->state.count;
 	rbReferenceTask task = { .engine = engine, .next = &engine->next, .flow = *flow, .h = h };
+	// The wall the next step presses with (its middle, a step of h on): the contact virial of the
+	// state is that step's forces, as for the springs between disks.
+	engine->wall_radius = flow->wall_radius > 0.0 ? fmin( engine->radius, flow->wall_radius - h * flow->wall_speed )
+											  : engine->radius;
+	engine->wall_speed = flow->wall_radius > 0.0 ? flow->wall_speed : 0.0;
 	for ( int b = 0; b < RB_TASKS_WORKERS; ++b )
 	{
 		task.first_bad[b] = count;
@@ -443,7 +464,7 @@ static rbStatus rb_reference_contact_virial( rbEngine* engine, rbVirial* virial,
 	const double* vy = engine->state.vy;
 	const double* diameter = engine->state.diameter;
 	const double* mass = engine->state.mass;
-	double k = engine->stiffness, gamma = engine->damping, radius = engine->radius;
+	double k = engine->stiffness, gamma = engine->damping, radius = engine->wall_radius;
 	const rbCells* cells = &engine->cells;
 	rb_cells_build( &engine->cells, x, y, count );
 	rb_virial_clear( virial );
@@ -477,7 +498,8 @@ static rbStatus rb_reference_contact_virial( rbEngine* engine, rbVirial* virial,
 		if ( wall_overlap > 0.0 && ri > 0.0 )
 		{
 			double nx = x[i] / ri, ny = y[i] / ri;
-			double f = rb_reference_wall_force( k, gamma, wall_overlap, vx[i] * nx + vy[i] * ny, mass[i] );
+			double f = rb_reference_wall_force( k, gamma, wall_overlap, vx[i] * nx + vy[i] * ny + engine->wall_speed,
+												mass[i] );
 			rb_virial_add( virial, out, f * ( radius - ri ), nx, ny, nx, ny );
 			wall += f;
 		}

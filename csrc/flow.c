@@ -13,6 +13,14 @@ rbFlow rb_flow_make( const rbParams* params )
 	flow.front_prefactor = params->K * pow( params->dgamma * params->dgamma / RB_MU_RHO, 0.25 );
 	flow.drag_prefactor = sqrt( params->phi_rcp * RB_MU_RHO / params->phi_init );
 	flow.drag_in_front = strcmp( params->drag_region, "front" ) == 0;
+	flow.wall_speed = params->wall_speed;
+	flow.wall_start = params->radius;
+	flow.eos_drag = params->eos_drag;
+	flow.t_start = 0.0;
+	if ( flow.wall_speed > 0.0 )
+	{
+		flow.t_start = rb_flow_time_at_radius( &flow, 1.0 ); // the clock starts at t_hat as before
+	}
 	return flow;
 }
 
@@ -41,6 +49,18 @@ double rb_flow_drag_coefficient( const rbFlow* flow, double t )
 
 rbFlowState rb_flow_state( const rbFlow* flow, double t )
 {
+	if ( flow->wall_speed > 0.0 )
+	{
+		rbFlowState squeeze = {
+			.front_radius = 0.0,
+			.front_speed = 0.0,
+			.drag_coefficient = flow->eos_drag,
+			.drag_radius = INFINITY,
+			.wall_radius = flow->wall_start - flow->wall_speed * ( t - flow->t_start ),
+			.wall_speed = flow->wall_speed,
+		};
+		return squeeze;
+	}
 	rbFlowState state = {
 		.front_radius = rb_flow_front_radius( flow, t ),
 		.front_speed = rb_flow_front_speed( flow, t ),
@@ -55,7 +75,7 @@ rbFlowState rb_flow_at_rest( const rbFlow* flow, double t )
 	rbFlowState state = {
 		.front_radius = 0.0,
 		.front_speed = 0.0,
-		.drag_coefficient = rb_flow_drag_coefficient( flow, t ),
+		.drag_coefficient = flow->wall_speed > 0.0 ? flow->eos_drag : rb_flow_drag_coefficient( flow, t ),
 		.drag_radius = INFINITY,
 	};
 	return state;

@@ -11,6 +11,12 @@ typedef struct rbFlow
 	double front_prefactor; // K (dgamma^2 / (mu rho))^(1/4) [d / tau^(3/4)]
 	double drag_prefactor;	// d^2 sqrt(phi_rcp mu rho / phi_init) [k tau^(1/2) / d]
 	bool drag_in_front;		// surfactant.drag_region = front: no drag outside R_s
+	// The equation-of-state run (eos.wall_speed > 0): no surfactant, the fluid at rest, the drag
+	// eos.drag on every disk, the wall at R_w(t) = R_sys - wall_speed (t - t_start).
+	double wall_speed; // [d / tau], 0: the surfactant run
+	double wall_start; // R_sys [d]
+	double t_start;	   // t_hat, when the wall starts moving [tau]
+	double eos_drag;   // [k tau / d]
 } rbFlow;
 
 rbFlow rb_flow_make( const rbParams* params );
@@ -34,13 +40,17 @@ typedef struct rbFlowState
 	double front_speed;		 // U [d / tau]
 	double drag_coefficient; // c [k tau / d]
 	double drag_radius;		 // the drag acts at r < drag_radius: R_s or infinity [d]
+	double wall_radius;		 // the equation-of-state run's wall R_w; 0: the wall stays at R_sys [d]
+	double wall_speed;		 // and its inward speed [d / tau]
 } rbFlowState;
 
+// In the equation-of-state run: the fluid at rest, the drag eos.drag, the wall at R_w(t).
 rbFlowState rb_flow_state( const rbFlow* flow, double t );
 
 // The flow of the relaxation before the front starts (system.relax_time): the fluid at rest
 // everywhere and the drag c(t) on every disk, whatever surfactant.drag_region says (there is no
-// front yet to bound it).
+// front yet to bound it). In the equation-of-state run the drag is eos.drag and the wall at rest
+// at R_sys.
 rbFlowState rb_flow_at_rest( const rbFlow* flow, double t );
 
 // The drag coefficient at (x, y): c inside drag_radius, 0 beyond [k tau / d].

@@ -25,6 +25,9 @@ rbParams rb_params_default( void )
 		.seed = 1,
 		.mass = 1.0,
 		.relax_time = 0.0,
+		.wall_speed = 0.0,
+		.eos_drag = 1.0,
+		.phi_end = 0.9,
 		.attraction = 1.0,
 		.attraction_range = 0.1,
 		.friction = 0.0,
@@ -123,6 +126,13 @@ static const rbParamInfo rb_param_table[] = {
 	  "normal spring constant of a contact" },
 	{ "reference", "damping", RB_TYPE_DOUBLE, RB_FIELD( damping ), 0.0, 1.0e6, false, NULL, "1/tau",
 	  "normal damping rate of a contact (force = damping * reduced mass * normal speed)" },
+	{ "eos", "wall_speed", RB_TYPE_DOUBLE, RB_FIELD( wall_speed ), 0.0, 10.0, false, NULL, "d/tau",
+	  "0 = the surfactant run; > 0: the equation-of-state run, the wall moving inward at this speed, no surfactant "
+	  "(docs/mechanics.md#the-equation-of-state-run)" },
+	{ "eos", "drag", RB_TYPE_DOUBLE, RB_FIELD( eos_drag ), 0.0, 1.0e6, true, NULL, "k tau/d",
+	  "the equation-of-state run: drag coefficient on every disk, the fluid at rest (the damping)" },
+	{ "eos", "phi_end", RB_TYPE_DOUBLE, RB_FIELD( phi_end ), 0.0, 0.95, true, NULL, "-",
+	  "the equation-of-state run ends when the disks' area is this fraction of the wall's disk" },
 	{ "units", "d", RB_TYPE_DOUBLE, RB_FIELD( unit_d ), 0.0, 1.0, false, NULL, "m",
 	  "mean particle diameter; with dgamma, enables SI conversions; 0 = none" },
 	{ "units", "dgamma", RB_TYPE_DOUBLE, RB_FIELD( unit_dgamma ), 0.0, 10.0, false, NULL, "N/m",
@@ -678,6 +688,23 @@ rbStatus rb_params_validate( const rbParams* p, rbError* error )
 							 "%s: error: run.stress: the box2d engine has no contacts for the disks it takes out "
 							 "(got box2d.disable_resting = true, expected false with run.stress)",
 							 where );
+	}
+	if ( p->wall_speed > 0.0 && p->phi_end <= p->phi_init )
+	{
+		rb_params_where( p, "eos.phi_end", where, sizeof( where ) );
+		return rb_error_set( error, RB_ERR_INPUT,
+							 "%s: error: eos.phi_end: the compression would end before it starts (got %g, expected "
+							 "above system.phi_init = %g)",
+							 where, p->phi_end, p->phi_init );
+	}
+	if ( p->wall_speed > 0.0 && strcmp( p->engine, "box2d" ) == 0 && ( p->sleep || p->disable_resting ) )
+	{
+		const char* key = p->sleep ? "box2d.sleep" : "box2d.disable_resting";
+		rb_params_where( p, key, where, sizeof( where ) );
+		return rb_error_set( error, RB_ERR_INPUT,
+							 "%s: error: %s: the equation-of-state run needs every disk awake in Box2D (the wall "
+							 "moves onto resting disks; got true, expected false with eos.wall_speed > 0)",
+							 where, key );
 	}
 	if ( ( p->unit_d > 0.0 ) != ( p->unit_dgamma > 0.0 ) )
 	{

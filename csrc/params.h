@@ -56,6 +56,11 @@ typedef struct rbParams
 	double stiffness; // normal spring constant of a contact [k / d]
 	double damping;	  // normal damping rate of a contact, per unit reduced mass [1 / tau]
 
+	// [eos] the equation-of-state run: a shrinking wall instead of the surfactant (docs/mechanics.md)
+	double wall_speed; // speed of the wall's inward motion, 0 = off (the surfactant run) [d / tau]
+	double eos_drag;   // drag coefficient on every disk, the fluid at rest [k tau / d]
+	double phi_end;	   // the run ends when the disks' area fills this fraction of the wall's disk [-]
+
 	// [units] (optional physical values; 0 = not given)
 	double unit_d;		// mean particle diameter [m]
 	double unit_dgamma; // surface-tension contrast [N / m]

@@ -115,13 +115,20 @@ void rb_run_schedule_destroy( rbSchedule* schedule )
 	memset( schedule, 0, sizeof( *schedule ) );
 }
 
-// The end of the run: the earlier of stop_time and the time R_s reaches the given fraction.
+// The end of the run: the earlier of stop_time and the time R_s reaches the given fraction. In the
+// equation-of-state run, instead of the front, the time the wall reaches R_end, where the disks'
+// area (phi_init pi R_sys^2, as placed) fills eos.phi_end of pi R_end^2.
 static double rb_run_end_time( const rbParams* params, const rbFlow* flow )
 {
 	double t_end = INFINITY;
 	if ( params->stop_time > 0.0 )
 	{
 		t_end = params->stop_time;
+	}
+	if ( params->wall_speed > 0.0 )
+	{
+		double end_radius = params->radius * sqrt( params->phi_init / params->phi_end );
+		return fmin( t_end, flow->t_start + ( params->radius - end_radius ) / params->wall_speed );
 	}
 	if ( params->stop_front_fraction > 0.0 )
 	{
@@ -597,9 +604,10 @@ static rbStatus rb_run_write_frame( rbRun* run, rbError* error )
 		return status;
 	}
 	rb_cells_build( &run->contact_cells, run->state.x, run->state.y, run->state.count );
+	rbFlowState flow = rb_flow_state( &run->flow, run->t ); // the surfactant's, or the squeeze's
 	rbObservables observables = {
-		.front_radius = rb_flow_front_radius( &run->flow, run->t ),
-		.drag_coefficient = rb_flow_drag_coefficient( &run->flow, run->t ),
+		.front_radius = flow.front_radius,
+		.drag_coefficient = flow.drag_coefficient,
 		.max_overlap = rb_forces_max_overlap( &run->contact_cells, &run->state, run->pool ),
 	};
 	if ( run->params->stress )

@@ -347,6 +347,89 @@ static void statically_compressed_lattice_has_the_spring_pressure( void** state 
 	case_destroy( &c );
 }
 
+// The equation-of-state run's wall (eos.wall_speed): one disk, no attraction, still water under
+// the drag c, pushed inward by the wall moving at v. Once it moves with the wall, the wall's
+// push balances the drag: wall force c v, the disk's edge on the wall, its speed v, and its
+// virial (R_w - r) c v e_r (x) e_r. A static wall (the flow's wall_radius 0) pushes nothing.
+static void moving_wall_pushes_a_disk_against_the_drag( void** state )
+{
+	(void)state;
+	for ( int e = 0; e < 2; ++e )
+	{
+		rbParams params = case_params( engine_names[e] );
+		params.attraction = 0.0;
+		params.wall_speed = 0.05;
+		const double centre[][2] = { { WALL_RADIUS - 1.0, 0.0 } };
+		rbStressCase c;
+		case_create( &c, engine_names[e], &params, 1, centre );
+		double drag = 4.0, speed = params.wall_speed;
+		rbError error;
+		double duration = 30.0;
+		long long steps = (long long)ceil( duration / c.dt - 1e-9 );
+		for ( long long n = 0; n < steps; ++n )
+		{
+			double t_mid = ( (double)n + 0.5 ) * c.dt;
+			rbFlowState flow = still_water( drag );
+			flow.wall_radius = WALL_RADIUS - speed * t_mid;
+			flow.wall_speed = speed;
+			assert_int_equal( c.engine_class->step( c.engine, &flow, (double)n * c.dt, c.dt, &error ), RB_OK );
+		}
+		c.engine_class->read_state( c.engine, &c.particles );
+		assert_int_equal( c.engine_class->contact_virial( c.engine, &c.contact, &c.wall_force, &error ), RB_OK );
+		double wall = WALL_RADIUS - speed * (double)steps * c.dt;
+		double r = hypot( c.particles.x[0], c.particles.y[0] );
+		double load = drag * speed; // 0.2 k
+		// Box2D: the soft contact and float32, 1% of the load; the springs: the overlap's creep.
+		double tolerance = e == 0 ? 1e-2 * load : 1e-4 * load;
+		assert_close( r + 0.5, wall, 0.01, "disk edge on the moving wall", engine_names[e] );
+		assert_close( c.particles.vx[0], -speed, 1e-3 * speed + 1e-6, "disk speed", engine_names[e] );
+		assert_close( c.wall_force, load, tolerance, "wall force", engine_names[e] );
+		assert_close( c.contact.xx[0], ( wall - r ) * load, tolerance, "W_xx", engine_names[e] );
+		case_destroy( &c );
+	}
+}
+
+// The flow of the equation-of-state run: no front, the fluid at rest, the drag eos.drag, the wall
+// at R_sys - v (t - t_hat); the relaxation before it leaves the wall at R_sys.
+static void eos_flow_moves_the_wall_only( void** state )
+{
+	(void)state;
+	rbParams params = rb_params_default();
+	params.radius = 50.0;
+	params.wall_speed = 0.01;
+	params.eos_drag = 0.3;
+	rbFlow flow = rb_flow_make( &params );
+	double t_hat = rb_flow_time_at_radius( &flow, 1.0 );
+	assert_close( flow.t_start, t_hat, 0.0, "t_start", "flow" );
+	rbFlowState s = rb_flow_state( &flow, t_hat + 100.0 );
+	assert_close( s.wall_radius, 49.0, 1e-12, "wall radius", "flow" );
+	assert_close( s.wall_speed, 0.01, 0.0, "wall speed", "flow" );
+	assert_close( s.drag_coefficient, 0.3, 0.0, "drag", "flow" );
+	assert_close( s.front_speed + s.front_radius, 0.0, 0.0, "no front", "flow" );
+	rbFlowState rest = rb_flow_at_rest( &flow, t_hat );
+	assert_close( rest.wall_radius, 0.0, 0.0, "relaxation: wall at R_sys", "flow" );
+	assert_close( rest.drag_coefficient, 0.3, 0.0, "relaxation drag", "flow" );
+	params.wall_speed = 0.0;
+	flow = rb_flow_make( &params );
+	assert_close( rb_flow_state( &flow, 10.0 ).wall_radius, 0.0, 0.0, "surfactant run: no moving wall", "flow" );
+}
+
+// The equation-of-state run with Box2D needs every disk awake, and a compression that ends.
+static void eos_refuses_sleep_and_an_empty_compression( void** state )
+{
+	(void)state;
+	rbParams params = rb_params_default();
+	params.wall_speed = 0.001;
+	rbError error;
+	assert_int_equal( rb_params_validate( &params, &error ), RB_ERR_INPUT );
+	assert_non_null( strstr( error.message, "box2d.sleep" ) );
+	params.sleep = false;
+	assert_int_equal( rb_params_validate( &params, &error ), RB_OK );
+	params.phi_end = params.phi_init;
+	assert_int_equal( rb_params_validate( &params, &error ), RB_ERR_INPUT );
+	assert_non_null( strstr( error.message, "eos.phi_end" ) );
+}
+
 // Before its first step Box2D has solved no contact: the virial is zero, not stale memory.
 static void box2d_reports_nothing_before_its_first_step( void** state )
 {
@@ -390,6 +473,9 @@ int main( void )
 		cmocka_unit_test( statically_compressed_lattice_has_the_spring_pressure ),
 		cmocka_unit_test( box2d_reports_nothing_before_its_first_step ),
 		cmocka_unit_test( stress_refuses_disks_out_of_box2d ),
+		cmocka_unit_test( moving_wall_pushes_a_disk_against_the_drag ),
+		cmocka_unit_test( eos_flow_moves_the_wall_only ),
+		cmocka_unit_test( eos_refuses_sleep_and_an_empty_compression ),
 	};
 	return cmocka_run_group_tests( tests, NULL, NULL );
 }

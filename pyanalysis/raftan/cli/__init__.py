@@ -43,12 +43,13 @@ def main() -> None:
     """Analyse raftbox trajectories: compaction band, jamming, wedge cracks."""
 
 
-from . import (analyze, compare, ensemble, export, fidelity, image, info,  # noqa: E402
+from . import (analyze, compare, ensemble, eos, export, fidelity, image, info,  # noqa: E402
                plot, render, reproduce, sweep)  # (register the subcommands)
 
 main.add_command(analyze.analyze)
 main.add_command(compare.compare)
 main.add_command(ensemble.ensemble)
+main.add_command(eos.eos)
 main.add_command(export.export_cmd)
 main.add_command(fidelity.fidelity)
 main.add_command(image.image)
