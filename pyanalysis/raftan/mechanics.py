@@ -5,6 +5,11 @@ the ``raftan analyze`` JSON of ``run.stress`` runs.
 
 writes OUTDIR/pressure_vs_dgamma.csv (one row per run), OUTDIR/pressure_vs_dgamma.md (mean
 +- std over the seeds of each dgamma) and OUTDIR/pressure_vs_dgamma.png. Stresses in k/d.
+
+    python -m raftan.mechanics --predict OUTDIR EOS_ATTR.json EOS_PLAIN.json RUN.json ...
+
+writes OUTDIR/prediction.{csv,md,png}: phi* of each shock run against the packing of the
+squeezed cohesive raft (``raftan eos --json`` of the attraction runs) at the band's pressure.
 """
 
 from __future__ import annotations
@@ -17,7 +22,8 @@ from collections import defaultdict
 
 import numpy as np
 
-__all__ = ["COLUMNS", "rows_of", "write_outputs"]
+__all__ = ["COLUMNS", "rows_of", "write_outputs", "predict", "write_prediction",
+           "eos_phi_of_pressure"]
 
 # (column, where in the JSON, what it is)
 COLUMNS = (
@@ -138,8 +144,19 @@ def write_outputs(rows: list[dict], outdir: str, note: str = "") -> dict[str, st
 
 
 def main(argv: list[str]) -> int:
+    """``OUTDIR RUN.json ...``: the pressure table; ``--predict OUTDIR EOS_ATTR.json
+    EOS_PLAIN.json RUN.json ...``: the prediction (EOS files from ``raftan eos --json``)."""
+    if argv[:1] == ["--predict"] and len(argv) >= 5:
+        rows = rows_of(argv[4:])
+        attr = json.load(open(argv[2]))["runs"]
+        plain = json.load(open(argv[3]))["runs"]
+        for path in write_prediction(rows, attr, plain, argv[1]).values():
+            print(path)
+        return 0
     if len(argv) < 2:
-        print("usage: python -m raftan.mechanics OUTDIR RUN.json [RUN.json ...]", file=sys.stderr)
+        print("usage: python -m raftan.mechanics OUTDIR RUN.json [RUN.json ...]\n"
+              "       python -m raftan.mechanics --predict OUTDIR EOS_ATTR.json EOS_PLAIN.json "
+              "RUN.json ...", file=sys.stderr)
         return 2
     rows = rows_of(argv[1:])
     for path in write_outputs(rows, argv[0]).values():
@@ -149,3 +166,122 @@ def main(argv: list[str]) -> int:
 
 if __name__ == "__main__":
     sys.exit(main(sys.argv[1:]))
+
+
+# ------------------------------------------------------------------ the prediction
+def eos_phi_of_pressure(eos_runs: list[dict], pressure: float) -> tuple[float, float, int]:
+    """(mean, std, count) over ``eos_runs`` (raftan eos JSON objects) of the first phi at which
+    the wall's pressure reaches ``pressure`` (k/d): raftan.eos.phi_at_pressure on each."""
+    from .eos import phi_at_pressure
+    vals = [phi_at_pressure(np.asarray(d["series"]["phi"]), np.asarray(d["series"]["P_wall"]),
+                            pressure) for d in eos_runs]
+    vals = [v for v in vals if np.isfinite(v)]
+    if not vals:
+        return float("nan"), float("nan"), 0
+    return (float(np.mean(vals)), float(np.std(vals, ddof=1)) if len(vals) > 1 else 0.0,
+            len(vals))
+
+
+def predict(rows: list[dict], eos_runs: list[dict], key: str = "P_peak") -> list[dict]:
+    """For each shock run of ``rows`` (rows_of), the packing the equation of state gives at the
+    band's pressure ``key`` (P_peak or push, k/d): ``phi_pred`` (mean over the EOS runs),
+    ``phi_pred_std``, beside the run's phi*."""
+    out = []
+    for r in rows:
+        p = r.get(key)
+        m, s, n = eos_phi_of_pressure(eos_runs, p) if p else (float("nan"), float("nan"), 0)
+        out.append({"dgamma": r["dgamma"], "seed": r["seed"], "phi_star": r["phi_star"],
+                    "pressure": p, "phi_pred": m, "phi_pred_std": s, "eos_runs": n})
+    return out
+
+
+def write_prediction(rows: list[dict], eos_attr: list[dict], eos_plain: list[dict],
+                     outdir: str, note: str = "") -> dict[str, str]:
+    """prediction.csv, prediction.md and prediction.png into ``outdir``: phi* of each shock run
+    against phi(P) of the cohesive equation of state (``eos_attr``) at the band's peak
+    pressure and at its push; the jamming packing without attraction (``eos_plain``) and with
+    it, for reference."""
+    from .eos import phi_at_pressure
+    os.makedirs(outdir, exist_ok=True)
+    peak = predict(rows, eos_attr, "P_peak")
+    push = predict(rows, eos_attr, "push")
+    out = {"csv": os.path.join(outdir, "prediction.csv"),
+           "md": os.path.join(outdir, "prediction.md"),
+           "png": os.path.join(outdir, "prediction.png")}
+    with open(out["csv"], "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["dgamma", "seed", "phi_star", "P_peak", "phi_pred_peak", "phi_pred_peak_std",
+                    "push", "phi_pred_push", "phi_pred_push_std"])
+        for a, b in zip(peak, push):
+            w.writerow([a["dgamma"], a["seed"], a["phi_star"], a["pressure"], a["phi_pred"],
+                        a["phi_pred_std"], b["pressure"], b["phi_pred"], b["phi_pred_std"]])
+
+    def jam(runs):
+        v = [phi_at_pressure(np.asarray(d["series"]["phi"]), np.asarray(d["series"]["P_wall"]),
+                             5.0) for d in runs]
+        v = [x for x in v if np.isfinite(x)]
+        return (float(np.mean(v)), float(np.std(v, ddof=1)) if len(v) > 1 else 0.0) if v \
+            else (float("nan"), float("nan"))
+
+    jA, jA_s = jam(eos_attr)
+    j0, j0_s = jam(eos_plain)
+    groups: dict[float, list[int]] = defaultdict(list)
+    for k, r in enumerate(rows):
+        groups[r["dgamma"]].append(k)
+    lines = [note, "",
+             f"phi_J (P > 5 k/d): with attraction {jA:.4f} ± {jA_s:.4f} ({len(eos_attr)} runs), "
+             f"without {j0:.4f} ± {j0_s:.4f} ({len(eos_plain)} runs).", "",
+             "| dgamma (k/d) | runs | phi* (shock) | P_peak (k/d) | phi_EOS(P_peak) | "
+             "push (k/d) | phi_EOS(push) | phi* - phi_EOS(P_peak) |",
+             "|---|---|---|---|---|---|---|---|"]
+    for dg in sorted(groups):
+        ks = groups[dg]
+        f = lambda xs: _fmt(list(xs))  # noqa: E731
+        diff = [rows[k]["phi_star"] - peak[k]["phi_pred"] for k in ks]
+        lines.append(f"| {dg:g} | {len(ks)} | {f(rows[k]['phi_star'] for k in ks)} | "
+                     f"{f(peak[k]['pressure'] for k in ks)} | {f(peak[k]['phi_pred'] for k in ks)} | "
+                     f"{f(push[k]['pressure'] for k in ks)} | {f(push[k]['phi_pred'] for k in ks)} | "
+                     f"{f(diff)} |")
+    with open(out["md"], "w") as fh:
+        fh.write("\n".join(lines).strip() + "\n")
+
+    import matplotlib
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+    fig = Figure(figsize=(6.8, 3.0), layout="constrained")
+    ax, ax2 = fig.subplots(1, 2)
+    star = np.array([r["phi_star"] for r in rows], float)
+    for pred, label, colour, marker in ((peak, "at the peak pressure", "#000000", "s"),
+                                        (push, "at the push", "#E69F00", "o")):
+        y = np.array([p["phi_pred"] for p in pred], float)
+        e = np.array([p["phi_pred_std"] for p in pred], float)
+        ax.errorbar(star, y, yerr=e, fmt=marker, color=colour, ms=3.5, lw=0.7, label=label)
+    lo, hi = 0.66, 0.86
+    ax.plot([lo, hi], [lo, hi], color="0.5", ls="--", lw=0.8, label="one to one")
+    ax.axhline(jA, color="#0072B2", lw=0.7, ls=":", label=f"phi_J with attraction {jA:.3f}")
+    ax.axhline(j0, color="#D55E00", lw=0.7, ls=":", label=f"phi_J without {j0:.3f}")
+    ax.set_xlim(lo, hi)
+    ax.set_ylim(lo - 0.15, hi)
+    ax.set_xlabel("phi* of the shock-driven band")
+    ax.set_ylabel("phi of the squeezed raft at the band's pressure")
+    ax.legend(fontsize=5.5, loc="lower right")
+    for d in eos_attr:
+        ax2.plot(d["series"]["phi"], np.maximum(d["series"]["P_wall"], 1e-4), color="#0072B2",
+                 lw=0.7)
+    for d in eos_plain:
+        ax2.plot(d["series"]["phi"], np.maximum(d["series"]["P_wall"], 1e-4), color="#D55E00",
+                 lw=0.7)
+    dg = np.array([r["dgamma"] for r in rows], float)
+    ax2.scatter(star, [p["pressure"] for p in peak], c="k", s=10, marker="s", zorder=3,
+                label="shock bands: (phi*, P_peak)")
+    ax2.set_yscale("log")
+    ax2.set_ylim(1e-3, 50)
+    ax2.set_xlabel("phi")
+    ax2.set_ylabel("P (k/d)")
+    ax2.plot([], [], color="#0072B2", label="EOS, attraction 1 k")
+    ax2.plot([], [], color="#D55E00", label="EOS, no attraction")
+    ax2.legend(fontsize=5.5, loc="upper left")
+    for x, y, g in zip(star, [p["pressure"] for p in peak], dg):
+        ax2.annotate(f"{g:g}", (x, y), fontsize=5, xytext=(2, 2), textcoords="offset points")
+    fig.savefig(out["png"], dpi=200)
+    return out

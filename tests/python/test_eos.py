@@ -100,3 +100,18 @@ def test_raftan_eos_cli(squeezed, tmp_path, small_jammed):
     r = CliRunner().invoke(main, ["eos", str(small_jammed)])       # a surfactant run
     assert r.exit_code == 2
     assert "not an equation-of-state run" in r.output
+
+
+def test_prediction_reads_phi_off_the_equation_of_state(tmp_path):
+    # A made-up equation of state P = (phi - 0.7) * 10 k/d from 0.7 on: a band at P_peak 0.5
+    # k/d is predicted at phi 0.75; the table, csv and figure are written.
+    from raftan import mechanics
+    phi = np.linspace(0.3, 0.85, 200)
+    P = np.where(phi > 0.7, (phi - 0.7) * 10.0, 1e-4)
+    eos_runs = [{"series": {"phi": phi.tolist(), "P_wall": P.tolist()}}] * 2
+    rows = [{"dgamma": 3.0, "seed": 1, "phi_star": 0.74, "P_peak": 0.5, "push": 0.8}]
+    pred = mechanics.predict(rows, eos_runs, "P_peak")[0]
+    assert pred["phi_pred"] == pytest.approx(0.75, abs=2e-3)
+    out = mechanics.write_prediction(rows, eos_runs, eos_runs, str(tmp_path))
+    assert "| 3 | 1 |" in Path(out["md"]).read_text()
+    assert Path(out["png"]).stat().st_size > 10_000
