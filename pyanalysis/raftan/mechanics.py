@@ -164,9 +164,6 @@ def main(argv: list[str]) -> int:
     return 0
 
 
-if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:]))
-
 
 # ------------------------------------------------------------------ the prediction
 def eos_phi_of_pressure(eos_runs: list[dict], pressure: float) -> tuple[float, float, int]:
@@ -263,7 +260,7 @@ def write_prediction(rows: list[dict], eos_attr: list[dict], eos_plain: list[dic
     ax.set_xlim(lo, hi)
     ax.set_ylim(lo - 0.15, hi)
     ax.set_xlabel("phi* of the shock-driven band")
-    ax.set_ylabel("phi of the squeezed raft at the band's pressure")
+    ax.set_ylabel("phi_EOS at the band's pressure")
     ax.legend(fontsize=5.5, loc="lower right")
     for d in eos_attr:
         ax2.plot(d["series"]["phi"], np.maximum(d["series"]["P_wall"], 1e-4), color="#0072B2",
@@ -285,3 +282,7 @@ def write_prediction(rows: list[dict], eos_attr: list[dict], eos_plain: list[dic
         ax2.annotate(f"{g:g}", (x, y), fontsize=5, xytext=(2, 2), textcoords="offset points")
     fig.savefig(out["png"], dpi=200)
     return out
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
