@@ -215,12 +215,11 @@ def test_tracking_follows_a_crack_across_the_seam():
 @pytest.mark.skipif(not os.path.exists(os.path.join(LABELS, "labels.csv")),
                     reason="no labelled set")
 def test_detector_on_the_cracks_labelled_by_eye():
-    # Frames of real runs, every opening labelled by eye on enlarged crops
-    # (docs/crack-labels.md): the primary cracks found with precision >= 0.9 and their
-    # half-opening angle within 3 degrees on average of the one measured by hand. Recall is
-    # held at 0.8, what v2 reaches (23 of 28): the cracks it misses are narrow splits
-    # sealed at their mouth by touching disks or a chain, which no path from the hole
-    # reaches (the v1 detector: precision 0.92, recall 0.79, bias +4.6 deg).
+    # Frames of real runs (200 d at dgamma 3 and 6, 400 d at dgamma 3), every opening
+    # labelled by eye on enlarged crops (docs/crack-labels.md): the primary cracks found
+    # with precision and recall >= 0.9 (v2: 0.97 and 0.93; v1: 0.97 and 0.88) and their
+    # half-opening angle within 3 degrees on average of the one measured by hand (v2 -0.6,
+    # v1 +4.2). The cracks v2 misses are splits narrower than a disk.
     labels = read_labels(os.path.join(LABELS, "labels.csv"))
     frames = [load_frame(os.path.join(LABELS, "frames"), n)
               for n in sorted({lb.frame for lb in labels})]
@@ -231,7 +230,7 @@ def test_detector_on_the_cracks_labelled_by_eye():
         return [(c.theta, c.alpha, tuple(np.degrees(c.span))) for c in r.cracks]
 
     ev = evaluate(primaries, frames, labels)
-    assert ev.labelled >= 28
+    assert ev.labelled >= 40 and len(frames) >= 3
     assert ev.precision >= 0.9, ev.false_pos
-    assert ev.recall >= 0.8, ev.missed
+    assert ev.recall >= 0.9, ev.missed
     assert abs(ev.alpha_err.mean()) <= 3.0
