@@ -8,10 +8,15 @@ VENV := .venv
 VENV_PY := $(VENV)/bin/python
 STAMP := $(VENV)/.raftbox-stamp
 BOX2D := build/box2d
-# ffmpeg: raftan render writes .mp4 through it (93 packages, 56 MB, 17 s to install).
-# valgrind, clang, libclang-rt-dev (libFuzzer): make check-valgrind, check-fuzz (12 s to install).
-SYSTEM_PACKAGES := gcc make pkg-config libgsl-dev libhdf5-dev libinih-dev libcmocka-dev ffmpeg valgrind clang \
-	libclang-rt-dev
+# What building and running need (make demo, make raftbox); ffmpeg: raftan render writes .mp4
+# through it (93 packages, 56 MB, 17 s to install).
+RUN_PACKAGES := gcc make pkg-config libgsl-dev libhdf5-dev libinih-dev ffmpeg
+# What only the tests need: cmocka (make test-c), valgrind, clang, libclang-rt-dev (libFuzzer:
+# make check-valgrind, check-fuzz; 12 s to install). The test targets install them themselves.
+TEST_PACKAGES := libcmocka-dev valgrind clang libclang-rt-dev
+SYSTEM_PACKAGES := $(RUN_PACKAGES) $(TEST_PACKAGES)
+# The packages `make deps` checks: all of them (CI's .ci/run); deps-run and deps-test set fewer.
+DEPS_PACKAGES ?= $(SYSTEM_PACKAGES)
 
 CC ?= cc
 CFLAGS ?= -O2 -g
@@ -29,14 +34,14 @@ C_TESTS := $(patsubst tests/c/%.c,build/tests/%,$(wildcard tests/c/test_*.c))
 # repeats the temporary file names the writer draws (its __wrap_getrandom).
 TEST_LDFLAGS_test_output := -Wl,--wrap=calloc -Wl,--wrap=getrandom
 
-.PHONY: always all deps venv demo paper test test-c test-python check-sanitize check-fuzz check-fuzz-reader fuzz \
+.PHONY: always all deps deps-run deps-test venv demo paper test test-c test-python check-sanitize check-fuzz check-fuzz-reader fuzz \
 	fuzz-merge check-valgrind \
 	bench bench-default bench-lammps estimator-figures readme-results fidelity-figures clean
 
 all: raftbox
 
 deps:
-	@missing=""; for p in $(SYSTEM_PACKAGES); do \
+	@missing=""; for p in $(DEPS_PACKAGES); do \
 		dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q "install ok installed" || missing="$$missing $$p"; \
 	done; \
 	if [ -n "$$missing" ]; then \
@@ -50,11 +55,22 @@ deps:
 		fi; \
 	fi
 
+deps-run:
+	@$(MAKE) --no-print-directory deps DEPS_PACKAGES="$(RUN_PACKAGES)"
+
+deps-test:
+	@$(MAKE) --no-print-directory deps DEPS_PACKAGES="$(TEST_PACKAGES)"
+
+# pip's output goes to a log, shown only when pip fails: an editable install prints a
+# setuptools notice in a box of asterisks that reads like an error, and is none.
+PIP_LOG := $(VENV)/pip-install.log
 $(STAMP): pyanalysis/pyproject.toml tests/requirements.txt
-	@$(MAKE) --no-print-directory deps
+	@$(MAKE) --no-print-directory deps-run
 	test -x $(VENV_PY) || $(PYTHON) -m venv $(VENV)
-	$(VENV_PY) -m pip install -q --upgrade pip
-	$(VENV_PY) -m pip install -q pyb2d3==0.11.1 -r tests/requirements.txt -e 'pyanalysis[test]'
+	@echo "installing Box2D (pyb2d3), raftan and the test packages into $(VENV) (minutes; log: $(PIP_LOG))"
+	@{ $(VENV_PY) -m pip install -q --upgrade pip && \
+	   $(VENV_PY) -m pip install -q pyb2d3==0.11.1 -r tests/requirements.txt -e 'pyanalysis[test]'; \
+	 } > $(PIP_LOG) 2>&1 || { cat $(PIP_LOG) >&2; echo "error: pip failed (log: $(PIP_LOG))" >&2; exit 1; }
 	@touch $@
 
 venv: $(STAMP)
@@ -86,7 +102,7 @@ build/%.o: csrc/%.c $(HEADERS) $(BOX2D)/.stamp
 raftbox: $(CORE_OBJECTS) build/main.o
 	$(CC) $(CFLAGS) -o $@ $^ $(RB_LIBS)
 
-build/tests/%: tests/c/%.c $(CORE_OBJECTS)
+build/tests/%: tests/c/%.c $(CORE_OBJECTS) | deps-test
 	@mkdir -p build/tests
 	$(CC) $(CFLAGS) $(RB_CFLAGS) -Icsrc -o $@ $^ $(RB_LIBS) -lcmocka $(TEST_LDFLAGS_$*)
 
@@ -147,7 +163,7 @@ build/san/%.o: csrc/%.c $(HEADERS) $(BOX2D)/.stamp
 build/san/raftbox: $(SAN_OBJECTS) build/san/main.o
 	$(CC) $(SAN_FLAGS) -o $@ $^ $(RB_LIBS)
 
-build/san/tests/%: tests/c/%.c $(SAN_OBJECTS)
+build/san/tests/%: tests/c/%.c $(SAN_OBJECTS) | deps-test
 	@mkdir -p build/san/tests
 	$(CC) $(SAN_FLAGS) $(RB_CFLAGS) -Icsrc -o $@ $^ $(RB_LIBS) -lcmocka $(TEST_LDFLAGS_$*)
 
@@ -168,7 +184,7 @@ FUZZ_CC ?= clang
 FUZZ_FLAGS := -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all -std=c17 -D_DEFAULT_SOURCE \
 	-Icsrc $(shell pkg-config --cflags inih 2>/dev/null)
 
-build/fuzz/fuzz_params: tests/fuzz/fuzz_params.c csrc/params.c csrc/status.c $(HEADERS)
+build/fuzz/fuzz_params: tests/fuzz/fuzz_params.c csrc/params.c csrc/status.c $(HEADERS) | deps-test
 	@mkdir -p build/fuzz/corpus
 	$(FUZZ_CC) $(FUZZ_FLAGS) -o $@ tests/fuzz/fuzz_params.c csrc/params.c csrc/status.c \
 		$(shell pkg-config --libs inih 2>/dev/null) -lm
@@ -197,7 +213,7 @@ fuzz-merge: build/fuzz/fuzz_params
 VALGRIND := valgrind --error-exitcode=1 --leak-check=full --errors-for-leak-kinds=definite,indirect \
 	--show-leak-kinds=definite,indirect --track-origins=yes --quiet
 
-check-valgrind: raftbox
+check-valgrind: raftbox | deps-test
 	@mkdir -p build/valgrind
 	$(VALGRIND) ./raftbox params/quick.ini --set system.radius=15 --set run.stop_time=2 \
 		--set run.stop_front_fraction=0 --set run.frames=3 --threads 2 --quiet --force -o build/valgrind/box2d.h5
