@@ -180,11 +180,28 @@ def info_text(info: dict[str, Any]) -> str:
         lines.append(f"units        1 d = {u['length_m']:.4g} m, 1 tau = {u['time_s']:.4g} s")
     else:
         lines.append("units        natural only (no physical units given)")
-    top = ", ".join(f"{k}={v}" for k, v in info["parameters"].items())
+    top = ", ".join(f"{k}={_value(v)}{TOP_UNITS.get(k, '')}" for k, v in info["parameters"].items())
     lines.append(f"parameters   {top}")
     for sec, kv in info["sections"].items():
-        lines.append(f"  [{sec}] " + ", ".join(f"{k}={v}" for k, v in kv.items()))
+        if sec == "units" and not u["physical"] and not kv.get("d") and not kv.get("dgamma"):
+            # raftbox writes d = dgamma = 0 for "not given"; printed as numbers they read
+            # as a raft of zero-sized disks.
+            rest = ", ".join(f"{k}={_value(v)}" for k, v in kv.items() if k not in ("d", "dgamma"))
+            lines.append(f"  [units] d and dgamma not given: natural units only"
+                         + (f" ({rest} unused)" if rest else ""))
+            continue
+        lines.append(f"  [{sec}] " + ", ".join(f"{k}={_value(v)}" for k, v in kv.items()))
     return "\n".join(lines)
+
+
+# The units of raftbox's top-level run attributes that have one.
+TOP_UNITS = {"t_start": " tau", "t_end": " tau", "dt": " tau"}
+
+
+def _value(v: Any) -> str:
+    """A parameter as text: floats to 6 significant digits (a time of 129.21952639438888
+    tau as 129.22), everything else as it is."""
+    return f"{v:.6g}" if isinstance(v, float) else str(v)
 
 
 def _difference(x: float | None, relative: bool) -> str:

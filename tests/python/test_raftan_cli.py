@@ -179,6 +179,26 @@ def test_info(power_run):
     assert doc["sections"]["system"]["radius"] == 140.0
 
 
+def test_info_of_a_raftbox_run_without_units(small_unjammed):
+    """raftbox writes d = dgamma = 0 for units not given and times to 17 digits: info says
+    "not given" instead of zeros, and prints numbers to at most 6 significant digits, times
+    with their unit."""
+    r = run("info", small_unjammed)
+    assert r.exit_code == 0, r.output
+    units = next(ln for ln in r.output.splitlines() if ln.strip().startswith("[units]"))
+    assert "d=0" not in units and "dgamma=0" not in units and "not given" in units
+    t_end = re.search(r"t_end=(\S+) tau", r.output)
+    assert t_end, r.output
+    with h5py.File(small_unjammed) as f:
+        stored = float(f["parameters"].attrs["t_end"])
+    assert len(str(stored).replace(".", "").lstrip("0")) > 6  # the file's own 17 digits
+    assert float(t_end.group(1)) == pytest.approx(stored, rel=1e-5)
+    # No number anywhere with more than 6 significant digits (integers such as the step
+    # count aside).
+    for number in re.findall(r"(?<![\w.])\d+\.\d+", r.output):
+        assert len(number.replace(".", "").lstrip("0")) <= 6, number
+
+
 def test_compare_identical_and_different(ramp_run, power_run, crack_run, tmp_path):
     r = run("compare", ramp_run.path, ramp_run.path)
     assert r.exit_code == 0, r.output
