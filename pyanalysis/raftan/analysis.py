@@ -24,7 +24,8 @@ from .io import Trajectory
 from .profiles import PackingProfile
 
 __all__ = ["Settings", "settings_of", "Results", "Analysis", "save_profiles", "stride_frames",
-           "cracks_at", "band_edges_at", "CrackWindow", "window_frames", "profiles_path"]
+           "cracks_at", "band_edges_at", "CrackWindow", "window_frames", "profiles_path",
+           "wall_contact"]
 
 
 def stride_frames(first: int, count: int, stride: int) -> list[int]:
@@ -192,6 +193,8 @@ class Results:
     saved_to: str | None = None
     run: dict[str, Any] = field(default_factory=lambda: {"completed": None, "stop_reason": None})
     warnings: list[str] = field(default_factory=list)
+    # Whether the band's leading edge came within wall_margin of the wall (wall_contact).
+    wall: dict[str, Any] = field(default_factory=lambda: {"reached": False})
 
     # ----------------------------------------------------------------- derived
     @property
@@ -281,6 +284,7 @@ class Results:
             "messages": self.messages,
             "warnings": self.warnings,
             "run": self.run,
+            "wall": self.wall,
             "frames": {"stored": self.frames_stored, "complete": self.n_frames,
                        "skipped": self.frames_skipped},
             "particles": self.n_particles,
@@ -426,6 +430,16 @@ class Analysis:
         phi_0 = _undisturbed_phi(traj, r, phi[0], extent, s)
         front = traj.observables.get("front_radius")
         edges = _edges(traj, r, phi, phi_0, front, s)
+        wall = wall_contact(traj.time, edges.R_L, R_sys, s.wall_margin)
+        if wall["reached"]:
+            warnings.append(
+                f"{traj.path}: the band reaches the wall: R_L = {wall['R_L_max']:.1f} d "
+                f"(at t = {wall['t_reached']:.3g} tau it came within {s.wall_margin:g} d of "
+                f"the wall at R_sys = {R_sys:g} d); from then on the wall, not the "
+                "surfactant alone, confines the band, and the band's peak is searched only "
+                f"inside R_sys - {s.wall_margin:g} d: the edges, jamming and cracks of those "
+                "frames are not the free raft's (a larger system.radius or a smaller "
+                "run.stop_front_fraction keeps the band off the wall)")
         jam = find_jamming(traj.time, edges.peak, phi_0, tol=s.sat_tol,
                            min_frames_after=s.min_frames_after, min_contrast=s.min_contrast,
                            window=s.jam_window, still=s.jam_still)
@@ -492,9 +506,26 @@ class Analysis:
             fits=fits, crack_frames=crack_frames, crack_results=crack_results,
             tracks=tracks, tracked_counts=tracked,
             alpha_frame=alpha_frame, alpha_result=alpha_result, sat_cracks=sat_cracks,
-            parameters=params,
+            parameters=params, wall=wall,
             units=traj.units.as_dict(), phi_rcp=traj.phi_rcp, phi_init=phi_init,
             messages=messages, run=traj.run_status, warnings=warnings)
+
+
+def wall_contact(time: np.ndarray, R_L: np.ndarray, R_sys: float | None,
+                 margin: float) -> dict[str, Any]:
+    """Whether the band's leading edge reached the wall: R_L (F,) d against R_sys - margin
+    (d; the band peak is searched only inside it). Returns {"reached": bool, "t_reached":
+    the first such time, tau, "R_L_max": the largest R_L, d, "R_sys": d, "margin": d};
+    nothing is reached without a wall (R_sys None, camera frames of an open field)."""
+    finite = np.isfinite(R_L)
+    R_max = float(np.max(R_L[finite])) if finite.any() else None
+    if not R_sys or R_max is None:
+        return {"reached": False, "t_reached": None, "R_L_max": R_max, "R_sys": R_sys,
+                "margin": margin}
+    near = finite & (np.where(finite, R_L, 0.0) >= R_sys - margin)
+    return {"reached": bool(near.any()),
+            "t_reached": float(time[np.argmax(near)]) if near.any() else None,
+            "R_L_max": R_max, "R_sys": float(R_sys), "margin": float(margin)}
 
 
 def profiles_path(path: str) -> str:

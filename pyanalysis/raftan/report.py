@@ -51,6 +51,11 @@ def summary(res: Results) -> str:
     row("R_T, R_L, W at the end", f"{_f(e.R_T[-1], '.2f')}, {_f(e.R_L[-1], '.2f')}, "
         f"{_f(e.W[-1], '.2f')} d", f"band: trailing edge, leading edge, width; peak phi "
         f"{e.peak[-1]:.3f}")
+    wall = d["wall"]
+    if wall["reached"]:
+        row("band at the wall", f"R_L up to {wall['R_L_max']:.1f} d",
+            f"within {wall['margin']:g} d of the wall R_sys = {wall['R_sys']:g} d from t = "
+            f"{wall['t_reached']:.4g} tau: the wall confines the band")
     if j["t_sat"] is not None:
         row("t_sat (saturation)", f"{j['t_sat']:.4g} tau",
             f"peak reaches phi_0 + 95% of its rise to the late plateau phi_late = "

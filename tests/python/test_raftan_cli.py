@@ -199,6 +199,37 @@ def test_info_of_a_raftbox_run_without_units(small_unjammed):
         assert len(number.replace(".", "").lstrip("0")) <= 6, number
 
 
+RAFTBOX = os.path.join(os.path.dirname(__file__), "..", "..", "raftbox")
+QUICK = os.path.join(os.path.dirname(__file__), "..", "..", "params", "quick.ini")
+
+
+@pytest.mark.skipif(not os.access(RAFTBOX, os.X_OK), reason="./raftbox is not built (make)")
+def test_band_reaching_the_wall_is_flagged(tmp_path, ramp_run):
+    """A run carried on until the front reaches the wall (R_sys = 30 d, 1 s of CPU): its
+    band's leading edge ends within a disk or two of the wall, and analyze says so on
+    stderr, in the table and in the JSON; a band far from its wall is not flagged."""
+    import subprocess
+
+    out = tmp_path / "wall.h5"
+    subprocess.run([RAFTBOX, QUICK, "-o", str(out), "--quiet", "--threads", "1",
+                    "--set", "system.radius=30", "--set", "run.stop_front_fraction=1"],
+                   check=True, timeout=120)
+    r = run("analyze", out, "--json", tmp_path / "wall.json")
+    assert r.exit_code == 0, r.output
+    doc = json.loads((tmp_path / "wall.json").read_text())
+    R_L = np.array([x for x in doc["series"]["R_L"] if x is not None])
+    assert R_L.max() > 30 - 2.0           # the premise: the band's edge is at the wall
+    assert doc["wall"]["reached"] is True
+    assert doc["wall"]["R_L_max"] == pytest.approx(R_L.max())
+    assert any("reaches the wall" in w for w in doc["warnings"])
+    assert "raftan: warning:" in r.stderr and "reaches the wall" in r.stderr
+    assert "band at the wall" in r.stdout
+    far = run("analyze", ramp_run.path, "--json", tmp_path / "far.json")
+    assert far.exit_code == 0
+    assert json.loads((tmp_path / "far.json").read_text())["wall"]["reached"] is False
+    assert "wall" not in far.stderr
+
+
 def test_compare_identical_and_different(ramp_run, power_run, crack_run, tmp_path):
     r = run("compare", ramp_run.path, ramp_run.path)
     assert r.exit_code == 0, r.output
