@@ -72,6 +72,10 @@ STYLE = {
 }
 
 
+T_STAR_LABEL = "first frame after t*"
+PEAK_BEYOND_FRONT = 1.0   # d: a band's peak lies at most this far outside the front R_s
+
+
 @dataclass
 class Snapshot:
     """One frame to draw: positions (N, 2) d, diameters (N,) d, band edges and front (d,
@@ -96,7 +100,8 @@ def snapshots_of(res: Results, traj: Trajectory) -> list[Snapshot]:
     last = res.n_frames - 1
     picks = []
     if res.jamming.jammed and res.jamming.frame_star is not None:
-        picks.append((res.jamming.frame_star, "at t*"))
+        # t* falls between frames: the frame drawn is the first one at or after it.
+        picks.append((res.jamming.frame_star, T_STAR_LABEL))
     if not picks or picks[0][0] != last:
         picks.append((last, "last frame"))
     front = res.front_radius
@@ -184,17 +189,40 @@ def _plain_log_ticks(axis) -> None:
                                                 minor_thresholds=(1.5, 0.6)))
 
 
+def band_formed(res: Results) -> np.ndarray:
+    """(F,) bool: frames where the highest phi_theta is the band's and not something else.
+    Before the band forms, the highest phi_theta is either on the inner limit of the
+    radial window it is searched in (max(min_radius, R_s / 2), 3 d at first) or a
+    fluctuation of the undisturbed raft beyond the front; the R_L measured outward from it
+    is then a flat line (3.5 d, 8.6 d on two raftbox runs), not a band's edge. Once formed,
+    the band's peak lies at or inside the front R_s (0.4 d beyond it at most on raftbox
+    runs, against 2 to 7 d for the early fluctuations): a peak more than
+    :data:`PEAK_BEYOND_FRONT` outside R_s is not the band."""
+    s = res.settings
+    floor = np.full(res.n_frames, float(s.min_radius))
+    r_peak = np.asarray(res.edges.r_peak, dtype=float)
+    ahead = np.zeros(res.n_frames, dtype=bool)
+    if res.front_radius is not None:
+        front = np.asarray(res.front_radius, dtype=float)
+        floor = np.maximum(floor, 0.5 * front)
+        ahead = r_peak > front + PEAK_BEYOND_FRONT
+    # The first bin whose centre is at or beyond the floor holds a pinned peak.
+    return (r_peak >= floor + s.dr) & ~ahead
+
+
 def draw_fronts(ax, res: Results) -> None:
-    """R_L, R_T, W, R_s against t on log-log axes, with the power-law fits."""
+    """R_L, R_T, W, R_s against t on log-log axes, with the power-law fits; R_L and W only
+    once the band has formed (:func:`band_formed`)."""
     ls, ts = _scales(res)
     t = ts(res.time)
     series = {"R_L": res.edges.R_L, "R_T": res.edges.R_T, "W": res.edges.W}
     if res.front_radius is not None:
         series["R_s"] = res.front_radius
     names = {"R_L": "$R_L$", "R_T": "$R_T$", "W": "$W$", "R_s": "$R_s$"}
+    formed = band_formed(res)
     fitted = False
     for key, y in series.items():
-        ok = np.isfinite(y) & (y > 0)
+        ok = np.isfinite(y) & (y > 0) & (formed if key in ("R_L", "W") else True)
         if not ok.any():
             continue
         style = dict(ls=":", lw=1.2) if key == "R_s" else dict(ls="-", marker="o", ms=1.6,
@@ -286,7 +314,10 @@ def draw_snapshot(ax, snap: Snapshot, res: Results, cover: np.ndarray | None = N
     ax.set_aspect("equal")
     ax.set_xlabel(ls.label("$x$"))
     ax.set_ylabel(ls.label("$y$"))
-    ax.set_title(f"{snap.label}: t = {ts(snap.time):.4g} {ts.unit}\n{alpha_text(cr)}",
+    label = snap.label
+    if label == T_STAR_LABEL and res.jamming.t_star is not None:
+        label += f" = {ts(res.jamming.t_star):.4g} {ts.unit}"
+    ax.set_title(f"{label}: t = {ts(snap.time):.4g} {ts.unit}\n{alpha_text(cr)}",
                  fontsize=7)
     return cover, view
 
@@ -371,23 +402,24 @@ def key_numbers(res: Results) -> list[tuple[str, str]]:
                 continue                      # no front in the file (camera frames)
             rows.append((f"exponent {k}", "-" if not v else
                          f"{v['exponent']:.3f} \u00b1 {v['stderr']:.3f}"))
-        rows += [("N (median of N(t) from t*)", f(c["N"], "d")
-                  + f"  (N* at t*: {f(c['N_star'], 'd')}, final: {f(c['N_final'], 'd')}, "
-                  f"born after t*: {f(c['born_after_star'], 'd')})"),
+        rows += [("N, cracks from t*", f(c["N"], "d")
+                  + f"  (median of N(t); at t*: {f(c['N_star'], 'd')}, final: "
+                  f"{f(c['N_final'], 'd')}, born after t*: {f(c['born_after_star'], 'd')})"),
                  ("\u03b1, half-opening", f"{f(a['mean_deg'], '.1f')} \u00b1 "
                   f"{f(a['std_deg'], '.1f')}\u00b0 ({a['n_cracks_measured']} cracks)"),
                  ("\u03b1, faces", f"{f(a['faces_mean_deg'], '.1f')} \u00b1 "
                   f"{f(a['faces_std_deg'], '.1f')}\u00b0 ({a['n_faces']} faces)"),
-                 ("2\u03c0 R*/W*", f(th["N_strain"], ".3g") + "  (N / (2\u03c0 R*/W*) = "
-                  f"{f(th['N_over_N_strain'], '.3f')})")]
+                 # Each prediction, then the measured N as a fraction of it.
+                 ("2\u03c0 R*/W*", f(th["N_strain"], ".3g") + "  (N is "
+                  f"{f(th['N_over_N_strain'], '.2f')} of it)")]
         if th["N_mass"] is not None:
             rows.append(("4\u03c0 \u03c6_RCP/\u03c6_init", f(th["N_mass"], ".3g")
-                         + f"  (C2 = {f(th['C2'], '.3f')})"))
+                         + f"  (N is {f(th['C2'], '.2f')} of it: C2)"))
         if th["phi_init"] and j["phi_star"] is not None:
             n_mass_star = 4.0 * math.pi * j["phi_star"] / th["phi_init"]
-            ratio = f"{c['N'] / n_mass_star:.3f}" if c["N"] is not None else "-"
+            ratio = f"{c['N'] / n_mass_star:.2f}" if c["N"] is not None else "-"
             rows.append(("4\u03c0 \u03c6*/\u03c6_init", f"{n_mass_star:.3g}  "
-                         f"(N / (4\u03c0 \u03c6*/\u03c6_init) = {ratio})"))
+                         f"(N is {ratio} of it)"))
     else:
         rows.append(("jamming", "not reached: " + (j["reason"] or "")))
         if th["N_mass"] is not None:

@@ -56,7 +56,7 @@ def test_svg_text_and_units(units_run, crack_run, tmp_path):
 def test_snapshot_draws_every_crack_and_face(crack_results):
     res, traj = crack_results
     snaps = plots.snapshots_of(res, traj)
-    assert [s.label for s in snaps] == ["at t*", "last frame"]
+    assert [s.label for s in snaps] == ["first frame after t*", "last frame"]
     fig = Figure()
     ax = fig.add_subplot()
     cover, view = plots.draw_snapshot(ax, snaps[-1], res)
@@ -210,3 +210,55 @@ def test_summary_of_an_image_run(image_run, tmp_path):
     assert "disk" not in svg and "particles" not in svg and "\u03c6_init" not in svg
     m = re.search(r"R_obs = ([\d.]+) d", svg)
     assert m and len(m.group(1).replace(".", "")) <= 4, m
+
+
+def test_t_star_snapshot_is_titled_as_the_frame_after_t_star(crack_results):
+    """t* falls between frames: the snapshot's title says which frame it is and gives t*
+    beside the frame's own time, which differ."""
+    res, traj = crack_results
+    snap = plots.snapshots_of(res, traj)[0]
+    fig = Figure()
+    ax = fig.add_subplot()
+    plots.draw_snapshot(ax, snap, res)
+    title = ax.get_title()
+    assert "first frame after t*" in title and "at t*" not in title
+    t_star, t_frame = re.search(r"t\* = ([\d.]+) .*: t = ([\d.]+)", title).groups()
+    assert float(t_star) == pytest.approx(res.jamming.t_star, rel=1e-3)
+    assert float(t_frame) == pytest.approx(res.time[snap.frame], rel=1e-3)
+    assert float(t_frame) >= float(t_star)
+
+
+def test_fronts_draw_no_R_L_before_the_band_forms(small_jammed):
+    """A raftbox run's first frames have no band: the highest phi_theta sits on the inner
+    limit of its search and R_L there is the hole's rim, flat near 3.5 d for a decade of t.
+    The R_L drawn starts where the band grows: its first five points rise as a power of t
+    (d ln R_L / d ln t well above 0), not flat."""
+    with open_trajectory(small_jammed) as traj:
+        res = Analysis().compute(traj)
+    fig = Figure()
+    ax = fig.add_subplot()
+    plots.draw_fronts(ax, res)
+    line = next(ln for ln in ax.get_lines() if ln.get_label().startswith("$R_L$"))
+    t, R_L = (np.asarray(a, float) for a in line.get_data())
+    assert t.size >= res.n_frames // 2             # the band's whole life is still drawn
+    slopes = np.diff(np.log(R_L[:5])) / np.diff(np.log(t[:5]))
+    assert np.median(slopes) > 0.2, (t[:5], R_L[:5])
+
+
+def test_key_numbers_do_not_run_into_their_values(crack_results, tmp_path, monkeypatch):
+    """On the summary page the names column ends at least 3 points (half a character)
+    before the values column begins."""
+    res, traj = crack_results
+    drawn = []
+    draw = plots.draw_key_numbers
+    monkeypatch.setattr(plots, "draw_key_numbers", lambda ax, r: (draw(ax, r), drawn.append(ax)))
+    plots.plot_run(res, traj, str(tmp_path), figures=("summary",))
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    ax = drawn[0]
+    renderer = FigureCanvasAgg(ax.figure).get_renderer()
+    ax.figure.draw(renderer)
+    names, values = ax.texts
+    gap_pt = (values.get_window_extent(renderer).x0
+              - names.get_window_extent(renderer).x1) * 72 / ax.figure.dpi
+    assert gap_pt > 3.0, gap_pt
