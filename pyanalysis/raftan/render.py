@@ -28,6 +28,7 @@ so a failed render leaves an existing file as it was.
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 import shutil
 import subprocess
@@ -176,6 +177,33 @@ class FrameRenderer:
         draw.rectangle([box[0] - pad, box[1] - pad, box[2] + pad, box[3] + pad],
                        fill=(255, 255, 255))
         draw.multiline_text((2 * pad, 2 * pad), text, font=self._font, fill=(0, 0, 0))
+        self._draw_scale_bar(draw, pad)
+
+    def scale_bar(self) -> tuple[float, str, int]:
+        """The overlay's scale bar: its length in d, its label ("20 d", "2 mm") and its
+        length in pixels. The length is 1, 2 or 5 times a power of ten in the image's
+        length unit, the largest such at most a fifth of the view's width."""
+        v, ls = self.view, self.lscale
+        width = ls(v.width * v.pixel)              # the view's width in the display unit
+        target = width / 5.0
+        power = 10.0 ** math.floor(math.log10(target))
+        shown = max(m * power for m in (1.0, 2.0, 5.0) if m * power <= target)
+        length_d = shown / ls.factor
+        return length_d, f"{shown:g} {ls.ascii}", max(1, round(length_d / v.pixel))
+
+    def _draw_scale_bar(self, draw: ImageDraw.ImageDraw, pad: int) -> None:
+        """A black bar with its length above it, on white, in the bottom-left corner."""
+        v = self.view
+        _, label, n = self.scale_bar()
+        thick = max(2, round(v.height / 150))
+        x0, y1 = 2 * pad, v.height - 2 * pad
+        box = draw.textbbox((x0, 0), label, font=self._font)
+        text_h = box[3] - box[1]
+        y0 = y1 - thick
+        draw.rectangle([x0 - pad, y0 - text_h - 3 * pad, x0 + max(n, box[2] - box[0]) + pad,
+                        y1 + pad], fill=(255, 255, 255))
+        draw.rectangle([x0, y0, x0 + n - 1, y1 - 1], fill=(0, 0, 0))
+        draw.text((x0, y0 - text_h - 2 * pad - box[1]), label, font=self._font, fill=(0, 0, 0))
 
     def describe(self) -> dict:
         """The view and camera, for the JSON sidecar."""
@@ -186,6 +214,8 @@ class FrameRenderer:
                                  "starts at x0"},
                 "camera": dataclasses.asdict(self.settings.camera),
                 "bits": self.settings.bits, "overlay": self.overlay,
+                "scale_bar": ({"length_d": self.scale_bar()[0], "label": self.scale_bar()[1],
+                               "pixels": self.scale_bar()[2]} if self.overlay else None),
                 "units": self.traj.units.as_dict()}
 
 

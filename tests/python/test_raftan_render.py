@@ -160,3 +160,30 @@ def test_help_explains_every_option():
                 "--gradient", "--gradient-angle", "--seed", "--bits", "--quiet"):
         assert opt in r.output, opt
     assert r.output.count("[default:") >= 16
+
+
+def test_rendered_frame_has_a_scale_bar(crack_run, tmp_path):
+    """A rendered frame with overlay carries a scale bar in its bottom-left corner: a
+    black bar whose length is the 1-2-5 length nearest below a fifth of the view (the
+    crack run's view is its domain, 250 d wide over 1080 pixels: a 50 d bar of
+    50 * 1080 / 250 = 216 pixels); without overlay there is none."""
+    out = tmp_path / "bar.png"
+    r = run("render", crack_run.path, "--frame", "-1", "-o", out)
+    assert r.exit_code == 0, r.output
+    rgb = np.asarray(Image.open(out).convert("RGB")).astype(int)
+    h, w, _ = rgb.shape
+    corner = rgb[int(0.8 * h):, : int(0.4 * w)]
+    black = (corner.max(axis=2) < 10)
+
+    def longest_run(row):
+        best = n = 0
+        for b in row:
+            n = n + 1 if b else 0
+            best = max(best, n)
+        return best
+
+    assert max(longest_run(row) for row in black) == pytest.approx(50 * 1080 / 250, abs=2)
+    plain = tmp_path / "plain.png"
+    assert run("render", crack_run.path, "--frame", "-1", "-o", plain, "--no-overlay").exit_code == 0
+    g = np.asarray(Image.open(plain).convert("L")).astype(int)[int(0.8 * h):, : int(0.4 * w)]
+    assert max(longest_run(row) for row in (g < 10)) < 100
