@@ -51,6 +51,11 @@ def summary(res: Results) -> str:
     row("R_T, R_L, W at the end", f"{_f(e.R_T[-1], '.2f')}, {_f(e.R_L[-1], '.2f')}, "
         f"{_f(e.W[-1], '.2f')} d", f"band: trailing edge, leading edge, width; peak phi "
         f"{e.peak[-1]:.3f}")
+    wall = d["wall"]
+    if wall["reached"]:
+        row("band at the wall", f"R_L up to {wall['R_L_max']:.1f} d",
+            f"within {wall['margin']:g} d of the wall R_sys = {wall['R_sys']:g} d from t = "
+            f"{wall['t_reached']:.4g} tau: the wall confines the band")
     if j["t_sat"] is not None:
         row("t_sat (saturation)", f"{j['t_sat']:.4g} tau",
             f"peak reaches phi_0 + 95% of its rise to the late plateau phi_late = "
@@ -180,11 +185,28 @@ def info_text(info: dict[str, Any]) -> str:
         lines.append(f"units        1 d = {u['length_m']:.4g} m, 1 tau = {u['time_s']:.4g} s")
     else:
         lines.append("units        natural only (no physical units given)")
-    top = ", ".join(f"{k}={v}" for k, v in info["parameters"].items())
+    top = ", ".join(f"{k}={_value(v)}{TOP_UNITS.get(k, '')}" for k, v in info["parameters"].items())
     lines.append(f"parameters   {top}")
     for sec, kv in info["sections"].items():
-        lines.append(f"  [{sec}] " + ", ".join(f"{k}={v}" for k, v in kv.items()))
+        if sec == "units" and not u["physical"] and not kv.get("d") and not kv.get("dgamma"):
+            # raftbox writes d = dgamma = 0 for "not given"; printed as numbers they read
+            # as a raft of zero-sized disks.
+            rest = ", ".join(f"{k}={_value(v)}" for k, v in kv.items() if k not in ("d", "dgamma"))
+            lines.append(f"  [units] d and dgamma not given: natural units only"
+                         + (f" ({rest} unused)" if rest else ""))
+            continue
+        lines.append(f"  [{sec}] " + ", ".join(f"{k}={_value(v)}" for k, v in kv.items()))
     return "\n".join(lines)
+
+
+# The units of raftbox's top-level run attributes that have one.
+TOP_UNITS = {"t_start": " tau", "t_end": " tau", "dt": " tau"}
+
+
+def _value(v: Any) -> str:
+    """A parameter as text: floats to 6 significant digits (a time of 129.21952639438888
+    tau as 129.22), everything else as it is."""
+    return f"{v:.6g}" if isinstance(v, float) else str(v)
 
 
 def _difference(x: float | None, relative: bool) -> str:
