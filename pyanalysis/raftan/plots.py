@@ -409,21 +409,21 @@ def key_numbers(res: Results) -> list[tuple[str, str]]:
                   f"{f(a['std_deg'], '.1f')}\u00b0 ({a['n_cracks_measured']} cracks)"),
                  ("\u03b1, faces", f"{f(a['faces_mean_deg'], '.1f')} \u00b1 "
                   f"{f(a['faces_std_deg'], '.1f')}\u00b0 ({a['n_faces']} faces)"),
-                 # Each prediction, then the measured N as a fraction of it.
-                 ("2\u03c0 R*/W*", f(th["N_strain"], ".3g") + "  (N is "
-                  f"{f(th['N_over_N_strain'], '.2f')} of it)")]
+                 # Each prediction, then the measured N divided by it, named in full.
+                 ("N_strain = 2\u03c0 R*/W*", f(th["N_strain"], ".3g")
+                  + f"  (N / N_strain = {f(th['N_over_N_strain'], '.3f')})")]
         if th["N_mass"] is not None:
-            rows.append(("4\u03c0 \u03c6_RCP/\u03c6_init", f(th["N_mass"], ".3g")
-                         + f"  (N is {f(th['C2'], '.2f')} of it: C2)"))
+            rows.append(("N_mass = 4\u03c0 \u03c6_RCP/\u03c6_0", f(th["N_mass"], ".3g")
+                         + f"  (C2 = N / N_mass = {f(th['C2'], '.3f')})"))
         if th["phi_init"] and j["phi_star"] is not None:
             n_mass_star = 4.0 * math.pi * j["phi_star"] / th["phi_init"]
-            ratio = f"{c['N'] / n_mass_star:.2f}" if c["N"] is not None else "-"
-            rows.append(("4\u03c0 \u03c6*/\u03c6_init", f"{n_mass_star:.3g}  "
-                         f"(N is {ratio} of it)"))
+            ratio = f"{c['N'] / n_mass_star:.3f}" if c["N"] is not None else "-"
+            rows.append(("N_mass* = 4\u03c0 \u03c6*/\u03c6_0", f"{n_mass_star:.3g}  "
+                         f"(N / N_mass* = {ratio})"))
     else:
         rows.append(("jamming", "not reached: " + (j["reason"] or "")))
         if th["N_mass"] is not None:
-            rows.append(("4\u03c0 \u03c6_RCP/\u03c6_init", f(th["N_mass"], ".3g")))
+            rows.append(("N_mass = 4\u03c0 \u03c6_RCP/\u03c6_0", f(th["N_mass"], ".3g")))
     return rows
 
 

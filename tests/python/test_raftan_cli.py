@@ -117,8 +117,8 @@ def test_plot_key_numbers_say_what_they_are(crack_run):
     assert rows["\u03b1, faces"].endswith(f"\u00b0 ({2 * n} faces)")
     assert not any("/ it" in v for v in rows.values())
     mass_star = 4 * np.pi * doc["jamming"]["phi_star"] / 0.5
-    assert rows["4\u03c0 \u03c6*/\u03c6_init"] == (
-        f"{mass_star:.3g}  (N / (4\u03c0 \u03c6*/\u03c6_init) = {n / mass_star:.3f})")
+    assert rows["N_mass* = 4\u03c0 \u03c6*/\u03c6_0"] == (
+        f"{mass_star:.3g}  (N / N_mass* = {n / mass_star:.3f})")
 
 
 def test_every_documented_key_is_in_the_json(ramp_run):
