@@ -24,7 +24,15 @@ CFLAGS ?= -O2 -g
 # Recursive (=): pkg-config runs after `make deps` has installed the libraries.
 RB_CFLAGS = -std=c17 -D_DEFAULT_SOURCE -Wall -Wextra -ffp-contract=off -Ibuild \
 	-I$(BOX2D)/include $(shell pkg-config --cflags gsl hdf5 inih 2>/dev/null)
-RB_LIBS = $(BOX2D)/lib64/libbox2d.a $(shell pkg-config --libs gsl hdf5 inih 2>/dev/null) -lm -pthread
+# HDF5_LINK=static (the wheel's build, hatch_build.py): HDF5 from its archive. Debian's shared
+# libhdf5 needs libcurl for its S3 driver, and with it OpenSSL, GnuTLS, Kerberos and LDAP, which
+# a wheel would have to carry; from the archive the linker takes only what raftbox calls.
+ifeq ($(HDF5_LINK),static)
+HDF5_LIBS = $(shell pkg-config --variable=libdir hdf5 2>/dev/null)/libhdf5.a -lsz -lz -ldl
+else
+HDF5_LIBS = $(shell pkg-config --libs hdf5 2>/dev/null)
+endif
+RB_LIBS = $(BOX2D)/lib64/libbox2d.a $(shell pkg-config --libs gsl inih 2>/dev/null) $(HDF5_LIBS) -lm -pthread
 
 CORE := status signals params particles flow cells forces init tasks engine engine_box2d engine_reference h5 output checkpoint run
 CORE_OBJECTS := $(CORE:%=build/%.o)
@@ -75,21 +83,27 @@ $(STAMP): pyanalysis/pyproject.toml tests/requirements.txt
 
 venv: $(STAMP)
 
-# pyb2d3's wheel carries Box2D's headers and static library inside site-packages.
-$(BOX2D)/.stamp: $(STAMP)
+# pyb2d3's wheel carries Box2D's headers and static library inside site-packages: those of
+# .venv, or of BOX2D_SITE (the wheel's build environment, which needs no .venv).
+BOX2D_SITE ?=
+$(BOX2D)/.stamp: $(if $(BOX2D_SITE),,$(STAMP))
 	@mkdir -p $(BOX2D)
-	site=$$($(VENV_PY) -c 'import sysconfig; print(sysconfig.get_paths()["platlib"])'); \
-	test -f $$site/lib64/libbox2d.a || { echo "error: pyb2d3 in $(VENV) has no lib64/libbox2d.a" >&2; exit 1; }; \
+	site=$(or $(BOX2D_SITE),$$($(VENV_PY) -c 'import sysconfig; print(sysconfig.get_paths()["platlib"])')); \
+	test -f $$site/lib64/libbox2d.a || { echo "error: pyb2d3 in $$site has no lib64/libbox2d.a" >&2; exit 1; }; \
 	ln -sfn $$site/include $(BOX2D)/include; ln -sfn $$site/lib64 $(BOX2D)/lib64
 	@touch $@
 
 # The commit raftbox is built from (git describe, "-dirty" when tracked files differ from it;
-# "unknown" outside a git checkout), written into every trajectory. The header is rewritten only
-# when the id changes, so an unchanged tree rebuilds nothing.
+# "unknown" outside a git checkout; RB_BUILD_ID when given, as the wheel's build, which compiles a
+# copy of csrc/, gives it) and the kind of build (RB_BUILD_KIND: checkout, or wheel), written into
+# every trajectory. The header is rewritten only when they change, so an unchanged tree rebuilds
+# nothing.
+RB_BUILD_KIND ?= checkout
+RB_BUILD_ID ?=
 build/build_id.h: always
 	@mkdir -p build
-	@id=$$(git describe --always --dirty --abbrev=12 2>/dev/null || echo unknown); \
-	printf '#define RB_BUILD "%s"\n' "$$id" > $@.new; \
+	@id=$(or $(RB_BUILD_ID),$$(git describe --always --dirty --abbrev=12 2>/dev/null || echo unknown)); \
+	printf '#define RB_BUILD "%s"\n#define RB_BUILD_KIND "%s"\n' "$$id" "$(RB_BUILD_KIND)" > $@.new; \
 	if cmp -s $@.new $@; then rm -f $@.new; else mv $@.new $@; fi
 always:
 

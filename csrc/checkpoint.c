@@ -297,18 +297,19 @@ rbStatus rb_checkpoint_read_params( const char* path, rbParams* params, rbError*
 	return status;
 }
 
-// A run resumed by another build than the one that wrote it says so in
-// /parameters@raftbox_build: "A, resumed by B" (a file from before the attribute gets "unknown,
-// resumed by B"). Resumes by the build named last change nothing.
-static herr_t rb_checkpoint_record_build( hid_t file, const char* build )
+// A run resumed by another build than the one that wrote it says so in /parameters@<name>
+// (raftbox_build, the commit; raftbox_build_kind, checkout or wheel): "A, resumed by B" (a file
+// from before the attribute gets "unknown, resumed by B"). Resumes by the build named last change
+// nothing.
+static herr_t rb_checkpoint_record_build( hid_t file, const char* name, const char* build )
 {
 	hid_t parameters = H5Gopen2( file, "parameters", H5P_DEFAULT );
 	hid_t type = rb_h5_string_type();
 	char* recorded = NULL;
 	herr_t status = 0;
-	if ( H5Aexists( parameters, "raftbox_build" ) > 0 )
+	if ( H5Aexists( parameters, name ) > 0 )
 	{
-		hid_t attribute = H5Aopen( parameters, "raftbox_build", H5P_DEFAULT );
+		hid_t attribute = H5Aopen( parameters, name, H5P_DEFAULT );
 		status = H5Aread( attribute, type, &recorded );
 		H5Aclose( attribute );
 	}
@@ -328,9 +329,9 @@ static herr_t rb_checkpoint_record_build( hid_t file, const char* build )
 			snprintf( updated, size, "%s, resumed by %s", history, build );
 			if ( recorded != NULL )
 			{
-				status = H5Adelete( parameters, "raftbox_build" );
+				status = H5Adelete( parameters, name );
 			}
-			status |= rb_h5_string( parameters, "raftbox_build", updated );
+			status |= rb_h5_string( parameters, name, updated );
 			free( updated );
 		}
 	}
@@ -395,8 +396,8 @@ static int rb_checkpoint_bad_particle( const rbParticles* state, const char** wh
 	return -1;
 }
 
-rbStatus rb_checkpoint_resume( rbOutput** out, const char* path, const char* build, rbParticles* state,
-							   rbCheckpoint* checkpoint, rbError* error )
+rbStatus rb_checkpoint_resume( rbOutput** out, const char* path, const char* build, const char* build_kind,
+							   rbParticles* state, rbCheckpoint* checkpoint, rbError* error )
 {
 	H5Eset_auto2( H5E_DEFAULT, NULL, NULL );
 	memset( state, 0, sizeof( *state ) );
@@ -484,7 +485,8 @@ rbStatus rb_checkpoint_resume( rbOutput** out, const char* path, const char* bui
 		status |= rb_h5_update_long( output->checkpoint, "resume_count", resume_count + 1 );
 		status |= rb_checkpoint_update_reason( output->checkpoint, "running" );
 		status |= rb_checkpoint_writer( output->checkpoint, false );
-		status |= rb_checkpoint_record_build( file, build );
+		status |= rb_checkpoint_record_build( file, "raftbox_build", build );
+		status |= rb_checkpoint_record_build( file, "raftbox_build_kind", build_kind );
 		status |= H5Fstart_swmr_write( file );
 		status |= rb_output_identify( output );
 		if ( status < 0 )

@@ -27,7 +27,8 @@ rbStatus rb_checkpoint_read_params( const char* path, rbParams* params, rbError*
 
 // Reopens an interrupted run for writing: reads the checkpoint into state (created here, with
 // diameters and masses), cuts every time series back to the complete frames and resumes SWMR
-// writing; build, the resuming raftbox's, is added to /parameters@raftbox_build when it is not the
-// last build named there. RB_ERR_INPUT when the run completed or has no complete frame.
-rbStatus rb_checkpoint_resume( rbOutput** output, const char* path, const char* build, rbParticles* state,
-							   rbCheckpoint* checkpoint, rbError* error );
+// writing; build and build_kind, the resuming raftbox's, are added to /parameters@raftbox_build and
+// @raftbox_build_kind when they are not the last named there. RB_ERR_INPUT when the run completed
+// or has no complete frame.
+rbStatus rb_checkpoint_resume( rbOutput** output, const char* path, const char* build, const char* build_kind,
+							   rbParticles* state, rbCheckpoint* checkpoint, rbError* error );

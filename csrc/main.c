@@ -218,7 +218,7 @@ static rbStatus rb_options_params( const rbOptions* options, rbParams* params, r
 
 static void rb_print_version( void )
 {
-	printf( "raftbox %s (build %s)\n", RB_VERSION, RB_BUILD );
+	printf( "raftbox %s (build %s, %s)\n", RB_VERSION, RB_BUILD, RB_BUILD_KIND );
 	const char* names = rb_engine_names();
 	char name[64];
 	for ( const char* start = names; *start != '\0'; )

@@ -129,6 +129,7 @@ static int rb_output_parameters( hid_t file, const rbParams* params, const rbRun
 	status |= rb_h5_string( group, "engine", params->engine );
 	status |= rb_h5_string( group, "raftbox_version", info->raftbox_version );
 	status |= rb_h5_string( group, "raftbox_build", info->raftbox_build );
+	status |= rb_h5_string( group, "raftbox_build_kind", info->raftbox_build_kind );
 	status |= rb_h5_string( group, "box2d_version", info->box2d_version );
 	status |= rb_h5_string( group, "engine_version", info->engine_version );
 	status |= rb_h5_long( group, "particle_count", particle_count );

@@ -24,6 +24,7 @@ typedef struct rbRunInfo
 {
 	const char* raftbox_version;
 	const char* raftbox_build;	// the commit it was built from, e.g. "fe64a0d7c2b1" or "...-dirty"
+	const char* raftbox_build_kind; // "checkout" (make) or "wheel" (pip)
 	const char* engine_version; // the running engine's library, e.g. "Box2D 3.1.1"
 	const char* box2d_version;	// the Box2D linked into raftbox, whatever the engine
 	double t_start;				// t_hat [tau]

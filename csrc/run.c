@@ -334,7 +334,7 @@ static rbStatus rb_run_prepare_state( rbRun* run, rbError* error )
 	rbStatus status;
 	if ( run->resume )
 	{
-		status = rb_checkpoint_resume( &run->output, run->path, RB_BUILD, &run->state, &run->checkpoint, error );
+		status = rb_checkpoint_resume( &run->output, run->path, RB_BUILD, RB_BUILD_KIND, &run->state, &run->checkpoint, error );
 		if ( status != RB_OK )
 		{
 			return status;
@@ -526,6 +526,7 @@ static rbStatus rb_run_open( rbRun* run, rbError* error )
 	rbRunInfo info = {
 		.raftbox_version = RB_VERSION,
 		.raftbox_build = RB_BUILD,
+		.raftbox_build_kind = RB_BUILD_KIND,
 		.engine_version = engine_version,
 		.box2d_version = box2d_version,
 		.t_start = run->t_start,

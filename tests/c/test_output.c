@@ -96,6 +96,7 @@ static rbRunInfo run_info( void )
 	rbRunInfo info = {
 		.raftbox_version = "test",
 		.raftbox_build = "build-a",
+		.raftbox_build_kind = "checkout",
 		.engine_version = "none",
 		.box2d_version = "none",
 		.t_start = 0.5,
@@ -177,7 +178,7 @@ static void resume_restores_the_last_frame_exactly( void** state )
 	rbOutput* output = NULL;
 	rbParticles resumed;
 	rbCheckpoint checkpoint;
-	assert_int_equal( rb_checkpoint_resume( &output, path, "build-a", &resumed, &checkpoint, &error ), RB_OK );
+	assert_int_equal( rb_checkpoint_resume( &output, path, "build-a", "checkout", &resumed, &checkpoint, &error ), RB_OK );
 	assert_int_equal( checkpoint.frame_count, 3 );
 	assert_int_equal( checkpoint.step, 4 );
 	assert_float_equal( checkpoint.time, 0.5 + 0.2 * 2, 0.0 );
@@ -237,7 +238,7 @@ static void resume_cuts_partial_frames( void** state )
 	rbOutput* output = NULL;
 	rbParticles resumed;
 	rbCheckpoint checkpoint;
-	assert_int_equal( rb_checkpoint_resume( &output, path, "build-a", &resumed, &checkpoint, &error ), RB_OK );
+	assert_int_equal( rb_checkpoint_resume( &output, path, "build-a", "checkout", &resumed, &checkpoint, &error ), RB_OK );
 	assert_int_equal( checkpoint.frame_count, 2 );
 	assert_int_equal( rb_output_close( output, false, "interrupted by test", &error ), RB_OK );
 	file = H5Fopen( path, H5F_ACC_RDONLY, H5P_DEFAULT );
@@ -247,55 +248,64 @@ static void resume_cuts_partial_frames( void** state )
 	rb_particles_destroy( &written );
 }
 
-static void read_build( hid_t file, char* build, size_t size )
+static void read_attribute( hid_t file, const char* name, char* value, size_t size )
 {
-	hid_t attribute = H5Aopen_by_name( file, "parameters", "raftbox_build", H5P_DEFAULT, H5P_DEFAULT );
+	hid_t attribute = H5Aopen_by_name( file, "parameters", name, H5P_DEFAULT, H5P_DEFAULT );
 	assert_true( attribute >= 0 );
 	hid_t type = H5Aget_type( attribute );
 	char* text = NULL;
 	assert_true( H5Aread( attribute, type, &text ) >= 0 );
-	snprintf( build, size, "%s", text );
+	snprintf( value, size, "%s", text );
 	H5free_memory( text );
 	H5Tclose( type );
 	H5Aclose( attribute );
 }
 
-// Resumes the run at path as build, closes it, and reads back /parameters@raftbox_build.
-static void resume_as( const char* build, char* recorded, size_t size )
+// Resumes the run at path as build of kind, closes it, and reads back
+// /parameters@raftbox_build and @raftbox_build_kind.
+static void resume_as( const char* build, const char* kind, char* recorded, char* recorded_kind, size_t size )
 {
 	rbError error;
 	rbOutput* output = NULL;
 	rbParticles resumed;
 	rbCheckpoint checkpoint;
-	assert_int_equal( rb_checkpoint_resume( &output, path, build, &resumed, &checkpoint, &error ), RB_OK );
+	assert_int_equal( rb_checkpoint_resume( &output, path, build, kind, &resumed, &checkpoint, &error ), RB_OK );
 	assert_int_equal( rb_output_close( output, false, "interrupted by test", &error ), RB_OK );
 	rb_particles_destroy( &resumed );
 	hid_t file = H5Fopen( path, H5F_ACC_RDONLY, H5P_DEFAULT );
 	assert_true( file >= 0 );
-	read_build( file, recorded, size );
+	read_attribute( file, "raftbox_build", recorded, size );
+	read_attribute( file, "raftbox_build_kind", recorded_kind, size );
 	H5Fclose( file );
 }
 
-// The file names the build that wrote it and each other build that resumed it, in order.
+// The file names the build that wrote it and each other build that resumed it, in order, and
+// so their kinds (a checkout's build, a wheel's), each on its own.
 static void resumes_by_other_builds_are_recorded( void** state )
 {
 	(void)state;
 	rbParticles written;
 	write_run( 2, &written );
-	const char* resumers[3] = { "build-a", "build-b", "build-b" };
-	const char* expected[3] = { "build-a", "build-a, resumed by build-b", "build-a, resumed by build-b" };
-	char build[128];
-	for ( int i = 0; i < 3; ++i )
+	const char* resumers[4] = { "build-a", "build-b", "build-b", "build-b" };
+	const char* kinds[4] = { "checkout", "checkout", "checkout", "wheel" };
+	const char* expected[4] = { "build-a", "build-a, resumed by build-b", "build-a, resumed by build-b",
+								"build-a, resumed by build-b" };
+	const char* expected_kinds[4] = { "checkout", "checkout", "checkout", "checkout, resumed by wheel" };
+	char build[128], kind[128];
+	for ( int i = 0; i < 4; ++i )
 	{
-		resume_as( resumers[i], build, sizeof( build ) );
+		resume_as( resumers[i], kinds[i], build, kind, sizeof( build ) );
 		assert_string_equal( build, expected[i] );
+		assert_string_equal( kind, expected_kinds[i] );
 	}
 	// A file from before the build record.
 	hid_t file = H5Fopen( path, H5F_ACC_RDWR, H5P_DEFAULT );
 	assert_true( H5Adelete_by_name( file, "parameters", "raftbox_build", H5P_DEFAULT ) >= 0 );
+	assert_true( H5Adelete_by_name( file, "parameters", "raftbox_build_kind", H5P_DEFAULT ) >= 0 );
 	H5Fclose( file );
-	resume_as( "build-c", build, sizeof( build ) );
+	resume_as( "build-c", "wheel", build, kind, sizeof( build ) );
 	assert_string_equal( build, "unknown, resumed by build-c" );
+	assert_string_equal( kind, "unknown, resumed by wheel" );
 	rb_particles_destroy( &written );
 }
 
@@ -310,7 +320,7 @@ static void resume_refuses_what_it_cannot_continue( void** state )
 	char* config = NULL;
 
 	write_run( 0, &written );
-	assert_int_equal( rb_checkpoint_resume( &output, path, "build-a", &resumed, &checkpoint, &error ), RB_ERR_INPUT );
+	assert_int_equal( rb_checkpoint_resume( &output, path, "build-a", "checkout", &resumed, &checkpoint, &error ), RB_ERR_INPUT );
 	assert_contains( error.message, "no complete frame" );
 	rb_particles_destroy( &written );
 
@@ -371,7 +381,7 @@ static void resume_out_of_memory_frees_what_it_allocated( void** state )
 	rbCheckpoint checkpoint;
 	rbError error;
 	fail_calloc_count = COUNT; // the particle arrays, allocated after the output's buffers
-	rbStatus status = rb_checkpoint_resume( &output, path, "build-a", &resumed, &checkpoint, &error );
+	rbStatus status = rb_checkpoint_resume( &output, path, "build-a", "checkout", &resumed, &checkpoint, &error );
 	fail_calloc_count = 0;
 	assert_int_equal( status, RB_ERR_RUNTIME );
 	assert_contains( error.message, "out of memory for 7 particles" );

@@ -339,8 +339,10 @@ def _git_describe() -> str:
 def test_trajectory_names_the_commit_it_was_built_from(quick):
     with h5py.File(quick, "r") as f:
         build = str(f["parameters"].attrs["raftbox_build"])
+        kind = str(f["parameters"].attrs["raftbox_build_kind"])
     assert build == _git_describe()
-    assert f"(build {build})" in run("--version").stdout
+    assert kind == "checkout"  # make's build (the wheel's is tests/python/test_wheel.py's)
+    assert f"(build {build}, checkout)" in run("--version").stdout
 
 
 def test_help_and_version():
