@@ -28,7 +28,7 @@ RB_CFLAGS = -std=c17 -D_DEFAULT_SOURCE -Wall -Wextra -ffp-contract=off -Ibuild \
 # libhdf5 needs libcurl for its S3 driver, and with it OpenSSL, GnuTLS, Kerberos and LDAP, which
 # a wheel would have to carry; from the archive the linker takes only what raftbox calls.
 ifeq ($(HDF5_LINK),static)
-HDF5_LIBS = $(shell pkg-config --variable=libdir hdf5 2>/dev/null)/libhdf5.a -lsz -lz -ldl
+HDF5_LIBS = $(shell pkg-config --libs-only-L hdf5 2>/dev/null) -Wl,-Bstatic -lhdf5 -Wl,-Bdynamic -lsz -lz -ldl
 else
 HDF5_LIBS = $(shell pkg-config --libs hdf5 2>/dev/null)
 endif
@@ -42,7 +42,7 @@ C_TESTS := $(patsubst tests/c/%.c,build/tests/%,$(wildcard tests/c/test_*.c))
 # repeats the temporary file names the writer draws (its __wrap_getrandom).
 TEST_LDFLAGS_test_output := -Wl,--wrap=calloc -Wl,--wrap=getrandom
 
-.PHONY: always all deps deps-run deps-test venv demo paper test test-c test-python check-sanitize check-fuzz check-fuzz-reader fuzz \
+.PHONY: always all deps deps-run deps-test venv wheel demo paper test test-c test-python check-sanitize check-fuzz check-fuzz-reader fuzz \
 	fuzz-merge check-valgrind \
 	bench bench-default bench-lammps estimator-figures readme-results fidelity-figures clean
 
@@ -119,6 +119,17 @@ raftbox: $(CORE_OBJECTS) build/main.o
 build/tests/%: tests/c/%.c $(CORE_OBJECTS) | deps-test
 	@mkdir -p build/tests
 	$(CC) $(CFLAGS) $(RB_CFLAGS) -Icsrc -o $@ $^ $(RB_LIBS) -lcmocka $(TEST_LDFLAGS_$*)
+
+# The raftbox wheel (docs/install.md#building-the-wheel) in WHEEL_DIR: pip's isolated build of
+# pyproject.toml (hatch_build.py runs this Makefile on a copy of csrc/ there), then auditwheel
+# copies the shared libraries raftbox needs into it. patchelf, which auditwheel runs, is the
+# one in .venv (tests/requirements.txt): Debian 12's 0.14.3 is older than auditwheel accepts.
+WHEEL_DIR ?= dist
+wheel: $(STAMP)
+	rm -rf $(WHEEL_DIR)/unrepaired
+	$(VENV_PY) -m build --wheel -o $(WHEEL_DIR)/unrepaired .
+	PATH="$(CURDIR)/$(VENV)/bin:$$PATH" $(VENV)/bin/auditwheel repair -w $(WHEEL_DIR) $(WHEEL_DIR)/unrepaired/raftbox-*.whl
+	rm -rf $(WHEEL_DIR)/unrepaired
 
 demo: raftbox
 	./raftbox --force params/quick.ini -o demo.h5
@@ -267,4 +278,4 @@ estimator-figures: raftbox
 		$(ESTIMATOR_RUNS)/r150.json
 
 clean:
-	rm -rf build raftbox demo.h5
+	rm -rf build raftbox demo.h5 dist

@@ -490,6 +490,7 @@ class Analysis:
             "seed": traj.parameters.get("seed"),
             "raftbox_version": traj.parameters.get("raftbox_version"),
             "raftbox_build": traj.parameters.get("raftbox_build"),
+            "raftbox_build_kind": traj.parameters.get("raftbox_build_kind"),
             "R_sys": R_sys,
             "phi_init": phi_init,
             "phi_rcp": traj.phi_rcp,

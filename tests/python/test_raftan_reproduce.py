@@ -17,6 +17,8 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
+from raftan import __version__
+from raftan.build_info import raftan_build
 from raftan.reproduce.claims import (FAILS, HOLDS, UNDECIDED, UNMEASURED, VERDICTS, CLAIMS,
                                      Estimate, evaluate, interval_verdict, monotone_decrease)
 from raftan.reproduce.document import Report, html_page, markdown
@@ -351,8 +353,10 @@ def test_tiny_study_end_to_end(tmp_path):
     assert len((out / "results.csv").read_text().splitlines()) == 5
     trajectory = next(out.rglob("*.h5"))
     with h5py.File(trajectory, "r") as f:
-        version, build = (f["parameters"].attrs[k] for k in ("raftbox_version", "raftbox_build"))
-    assert f"runs by raftbox {version} (build {build})" in md
+        version, build, kind = (f["parameters"].attrs[k] for k in
+                                ("raftbox_version", "raftbox_build", "raftbox_build_kind"))
+    assert f"runs by raftbox {version} (build {build}, {kind})" in md
+    assert f"raftan {__version__} (build {', '.join(raftan_build())}) on " in md
     # An existing report needs --force, checked before anything runs.
     before = (out / "report.md").stat().st_mtime_ns
     again = CliRunner().invoke(main, ["reproduce", study, "-o", str(out), "--no-run"])

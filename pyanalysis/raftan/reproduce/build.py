@@ -5,11 +5,11 @@ from __future__ import annotations
 
 import os
 import platform
-import subprocess
 import time
 from pathlib import Path
 
 from .. import __version__
+from ..build_info import raftan_build
 from ..sweep.study import build_series
 from ..sweep.file import Sweep
 from .claims import evaluate
@@ -20,22 +20,13 @@ from .runs import groups_of, load_runs
 __all__ = ["build_report"]
 
 
-def _source_commit() -> str:
-    """The git commit of the raftan source in use ("unknown" outside a git checkout)."""
-    try:
-        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                             text=True, timeout=10, cwd=Path(__file__).parent)
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-    return out.stdout.strip() if out.returncode == 0 else "unknown"
-
-
 def _build_of(parameters: dict) -> str:
-    """A run's raftbox as "0.2.0 (build fe64a0d3ef84)", or its version alone when the file is
-    older than the build record."""
+    """A run's raftbox as "0.2.0 (build fe64a0d3ef84, wheel)" (without the kind when the file
+    is older than the kind's record), or its version alone when it is older than the build's."""
     version = str(parameters.get("raftbox_version"))
     build = parameters.get("raftbox_build")
-    return f"{version} (build {build})" if build else version
+    kind = parameters.get("raftbox_build_kind")
+    return f"{version} (build {build}{', ' + kind if kind else ''})" if build else version
 
 
 def _cpu() -> str:
@@ -64,7 +55,7 @@ def build_report(sweep: Sweep, outdir: str | Path) -> Report:
              + "; ".join(f"{k} = {', '.join(v)}" for k, v in sweep.grid)
              + ("; set: " + ", ".join(f"{k} = {v}" for k, v in sweep.fixed)
                 if sweep.fixed else ""),
-             f"raftan {__version__} at commit {_source_commit()} on {platform.node()} "
+             f"raftan {__version__} (build {', '.join(raftan_build())}) on {platform.node()} "
              f"({_cpu()}, {platform.system()}), "
              f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; runs by raftbox "
              + ", ".join(sorted({_build_of(r.doc.get("parameters", {})) for r in runs if r.doc})),

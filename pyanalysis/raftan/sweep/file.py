@@ -54,6 +54,7 @@ from typing import Any
 from urllib.parse import quote
 
 from ..analysis import Settings
+from ..build_info import locate_raftbox, raftbox_candidates
 from ..reproduce.settings import ReportSettings
 
 __all__ = ["SweepError", "KeySpec", "RaftboxKeys", "Point", "Sweep", "find_raftbox",
@@ -219,21 +220,20 @@ class RaftboxKeys:
 
 
 def find_raftbox(option: str | None) -> str:
-    """The raftbox executable: ``option`` when given, else ``raftbox`` at the root of the
-    repository this package sits in (an editable install), else ``raftbox`` on PATH."""
+    """The raftbox executable: ``option`` (--raftbox) when given, else the first executable of
+    :func:`~raftan.build_info.raftbox_candidates` (this environment's, the checkout's, PATH's;
+    docs/install.md#which-raftbox-raftan-runs)."""
     if option:
         path = shutil.which(option) if os.sep not in option else option
         if not path or not os.path.isfile(path) or not os.access(path, os.X_OK):
             raise SweepError(f"--raftbox {option}: not an executable file")
         return os.path.abspath(path)
-    beside = Path(__file__).resolve().parents[3] / "raftbox"
-    if beside.is_file() and os.access(beside, os.X_OK):
-        return str(beside)
-    on_path = shutil.which("raftbox")
-    if on_path:
-        return os.path.abspath(on_path)
-    raise SweepError(f"raftbox not found (not at {beside} nor on PATH; build it with make "
-                     f"or give --raftbox PATH)")
+    found = locate_raftbox()
+    if found is not None:
+        return os.path.abspath(found[1])
+    looked = ", ".join(str(path) for _, path in raftbox_candidates() if path is not None)
+    raise SweepError(f"raftbox not found (not at {looked} nor on PATH; pip install the raftbox "
+                     f"wheel, build it with make, or give --raftbox PATH)")
 
 
 def value_text(value: Any) -> str:

@@ -1,0 +1,56 @@
+"""Which build of raftan and raftbox is in use, so that a result can be traced to what made it:
+``wheel`` (installed by pip from the raftbox wheel: hatch_build.py writes the record
+``raftan/_build.json`` into it) or ``checkout`` (raftan run from a git checkout, the commit
+read from git); and the places raftan looks for raftbox (raftan.sweep.file.find_raftbox)."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+__all__ = ["raftan_build", "raftbox_candidates", "locate_raftbox"]
+
+_RECORD = Path(__file__).with_name("_build.json")
+# The checkout raftan sits in (pyanalysis/raftan/ in it), when it does: make builds ./raftbox there.
+_ROOT = Path(__file__).resolve().parents[2]
+_CHECKOUT = _ROOT if (_ROOT / "csrc").is_dir() and (_ROOT / "Makefile").is_file() else None
+
+
+def raftan_build() -> tuple[str, str]:
+    """(build, kind): the commit, as ``git describe --always --dirty --abbrev=12`` names it
+    (as raftbox's build id), and ``wheel`` or ``checkout``; ("unknown", "unknown") for a
+    raftan that is neither (installed from pyanalysis/ alone), and build "unknown" for a
+    checkout git cannot read."""
+    if _RECORD.is_file():
+        return str(json.loads(_RECORD.read_text())["build"]), "wheel"
+    if _CHECKOUT is None:
+        return "unknown", "unknown"
+    try:
+        out = subprocess.run(["git", "describe", "--always", "--dirty", "--abbrev=12"],
+                             capture_output=True, text=True, timeout=10, cwd=_CHECKOUT)
+    except (OSError, subprocess.SubprocessError):
+        return "unknown", "checkout"
+    return (out.stdout.strip() if out.returncode == 0 else "unknown"), "checkout"
+
+
+def raftbox_candidates() -> list[tuple[str, Path | None]]:
+    """The places raftan looks for raftbox when --raftbox is not given, in order, as (what,
+    path): the raftbox of the Python environment raftan runs in (beside sys.executable: the
+    wheel's), ./raftbox of the checkout raftan sits in (make's), raftbox on PATH; path is None
+    where there is no such place (not in a checkout, not on PATH)."""
+    on_path = shutil.which("raftbox")
+    # sys.executable unresolved: a venv's bin/python is a link to the base interpreter, and the
+    # environment's own scripts sit beside the link.
+    return [("this environment's", Path(sys.executable).parent / "raftbox"),
+            ("the checkout's", _CHECKOUT / "raftbox" if _CHECKOUT else None),
+            ("PATH's", Path(on_path) if on_path else None)]
+
+
+def locate_raftbox() -> tuple[str, Path] | None:
+    """The first executable of :func:`raftbox_candidates`, as (what, path), or None."""
+    return next(((what, path) for what, path in raftbox_candidates()
+                 if path is not None and path.is_file() and os.access(path, os.X_OK)), None)
