@@ -9,9 +9,8 @@ from __future__ import annotations
 
 import os
 import sys
-from pathlib import Path
 
-EXECUTABLE = Path(__file__).with_name("_bin") / "raftbox"
+from .build_info import _WHEEL_RAFTBOX as EXECUTABLE
 
 
 def main() -> None:

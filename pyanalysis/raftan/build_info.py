@@ -9,12 +9,13 @@ import json
 import os
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 __all__ = ["raftan_build", "raftbox_candidates", "locate_raftbox"]
 
 _RECORD = Path(__file__).with_name("_build.json")
+# The executable the wheel carries beside the record (hatch_build.py; raftan._raftbox runs it).
+_WHEEL_RAFTBOX = Path(__file__).with_name("_bin") / "raftbox"
 # The checkout raftan sits in (pyanalysis/raftan/ in it), when it does: make builds ./raftbox there.
 _ROOT = Path(__file__).resolve().parents[2]
 _CHECKOUT = _ROOT if (_ROOT / "csrc").is_dir() and (_ROOT / "Makefile").is_file() else None
@@ -39,13 +40,14 @@ def raftan_build() -> tuple[str, str]:
 
 def raftbox_candidates() -> list[tuple[str, Path | None]]:
     """The places raftan looks for raftbox when --raftbox is not given, in order, as (what,
-    path): the raftbox of the Python environment raftan runs in (beside sys.executable: the
-    wheel's), ./raftbox of the checkout raftan sits in (make's), raftbox on PATH; path is None
-    where there is no such place (not in a checkout, not on PATH)."""
+    path): the executable of the wheel raftan came in (``raftan/_bin/raftbox``, which the
+    ``raftbox`` command runs), ./raftbox of the checkout raftan sits in (make's), raftbox on
+    PATH; path is None where there is no such place (not in a checkout, not on PATH)."""
     on_path = shutil.which("raftbox")
-    # sys.executable unresolved: a venv's bin/python is a link to the base interpreter, and the
-    # environment's own scripts sit beside the link.
-    return [("this environment's", Path(sys.executable).parent / "raftbox"),
+    # The package's own copy rather than the scripts folder: `pip install --user` and
+    # `--prefix` put the scripts elsewhere than beside sys.executable, and an older raftbox
+    # may sit there (/usr/bin), but the executable is always inside the package.
+    return [("the wheel's", _WHEEL_RAFTBOX if _RECORD.is_file() else None),
             ("the checkout's", _CHECKOUT / "raftbox" if _CHECKOUT else None),
             ("PATH's", Path(on_path) if on_path else None)]
 

@@ -170,8 +170,12 @@ def test_installed_wheel_runs_outside_the_checkout(installed):
                          text=True, check=True).stdout
     loaded = dict(re.findall(r"^\s*(\S+) => (\S+)", ldd, flags=re.M))
     for lib in ("libgsl", "libgslcblas", "libinih"):
-        path = next(p for name, p in loaded.items() if name.startswith(lib + "-"))
-        assert Path(path).resolve().parent == site / "raftbox.libs", ldd
+        assert any(name.startswith(lib + "-") for name in loaded), ldd
+    # Everything else the loader resolves, the carried libraries' own needs included, is what
+    # every Linux has: so the -dev and runtime packages of this machine play no part.
+    foreign = [name for name, path in loaded.items() if name not in SYSTEM_LIBS
+               and Path(path).resolve().parent != site / "raftbox.libs"]
+    assert not foreign, ldd
 
     started = time.monotonic()
     sim = run(installed, "raftbox", "quick.ini", "--set", "system.radius=25", "--threads", "2",
@@ -187,7 +191,8 @@ def test_installed_wheel_runs_outside_the_checkout(installed):
     d = json.loads(info.stdout)
     assert d["raftan"]["kind"] == "wheel" and d["raftan"]["build"] == _git_describe()
     assert d["raftan"]["path"].startswith(str(site))
-    assert d["raftbox"]["path"] == str(venv / "bin" / "raftbox")
+    assert d["raftbox"]["path"] == str(site / "raftan" / "_bin" / "raftbox")
+    assert d["raftbox"]["found_as"] == "the wheel's"
     assert d["raftbox"]["version"].endswith(", wheel)")
 
     analysis = run(installed, "raftan", "analyze", "q.h5", "--json", "q.json", "--quiet")
@@ -221,6 +226,41 @@ def test_installed_raftan_sweeps_with_its_own_raftbox(installed):
             assert f["parameters"].attrs["raftbox_build_kind"] == "wheel"
 
 
+def test_user_install_without_a_venv(wheel, tmp_path):
+    """`pip install --user`, as on a cluster without root and without venv: the base Python
+    of this venv, into a user base of its own (PYTHONUSERBASE), runs the wheel's raftbox, whose
+    carried libraries are found from the user site-packages too, and raftan finds it."""
+    base = getattr(sys, "_base_executable", sys.executable)
+    if subprocess.run([base, "-m", "pip", "--version"], capture_output=True).returncode != 0:
+        pytest.skip(f"{base} has no pip")
+    user = tmp_path / "user"
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("VIRTUAL_ENV", "PYTHONPATH", "PYTHONHOME")}
+    env.update(PYTHONUSERBASE=str(user), PATH=os.pathsep.join([str(user / "bin"), "/usr/bin", "/bin"]))
+    stdlib = subprocess.run([base, "-c", "import sysconfig; print(sysconfig.get_path('stdlib'))"],
+                            capture_output=True, text=True, check=True).stdout.strip()
+    # A Debian-like system Python refuses --user installs (PEP 668) unless told; the target
+    # is this test's own user base, so nothing of the system's changes.
+    managed = ["--break-system-packages"] if (Path(stdlib) / "EXTERNALLY-MANAGED").exists() else []
+    started = time.monotonic()
+    got = subprocess.run([base, "-m", "pip", "install", "-q", "--user", *managed, str(wheel["path"])],
+                         capture_output=True, text=True, env=env, timeout=1200)
+    print(f"\npip install --user: {time.monotonic() - started:.1f} s")
+    assert got.returncode == 0, got.stderr[-3000:]
+    cwd = tmp_path / "work"
+    cwd.mkdir()
+    sim = subprocess.run([str(user / "bin" / "raftbox"), str(ROOT / "params" / "quick.ini"),
+                          "--set", "system.radius=10", "--set", "run.frames=3", "-o", "u.h5",
+                          "--quiet"], cwd=cwd, env=env, capture_output=True, text=True, timeout=600)
+    assert sim.returncode == 0, sim.stderr
+    info = subprocess.run([str(user / "bin" / "raftan"), "info", "--json"], cwd=cwd, env=env,
+                          capture_output=True, text=True, timeout=600)
+    assert info.returncode == 0, info.stderr
+    d = json.loads(info.stdout)
+    assert d["raftan"]["kind"] == "wheel" and d["raftan"]["path"].startswith(str(user))
+    assert d["raftbox"]["found_as"] == "the wheel's" and d["raftbox"]["path"].startswith(str(user))
+
+
 def test_missing_build_packages_are_named_in_one_line(tmp_path):
     """pip's build without pkg-config (so without the -dev packages' .pc files either) stops at
     one line naming what to install."""
@@ -241,20 +281,20 @@ def test_missing_build_packages_are_named_in_one_line(tmp_path):
 
 
 def test_raftbox_search_order(tmp_path, monkeypatch):
-    """--raftbox, then this environment's (beside sys.executable), then the checkout's, then
-    PATH's; none: one error naming where it looked."""
+    """--raftbox, then the wheel's own executable (only in a wheel's raftan), then the
+    checkout's, then PATH's; none: one error naming where it looked."""
     def executable(path: Path) -> Path:
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text("#!/bin/sh\n")
         path.chmod(0o755)
         return path
 
-    env_bin, checkout, on_path = tmp_path / "env" / "bin", tmp_path / "checkout", tmp_path / "path"
-    monkeypatch.setattr(sys, "executable", str(env_bin / "python"))
+    package, checkout, on_path = tmp_path / "raftan", tmp_path / "checkout", tmp_path / "path"
+    monkeypatch.setattr(build_info, "_RECORD", package / "_build.json")
+    monkeypatch.setattr(build_info, "_WHEEL_RAFTBOX", package / "_bin" / "raftbox")
     monkeypatch.setattr(build_info, "_CHECKOUT", checkout)
     monkeypatch.setenv("PATH", str(on_path))
-    with pytest.raises(SweepError, match=r"raftbox not found \(not at .*env/bin/raftbox, "
-                                         r".*checkout/raftbox nor on PATH"):
+    with pytest.raises(SweepError, match=r"raftbox not found \(not at [^,]*checkout/raftbox nor on PATH"):
         find_raftbox(None)
     given = str(executable(tmp_path / "given"))
     assert find_raftbox(given) == given
@@ -262,8 +302,11 @@ def test_raftbox_search_order(tmp_path, monkeypatch):
     assert find_raftbox(None) == str(on_path / "raftbox")
     executable(checkout / "raftbox")
     assert find_raftbox(None) == str(checkout / "raftbox")
-    executable(env_bin / "raftbox")
-    assert find_raftbox(None) == str(env_bin / "raftbox")
+    # A _bin/raftbox without the wheel's record is not the wheel's.
+    executable(package / "_bin" / "raftbox")
+    assert find_raftbox(None) == str(checkout / "raftbox")
+    (package / "_build.json").write_text('{"build": "x"}\n')
+    assert find_raftbox(None) == str(package / "_bin" / "raftbox")
     assert find_raftbox(given) == given
     with pytest.raises(SweepError, match="--raftbox .*: not an executable file"):
         find_raftbox(str(tmp_path / "none"))
