@@ -280,6 +280,28 @@ def test_missing_build_packages_are_named_in_one_line(tmp_path):
     assert not list(tmp_path.rglob("*.whl"))
 
 
+def test_pip_names_a_missing_dev_package(tmp_path):
+    """pip's build from the source tree (`pip wheel`, the build `pip install .` runs, without
+    installing anything here) where pkg-config sees GSL and HDF5 but not inih: the one line
+    names libinih-dev alone, in pip's output."""
+    pc = tmp_path / "pkgconfig"
+    pc.mkdir()
+    for module in ("gsl", "hdf5"):
+        found = subprocess.run(["pkg-config", "--path", module], capture_output=True, text=True,
+                               check=True).stdout.strip()
+        shutil.copy(found, pc)
+    env = dict(os.environ, PKG_CONFIG_LIBDIR=str(pc))
+    got = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-w",
+                          str(tmp_path / "out"), str(ROOT)], capture_output=True, text=True,
+                         env=env, timeout=600)
+    assert got.returncode != 0
+    lines = [ln.strip() for ln in (got.stdout + got.stderr).splitlines()
+             if "raftbox: cannot build" in ln]
+    assert lines == ["raftbox: cannot build: missing libinih-dev (Debian/Ubuntu package names; "
+                     "docs/install.md#building-from-source)"], got.stdout[-2000:] + got.stderr[-2000:]
+    assert not list(tmp_path.rglob("*.whl"))
+
+
 def test_raftbox_search_order(tmp_path, monkeypatch):
     """--raftbox, then the wheel's own executable (only in a wheel's raftan), then the
     checkout's, then PATH's; none: one error naming where it looked."""
