@@ -236,7 +236,8 @@ def test_user_install_without_a_venv(wheel, tmp_path):
     user = tmp_path / "user"
     env = {k: v for k, v in os.environ.items()
            if k not in ("VIRTUAL_ENV", "PYTHONPATH", "PYTHONHOME")}
-    env.update(PYTHONUSERBASE=str(user), PATH=os.pathsep.join([str(user / "bin"), "/usr/bin", "/bin"]))
+    env.update(PYTHONUSERBASE=str(user),
+               PATH=os.pathsep.join([str(user / "bin"), "/usr/bin", "/bin"]))
     stdlib = subprocess.run([base, "-c", "import sysconfig; print(sysconfig.get_path('stdlib'))"],
                             capture_output=True, text=True, check=True).stdout.strip()
     # A Debian-like system Python refuses --user installs (PEP 668) unless told; the target

@@ -136,7 +136,8 @@ RUN_OPTIONS = [
     click.option("--threads", type=click.IntRange(min=1), default=1, show_default=True,
                  help="Threads of every raftbox run (raftbox --threads)."),
     click.option("--raftbox", "raftbox_opt", default=None, metavar="PATH",
-                 show_default="./raftbox of this repository, else raftbox on PATH",
+                 show_default="the wheel's own raftbox, else ./raftbox of this repository, "
+                              "else raftbox on PATH",
                  help="The raftbox executable."),
     click.option("-q", "--quiet", is_flag=True, default=False, show_default="off",
                  help="No progress bar (there is none either when stderr is not a terminal: "
