@@ -14,14 +14,21 @@ import json
 import os
 import shutil
 import subprocess
+import sys
 import sysconfig
 import tempfile
-import tomllib
 from importlib.metadata import PackageNotFoundError, distribution
 from pathlib import Path
 
 from hatchling.builders.hooks.plugin.interface import BuildHookInterface
 from hatchling.metadata.plugin.interface import MetadataHookInterface
+
+# tomli on an older Python (hatchling depends on it there), so that the metadata, and with it
+# pip's one-line refusal of a Python older than raftan's requires-python, can be made at all.
+if sys.version_info >= (3, 11):
+    import tomllib
+else:
+    import tomli as tomllib
 
 # What the build needs, as (command or pkg-config module, Debian/Ubuntu package).
 TOOLS = (("make", "make"), ("pkg-config", "pkg-config"))
