@@ -230,9 +230,7 @@ def test_user_install_without_a_venv(wheel, tmp_path):
     """`pip install --user`, as on a cluster without root and without venv: the base Python
     of this venv, into a user base of its own (PYTHONUSERBASE), runs the wheel's raftbox, whose
     carried libraries are found from the user site-packages too, and raftan finds it."""
-    base = getattr(sys, "_base_executable", sys.executable)
-    if subprocess.run([base, "-m", "pip", "--version"], capture_output=True).returncode != 0:
-        pytest.skip(f"{base} has no pip")
+    base = sys._base_executable
     user = tmp_path / "user"
     env = {k: v for k, v in os.environ.items()
            if k not in ("VIRTUAL_ENV", "PYTHONPATH", "PYTHONHOME")}
@@ -244,7 +242,9 @@ def test_user_install_without_a_venv(wheel, tmp_path):
     # is this test's own user base, so nothing of the system's changes.
     managed = ["--break-system-packages"] if (Path(stdlib) / "EXTERNALLY-MANAGED").exists() else []
     started = time.monotonic()
-    got = subprocess.run([base, "-m", "pip", "install", "-q", "--user", *managed, str(wheel["path"])],
+    # This venv's pip acting on the base Python (--python), which may have no pip of its own.
+    got = subprocess.run([sys.executable, "-m", "pip", "--python", base, "install", "-q", "--user",
+                          *managed, str(wheel["path"])],
                          capture_output=True, text=True, env=env, timeout=1200)
     print(f"\npip install --user: {time.monotonic() - started:.1f} s")
     assert got.returncode == 0, got.stderr[-3000:]
