@@ -14,6 +14,7 @@ import json
 import math
 import os
 import pty
+import re
 import shutil
 import struct
 import subprocess
@@ -30,7 +31,7 @@ from click.testing import CliRunner
 
 from raftan.analysis import Settings
 from raftan.cli import main
-from raftan.sweep.study import build_series, fit_c2
+from raftan.sweep.study import build_series, fit_c2, sweep_axis, write_summary
 from raftan.sweep.run import trajectory_problem
 from raftan.sweep.plots import figure_n, figure_rw
 from raftan.sweep.file import RaftboxKeys, SweepError, load_sweep
@@ -300,9 +301,10 @@ def test_variants_run_over_the_free_grid_keys(keys, tmp_path):
     rows = [point_row(sweep, p, tmp_path / "none") | {"status": "ok", "N": 3.0} for p in pts]
     assert rows[0]["variant"] == "" and rows[4]["variant"] == "rough"
     assert rows[0]["forces.friction"] == "0.1" and rows[4]["forces.friction"] == "0.5"
+    # One curve along dgamma (the grid's only key besides the seed), without the variants.
     series = build_series(rows, [k for k, _ in sweep.grid])
-    assert sorted(s.params["surfactant.dgamma"] for s in series) == ["3", "6"]
-    assert all(p.runs == 2 for s in series for p in s.points)
+    assert [s.x_key for s in series] == ["surfactant.dgamma"]
+    assert [(p.x, p.runs) for p in series[0].points] == [(3.0, 2), (6.0, 2)]
 
 
 def test_missing_key_matches_its_default(keys, tmp_path):
@@ -377,7 +379,7 @@ def test_fit_c2_and_series():
     series = build_series(rows, ["system.phi_init", "surfactant.dgamma", "system.seed"])
     assert [s.params for s in series] == [{"surfactant.dgamma": "3"}, {"surfactant.dgamma": "6"}]
     s3, s6 = series
-    assert [p.phi_init for p in s3.points] == [0.2, 0.4]
+    assert [p.x for p in s3.points] == [0.2, 0.4] and s3.x_key == "system.phi_init"
     st = s3.points[0].stats["N"]
     assert st.n == 2 and st.mean == pytest.approx(0.25 * 4 * math.pi * 0.84 / 0.2)
     assert st.std == pytest.approx(math.sqrt(2.0))  # values mean -1 and mean +1, ddof 1
@@ -629,3 +631,109 @@ def test_worker_killed_mid_run(cluster, tmp_path):
     rows = table(out)
     assert len(rows) == 4 and all(r["status"] in ("ok", "not_jammed") for r in rows), rows
     assert not list(out.glob("points/*/run.*.partial.h5"))
+
+
+# --------------------------------------------------------------------------- the swept key
+def _rows_over_dgamma() -> list[dict]:
+    """A dgamma sweep at one phi_init: N falls from 8 to 5 with dgamma (made-up values),
+    one seed per point."""
+    return [{"surfactant.dgamma": dg, "system.seed": "1", "system.phi_init": "0.3",
+             "surfactant.phi_rcp": "0.84", "status": "ok", "N": n, "R_star": 20.0,
+             "W_star": 5.0 + i} for i, (dg, n) in enumerate((("3", 8.0), ("6", 5.0)))]
+
+
+def test_figures_follow_the_swept_key():
+    """A sweep of dgamma (phi_init fixed at 0.3) is drawn against dgamma: two x values, no
+    C2 fit through one phi_init, the files named after dgamma; a sweep of phi_init stays
+    against phi_init, one with a single phi_init value runs along the key that varies."""
+    rows = _rows_over_dgamma()
+    grid = ["surfactant.dgamma", "system.seed"]
+    assert sweep_axis(grid, rows) == "surfactant.dgamma"
+    assert sweep_axis(["system.phi_init", "surfactant.dgamma"], rows) == "surfactant.dgamma"
+    assert sweep_axis(["system.phi_init", "system.seed"], [{"system.phi_init": "0.2"},
+                                                           {"system.phi_init": "0.4"}]) \
+        == "system.phi_init"
+    series = build_series(rows, grid)
+    assert len(series) == 1 and series[0].x_key == "surfactant.dgamma"
+    assert [p.x for p in series[0].points] == [3.0, 6.0]
+    assert series[0].C2 is None
+    from raftan.sweep.plots import figure_names
+
+    assert figure_names(series) == ("N_vs_dgamma.png", "RW_vs_dgamma.png")
+    ax = figure_n(series).axes[0]
+    assert "Delta" in ax.get_xlabel() and "phi" not in ax.get_xlabel()
+    n_line = next(ln for ln in ax.get_lines() if len(ln.get_xdata()) == 2)
+    assert list(n_line.get_xdata()) == [3.0, 6.0] and list(n_line.get_ydata()) == [8.0, 5.0]
+    assert not any("C_2" in t.get_text() for t in ax.get_legend().get_texts())
+    assert all("Delta" in a.get_xlabel() for a in figure_rw(series).axes)
+
+
+def test_summary_leaves_the_spread_of_one_run_empty(tmp_path):
+    """One run per point: no standard deviation to give (0.0 would claim a measured spread
+    of zero); two runs give theirs."""
+    rows = _rows_over_dgamma()
+    rows.append({**rows[0], "system.seed": "2", "N": 10.0})
+    write_summary(tmp_path / "summary.csv", build_series(rows, ["surfactant.dgamma",
+                                                                "system.seed"]))
+    with open(tmp_path / "summary.csv", newline="") as fh:
+        got = {r["surfactant.dgamma"]: r for r in csv.DictReader(fh)}
+    got = {f"{float(k):g}": r for k, r in got.items()}
+    assert got["6"]["runs"] == "1" and got["6"]["N_mean"] == "5.0" and got["6"]["N_std"] == ""
+    assert got["3"]["runs"] == "2" and float(got["3"]["N_std"]) == pytest.approx(math.sqrt(2))
+    assert float(got["6"]["N_mass"]) == pytest.approx(4 * math.pi * 0.84 / 0.3)
+
+
+def test_dgamma_sweep_end_to_end(tmp_path):
+    """raftan sweep over dgamma alone writes N_vs_dgamma.png and RW_vs_dgamma.png (no
+    phi_init figure) and a summary row per dgamma, with N_std empty for its one run."""
+    path = write(tmp_path / "dg.toml", f'base = "{QUICK}"\n[grid]\n'
+                                       f'surfactant.dgamma = [3, 6]\n[set]\n'
+                                       f'system.radius = 40\nrun.frames = 30\n'
+                                       f'run.stop_front_fraction = 0.9\n')
+    out = tmp_path / "out"
+    sweep_cli(path, "-o", out, "--workers", "2")
+    names = sorted(p.name for p in out.glob("*.png"))
+    assert names == ["N_vs_dgamma.png", "RW_vs_dgamma.png"], names
+    jammed = sorted(float(r["surfactant.dgamma"]) for r in table(out) if r["status"] == "ok")
+    with open(out / "summary.csv", newline="") as fh:
+        summary = list(csv.DictReader(fh))
+    assert jammed and sorted(float(r["surfactant.dgamma"]) for r in summary) == jammed
+    assert all(r["runs"] == "1" and r["N_std"] == "" and r["N_mean"] != "" for r in summary)
+    # The folder, figures and all, is this sweep's: a rerun resumes it.
+    assert "nothing to run" in sweep_cli(path, "-o", out).stderr
+
+
+def test_ctrl_c_exits_130_and_the_sweep_resumes(tmp_path):
+    """Ctrl-C (SIGINT to the terminal's whole process group: raftan, its Dask workers and
+    their raftbox runs) once a point has finished: exit 130, one message saying what was
+    kept and how to resume, no click "Aborted!", no traceback, no half-written run left;
+    the same command then runs only the rest."""
+    import signal
+
+    path = write(tmp_path / "c.toml", f'base = "{QUICK}"\n[grid]\nsystem.seed = [1, 2, 3, 4]\n'
+                                      f'[set]\nsystem.radius = 45\nrun.frames = 30\n')
+    out = tmp_path / "out"
+    proc = subprocess.Popen(RAFTAN + [str(path), "-o", str(out), "--workers", "1"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    deadline = time.monotonic() + TIMEOUT
+    while time.monotonic() < deadline and proc.poll() is None:
+        records = [json.loads(p.read_text()) for p in out.glob("points/*/point.json")
+                   if p.stat().st_size]
+        if any(r.get("status") in ("ok", "not_jammed") for r in records) and \
+                list(out.glob("points/*/run.*.partial.h5")):
+            break
+        time.sleep(0.05)
+    assert proc.poll() is None, "the sweep ended before it could be interrupted"
+    os.killpg(proc.pid, signal.SIGINT)
+    _, stderr = proc.communicate(timeout=TIMEOUT)
+    assert proc.returncode == 130, stderr
+    assert "Aborted!" not in stderr and "Traceback" not in stderr, stderr
+    line = next(ln for ln in stderr.splitlines() if ln.startswith("raftan: interrupted"))
+    kept = int(re.search(r"(\d+) of 4 points are complete and kept", line).group(1))
+    assert 1 <= kept < 4 and f"raftan sweep {path} -o {out}" in line
+    assert not list(out.glob("points/*/run.*.partial.h5*"))
+    assert len([r for r in table(out) if r["status"] in ("ok", "not_jammed")]) == kept
+    res = sweep_cli(path, "-o", out)
+    assert f"{kept} complete" in res.stderr and f"{4 - kept} to run" in res.stderr
+    assert len(table(out)) == 4

@@ -36,10 +36,12 @@ def sweep(sweep_file: str, outdir: str, scheduler: str | None, workers: int | No
     """Run the parameter study of SWEEP.toml: each point of its grid is run by raftbox
     (--set section.key=value over the base INI) and analysed; writes DIR/results.csv (one
     row per point), DIR/summary.csv (means and standard deviations over seeds) and the
-    figures DIR/N_vs_phi_init.png and DIR/RW_vs_phi_init.png.
+    figures DIR/N_vs_KEY.png and DIR/RW_vs_KEY.png against the swept key (phi_init when
+    the grid varies it, else its first key other than the seed, e.g. N_vs_dgamma.png).
 
     Exit status: 0 when every point finished (jammed or not), 1 when some point failed
-    (the others are done and recorded), 2 on bad input (nothing is run).
+    (the others are done and recorded), 2 on bad input (nothing is run), 130 when
+    interrupted (Ctrl-C): the finished points are kept, and the same command resumes.
     """
     check_run_options(scheduler, workers)
     try:
@@ -59,6 +61,9 @@ def sweep(sweep_file: str, outdir: str, scheduler: str | None, workers: int | No
                             log=lambda m: click.echo(m, err=True), measured=measured)
     except SweepError as exc:
         fail(str(exc))
+    except KeyboardInterrupt:
+        # click would print a bare "Aborted!" and exit 1, which means "some point failed".
+        interrupted(spec, sweep_file, outdir)
     series = build_series(outcome.rows, [k for k, _ in spec.grid])
     out = Path(outdir).resolve()
     write_summary(out / "summary.csv", series)
@@ -80,3 +85,20 @@ def sweep(sweep_file: str, outdir: str, scheduler: str | None, workers: int | No
         click.echo(f"raftan: {len(failed)} points failed (see their point.json): "
                    f"{', '.join(failed[:5])}{' ...' if len(failed) > 5 else ''}", err=True)
         sys.exit(1)
+
+
+EXIT_INTERRUPTED = 130  # 128 + SIGINT, as raftbox and the shell report an interrupt
+
+
+def interrupted(spec, sweep_file: str, outdir: str) -> None:
+    """Say what an interrupted sweep kept and how to resume it, then exit 130."""
+    try:
+        done = sum(state.todo == "done" for _, _, state in plan(spec, Path(outdir).resolve()))
+    except (SweepError, OSError):
+        done = None
+    kept = (f"{done} of {len(spec.points())} points are complete and kept" if done is not None
+            else "the complete points are kept")
+    click.echo(f"raftan: interrupted: {kept} in {outdir} (results.csv lists them; the runs "
+               f"cut short are removed and run again); resume with: raftan sweep "
+               f"{sweep_file} -o {outdir}", err=True)
+    sys.exit(EXIT_INTERRUPTED)

@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 
 from .. import __version__
-from ..sweep.study import build_series
+from ..sweep.study import X_KEY, build_series
 from ..sweep.file import Sweep
 from .claims import evaluate
 from .document import Report
@@ -56,7 +56,8 @@ def build_report(sweep: Sweep, outdir: str | Path) -> Report:
     runs = load_runs(sweep, outdir)
     grid_keys = [k for k, _ in sweep.grid]
     groups = groups_of(runs, grid_keys)
-    series = build_series([r.row for r in runs], grid_keys)
+    # The paper's claims are against phi_init, and groups_of groups by every other key.
+    series = build_series([r.row for r in runs], grid_keys, x_key=X_KEY)
     status = [r.status for r in runs]
     counts = ", ".join(f"{status.count(s)} {s}" for s in sorted(set(status)))
     about = [f"study: {sweep.path} ({sweep.description or 'no description'})",

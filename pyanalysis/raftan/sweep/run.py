@@ -23,9 +23,11 @@ the same paths from the submitting machine and every worker.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import ctypes
 import dataclasses
+import fnmatch
 import fcntl
 import json
 import logging
@@ -36,6 +38,7 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 import uuid
 from dataclasses import dataclass, field
@@ -366,8 +369,14 @@ def write_results(path: Path, columns: list[str], rows: list[dict[str, Any]]) ->
 # --------------------------------------------------------------------------- the driver
 MARKER = ".raftan-sweep.json"
 # What a sweep writes at the top of its folder, besides points/ and the marker.
-_SWEEP_FILES = (".sweep.lock", "results.csv", "summary.csv", "N_vs_phi_init.png",
-                "RW_vs_phi_init.png")
+_SWEEP_FILES = (".sweep.lock", "results.csv", "summary.csv")
+# Its figures, named after the swept key (raftan.sweep.plots.figure_names).
+_SWEEP_FIGURES = ("N_vs_*.png", "RW_vs_*.png")
+
+
+def _sweeps_own(name: str) -> bool:
+    return name in ("points", *_SWEEP_FILES) or any(fnmatch.fnmatch(name, p)
+                                                    for p in _SWEEP_FIGURES)
 
 
 def check_folder(sweep: Sweep, outdir: str | os.PathLike, inputs: list[str],
@@ -396,7 +405,7 @@ def check_folder(sweep: Sweep, outdir: str | os.PathLike, inputs: list[str],
         raise SweepError(f"-o {outdir}: made by the sweep {owner}, not {mine} (use --force "
                          f"to run this sweep into it)")
     names = {p.name for p in sweep.points()}
-    others = [e.name for e in out.iterdir() if e.name not in ("points", *_SWEEP_FILES)]
+    others = [e.name for e in out.iterdir() if not _sweeps_own(e.name)]
     points = out / "points"
     if points.is_dir():
         others += [f"points/{e.name}" for e in points.iterdir() if e.name not in names]
@@ -543,9 +552,18 @@ def _run_locked(sweep: Sweep, outdir: Path, raftbox: str, states: list[State],
         log(f"raftan sweep: {out.total} points, {out.skipped} complete{elsewhere}, "
             f"{len(todo)} to run ({sum(s.todo == 'analyse' for _, _, s in todo)} only to "
             "analyse)")
-        _submit(sweep, raftbox, todo, scheduler, workers, threads, progress, log, out, rows,
-                lambda: write_results(outdir / "results.csv", columns, table()))
-        _remove_partials(todo)
+        try:
+            _submit(sweep, raftbox, todo, scheduler, workers, threads, progress, log, out,
+                    rows, lambda: write_results(outdir / "results.csv", columns, table()))
+        finally:
+            # Also on Ctrl-C: no half-written run is left, and results.csv lists the points
+            # finished so far, including those whose worker finished them after the
+            # interrupt stopped the loop that collects the results.
+            _remove_partials(todo)
+            for point, folder, _ in todo:
+                if point.name not in rows and point_state(sweep, point, folder).todo == "done":
+                    rows[point.name] = point_row(sweep, point, folder)
+            write_results(outdir / "results.csv", columns, table())
     out.rows = table()
     write_results(outdir / "results.csv", columns, out.rows)
     out.files.append(str(outdir / "results.csv"))
@@ -585,10 +603,14 @@ def _submit(sweep: Sweep, raftbox: str, todo: list[State], scheduler: str | None
         n = workers or max(1, _cpu_count() // threads)
         n = min(n, len(todo))
         # No dashboard; its HTTP server (health checks) on a free port, not 8787.
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                               host="127.0.0.1", dashboard_address=":0",
-                               scheduler_kwargs={"dashboard": False},
-                               silence_logs=logging.ERROR)
+        # The workers start with SIGINT ignored (a disposition kept across exec): Ctrl-C at a
+        # terminal reaches the whole process group, and each worker would print a
+        # traceback; this process takes the interrupt and closes the cluster instead.
+        with _sigint_ignored():
+            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                   host="127.0.0.1", dashboard_address=":0",
+                                   scheduler_kwargs={"dashboard": False},
+                                   silence_logs=logging.ERROR)
         client = Client(cluster)
     try:
         nthreads = sum(client.nthreads().values())
@@ -651,6 +673,20 @@ def _submit(sweep: Sweep, raftbox: str, todo: list[State], scheduler: str | None
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+@contextlib.contextmanager
+def _sigint_ignored() -> Iterator[None]:
+    """SIGINT ignored while the block starts processes (main thread only: elsewhere the
+    signal is not this code's to change)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def _record_lost(job: PointJob, error: str) -> dict[str, Any]:
