@@ -159,7 +159,8 @@ def settings_of(doc: dict[str, Any]) -> Settings:
 
 @dataclass
 class Results:
-    """Everything measured on one trajectory (see :meth:`to_dict` for the layout)."""
+    """Everything measured on one trajectory, lengths in d, times in tau, angles in degrees
+    (the fields with their units: docs/python-api.md; :meth:`to_dict` is the JSON)."""
 
     path: str
     settings: Settings
@@ -171,19 +172,19 @@ class Results:
     front_radius: np.ndarray | None  # (F,) d
     r: np.ndarray                    # (K,) bin centres, d
     phi: np.ndarray                  # (F, K) phi_theta
-    phi_0: float
+    phi_0: float                     # undisturbed packing fraction (phi_init)
     edges: BandEdges
     jamming: Jamming
     saturation: Saturation | None    # t_sat, phi_late (raftan.fronts.saturation_time)
-    R_star: float | None
-    W_star: float | None
-    fits: dict[str, PowerLaw | None]
-    crack_frames: list[int]
+    R_star: float | None             # R_T at t*, d
+    W_star: float | None             # W at t*, d
+    fits: dict[str, PowerLaw | None]  # R_L, R_T, W, R_s ~ t^exponent over t >= fit_from t*
+    crack_frames: list[int]          # frames whose cracks were counted (t* on)
     crack_results: list[CrackResult]
     tracks: list[Track]              # the primary cracks followed through the crack frames
     tracked_counts: list[int]        # N(t): existing tracks alive in each crack frame
-    alpha_frame: int | None
-    alpha_result: CrackResult | None
+    alpha_frame: int | None          # the frame of the face angles alpha
+    alpha_result: CrackResult | None  # its cracks (theta, tip_radius, depth, alpha, tilt)
     sat_cracks: CrackWindow | None   # the cracks from t_sat on (as raftan ensemble counts)
     parameters: dict[str, Any]
     units: dict[str, Any]

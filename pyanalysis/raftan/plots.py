@@ -1,6 +1,7 @@
 """Figures of one analysed run (the only module that uses matplotlib).
 
-:func:`plot_run` writes, from an :class:`raftan.analysis.Results` and its trajectory:
+:func:`run_figures` draws, from an :class:`raftan.analysis.Results` and its trajectory, and
+:func:`plot_run` writes (``raftan plot``):
 
 ``profiles``  phi_theta(r, t) / phi* against r at about a dozen times spread evenly in
               log t (colour: time, cividis), R_T and R_L of the last of them marked;
@@ -42,7 +43,8 @@ from .io import Trajectory
 from .raster import View, coverage
 from .scales import Scale, length_scale, time_scale
 
-__all__ = ["OKABE_ITO", "Snapshot", "snapshots_of", "plot_run", "FORMATS", "FIGURES"]
+__all__ = ["OKABE_ITO", "Snapshot", "snapshots_of", "run_figures", "plot_run", "FORMATS",
+           "FIGURES"]
 
 FORMATS = ("png", "pdf", "svg")
 FIGURES = ("profiles", "fronts", "snapshots", "alpha", "summary")
@@ -473,7 +475,7 @@ def _title(res: Results) -> str:
 
 
 def _summary(res: Results, snaps: list[Snapshot],
-             rasters: dict[int, tuple[np.ndarray, View]], outdir: str, fmt: str) -> str:
+             rasters: dict[int, tuple[np.ndarray, View]]) -> Figure:
     """The summary page: the panels that have something to show, two to a row (profiles
     and fronts; the snapshots; alpha when measured; the key numbers), and the snapshots'
     caption when they are drawn."""
@@ -508,44 +510,59 @@ def _summary(res: Results, snaps: list[Snapshot],
             draw_key_numbers(ax, res)
     if caption:
         fig.text(0.01, 0.002, caption, fontsize=6, wrap=True, va="bottom")
-    return _save(fig, outdir, "summary", fmt)
+    return fig
 
 
-def plot_run(res: Results, traj: Trajectory, outdir: str, fmt: str = "png",
-             figures: tuple[str, ...] = FIGURES) -> dict[str, str]:
-    """Write the figures of ``res`` (analysis of ``traj``) as ``outdir/NAME.fmt``; returns
-    {name: path}. For a ``raftan image`` result (no positions) there is no snapshots figure
-    and the summary has no snapshot panels. ``fmt``: png (300 dpi), pdf or svg (vector, snapshots embedded as images)."""
-    if fmt not in FORMATS:
-        raise ValueError(f"format must be one of {FORMATS} (got {fmt!r})")
-    out: dict[str, str] = {}
-    if not traj.has_positions:
-        # Image results (raftan.imaging.pipeline) hold maps, not disks: no snapshot panels.
+def run_figures(res: Results, traj: Trajectory | None = None,
+                figures: tuple[str, ...] = FIGURES) -> dict[str, Figure]:
+    """The figures of ``res`` (analysis of ``traj``) as matplotlib Figures, by name (those of
+    :data:`FIGURES` asked for, in that order): in a notebook ``display(fig)`` shows one,
+    ``fig.savefig(path)`` writes it. The snapshots need the disks: without ``traj``, or for
+    a ``raftan image`` result (no positions), there is no snapshots figure and the summary
+    has no snapshot panels. Axes are in d and tau (metres and seconds when the file has
+    units)."""
+    unknown = [f for f in figures if f not in FIGURES]
+    if unknown:
+        raise ValueError(f"figures must be among {FIGURES} (got {unknown})")
+    drawn = traj is not None and traj.has_positions
+    if not drawn:
         figures = tuple(f for f in figures if f != "snapshots")
-    snaps = (snapshots_of(res, traj) if traj.has_positions
-             and {"snapshots", "summary"} & set(figures) else [])
+    snaps = snapshots_of(res, traj) if drawn and {"snapshots", "summary"} & set(figures) else []
     rasters: dict[int, tuple[np.ndarray, View]] = {}
+    out: dict[str, Figure] = {}
     with matplotlib.rc_context(STYLE):
         if "profiles" in figures:
             fig = Figure(figsize=(COLUMN_IN, 2.5), layout="constrained")
             draw_profiles(fig, fig.add_subplot(), res)
-            out["profiles"] = _save(fig, outdir, "profiles", fmt)
+            out["profiles"] = fig
         if "fronts" in figures:
             fig = Figure(figsize=(COLUMN_IN, 2.6), layout="constrained")
             draw_fronts(fig.add_subplot(), res)
-            out["fronts"] = _save(fig, outdir, "fronts", fmt)
+            out["fronts"] = fig
         if "snapshots" in figures:
             fig = Figure(figsize=(PAGE_IN, PAGE_IN / len(snaps) + 0.5), layout="constrained")
             axes = fig.subplots(1, len(snaps), squeeze=False)[0]
-            for ax, s in zip(axes, snaps):
-                rasters[s.frame] = draw_snapshot(ax, s, res)
+            for ax, sn in zip(axes, snaps):
+                rasters[sn.frame] = draw_snapshot(ax, sn, res)
             fig.get_layout_engine().set(rect=(0, 0.06, 1, 0.94))
             fig.text(0.01, 0.0, snapshot_caption(snaps), fontsize=6.5, wrap=True, va="bottom")
-            out["snapshots"] = _save(fig, outdir, "snapshots", fmt)
+            out["snapshots"] = fig
         if "alpha" in figures:
             fig = Figure(figsize=(COLUMN_IN, 2.3), layout="constrained")
             draw_alpha(fig.add_subplot(), res)
-            out["alpha"] = _save(fig, outdir, "alpha", fmt)
+            out["alpha"] = fig
         if "summary" in figures:
-            out["summary"] = _summary(res, snaps[:2], rasters, outdir, fmt)
+            out["summary"] = _summary(res, snaps[:2], rasters)
     return out
+
+
+def plot_run(res: Results, traj: Trajectory, outdir: str, fmt: str = "png",
+             figures: tuple[str, ...] = FIGURES) -> dict[str, str]:
+    """Write the figures of ``res`` (analysis of ``traj``; :func:`run_figures`) as
+    ``outdir/NAME.fmt``; returns {name: path}. ``fmt``: png (300 dpi), pdf or svg (vector,
+    snapshots embedded as images)."""
+    if fmt not in FORMATS:
+        raise ValueError(f"format must be one of {FORMATS} (got {fmt!r})")
+    with matplotlib.rc_context(STYLE):
+        return {name: _save(fig, outdir, name, fmt)
+                for name, fig in run_figures(res, traj, figures).items()}

@@ -22,7 +22,7 @@ from .. import theory
 from ..io import PHI_RCP
 
 __all__ = ["Stat", "SeriesPoint", "Series", "series_label", "fit_c2", "build_series",
-           "write_summary", "sweep_axis", "QUANTITIES", "X_KEY", "SEED_KEY"]
+           "write_summary", "sweep_axis", "read_table", "QUANTITIES", "X_KEY", "SEED_KEY"]
 
 X_KEY = "system.phi_init"
 SEED_KEY = "system.seed"
@@ -199,3 +199,20 @@ def write_summary(path: str | os.PathLike, series: list[Series]) -> None:
                 row += ["" if p.phi_init is None else theory.n_mass(s.phi_rcp, p.phi_init),
                         "" if s.C2 is None else s.C2, "" if s.C2_err is None else s.C2_err]
                 w.writerow(row)
+
+
+def read_table(path: str | os.PathLike) -> list[dict[str, Any]]:
+    """A sweep's table as rows (column -> value), ready for ``pandas.DataFrame(rows)``:
+    ``path`` is a sweep folder (its results.csv, one row per point) or a results.csv or
+    summary.csv itself. Numbers come as float, empty fields (unmeasured) as None, the rest
+    (status, point names, text values) as str. Units are those of docs/sweeps.md: t_star in
+    tau, R_star and W_star in d, alpha_* in degrees, wall_* in s; N, phi_* and exponents are
+    dimensionless."""
+    p = Path(path)
+    if p.is_dir():
+        p = p / "results.csv"
+    with open(p, newline="", encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh))
+    return [{k: (None if v == "" else v if _float(v) is None else _float(v))
+             for k, v in row.items()} for row in rows]
+
