@@ -261,7 +261,7 @@ def test_mass_row_with_the_measured_phi_star():
     got = verdicts(runs)
     assert got["N_mass_star"] == HOLDS
     claim = next(c for c in evaluate(groups_of(runs, GRID)) if c.key == "N_mass_star")
-    assert all(k.measured.startswith("C2* = 1.000 ± 0.000") for k in claim.checks)
+    assert all(k.measured.startswith("C2* = 1 ± 0,") for k in claim.checks)
     for r in runs:
         r.row["N"] = r.doc["cracks"]["N"] = r.doc["cracks"]["N"] / 5
     got = verdicts(runs)
@@ -374,3 +374,16 @@ def test_force_replaces_a_report(tmp_path):
     md = (tmp_path / "report.md").read_text()
     assert md.count(f"**{UNMEASURED}**") == len(CLAIMS)
     assert "4 missing" in md and not (tmp_path / "report-figures" / "alpha.png").exists()
+
+
+def test_values_carry_the_digits_their_error_allows():
+    """The error to one significant digit (two from 1 to 2), the mean to its place: the
+    README's 0.761 ± 0.00223 was noise past the third decimal."""
+    from raftan.reproduce.claims import with_error
+    assert with_error(0.76112, 0.00223) == "0.761 ± 0.002"
+    assert with_error(18.812, 1.391, "°") == "18.8 ± 1.4°"
+    assert with_error(20.25, 2.1) == "20 ± 2"
+    assert with_error(1234.0, 23.0) == "1230 ± 20"
+    assert with_error(8.0, 0.0) == "8 ± 0" and with_error(1.0, 1e-17) == "1 ± 0"
+    assert with_error(0.727, None) == "0.727"
+

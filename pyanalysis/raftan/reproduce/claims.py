@@ -64,9 +64,23 @@ class Estimate:
         se = float(v.std(ddof=1) / math.sqrt(v.size)) if v.size > 1 else None
         return cls(float(v.mean()), se, int(v.size))
 
-    def text(self, fmt: str = ".3g", unit: str = "") -> str:
-        err = f" ± {self.se:{fmt}}" if self.se is not None else ""
-        return f"{self.mean:{fmt}}{err}{unit}"
+    def text(self, unit: str = "") -> str:
+        return with_error(self.mean, self.se, unit)
+
+
+def with_error(mean: float, se: float | None, unit: str = "") -> str:
+    """``mean ± se`` with the digits the error allows: the error to one significant digit
+    (two when it starts with 1) and the mean to the same place (0.761 ± 0.002, 18.8 ± 1.4,
+    20 ± 2); without an error the mean to 3 significant digits, and an error below 1e-4 of
+    the mean (none to speak of: a fit through exact values) as ± 0."""
+    if se is None or not (math.isfinite(se) and math.isfinite(mean)):
+        return f"{mean:.3g}" + ("" if se is None else f" ± {se:.3g}") + unit
+    if se <= 1e-4 * abs(mean) or se == 0:
+        return f"{mean:.3g} ± 0{unit}"
+    exp = math.floor(math.log10(se))
+    places = (1 if se / 10 ** exp < 2 else 0) - exp
+    digits = max(places, 0)
+    return f"{round(mean, places):.{digits}f} ± {round(se, places):.{digits}f}{unit}"
 
 
 @dataclass(frozen=True)
@@ -227,12 +241,11 @@ def _runs_text(n: int) -> str:
 
 # ------------------------------------------------------------------ checks
 def tolerance_check(group: Group, f: Callable[[Run], float | None], lo: float, hi: float,
-                    s: ReportSettings, fmt: str = ".3g", unit: str = "",
-                    extra: str = "") -> Check:
+                    s: ReportSettings, unit: str = "", extra: str = "") -> Check:
     used, vals = _values(group.runs, f)
     est = Estimate.of(vals)
     verdict, why = interval_verdict(est, lo, hi, s.min_runs)
-    measured = ("-" if est is None else est.text(fmt, unit)) + f" ({_runs_text(len(used))}"
+    measured = ("-" if est is None else est.text(unit)) + f" ({_runs_text(len(used))}"
     measured += f"{extra})"
     return Check(group.label, measured, verdict, why, _names(used))
 
@@ -279,8 +292,8 @@ def n_mass_check(group: Group, s: ReportSettings) -> Check:
                                       s.min_runs)
     v_c2, why_c = interval_verdict(Estimate(c2, c2_err, len(used)), 1.0 / s.c2_factor,
                                    s.c2_factor, s.min_runs)
-    measured = (f"d ln N / d ln φ_init = {slope.slope:.2f} ± {slope.stderr:.2f}, "
-                f"C2 = {c2:.3f} ± {c2_err:.3f} ({_runs_text(len(used))})")
+    measured = (f"d ln N / d ln φ_init = {with_error(slope.slope, slope.stderr)}, "
+                f"C2 = {with_error(c2, c2_err)} ({_runs_text(len(used))})")
     verdict = combine([v_slope, v_c2])
     why = "" if verdict == HOLDS else "; ".join(
         f"{name}: {v}" + (f", {w}" if w else "")
@@ -302,7 +315,7 @@ def n_mass_star_check(group: Group, s: ReportSettings) -> Check:
     c2, c2_err = fit_c2(np.array([r.phi_init for r in runs]) / phi_star, n, 1.0)
     verdict, why = interval_verdict(Estimate(c2, c2_err, len(runs)), 1.0 / s.c2_factor,
                                     s.c2_factor, s.min_runs)
-    measured = (f"C2* = {c2:.3f} ± {c2_err:.3f}, φ* = {phi_star.mean():.3f} on average "
+    measured = (f"C2* = {with_error(c2, c2_err)}, φ* = {phi_star.mean():.3f} on average "
                 f"({_runs_text(len(runs))})")
     return Check(group.label, measured, verdict, why, _names(runs))
 
@@ -333,7 +346,7 @@ def depth_checks(groups: Sequence[Group], s: ReportSettings) -> list[Check]:
         if est is not None and est.n < s.min_runs:
             why = f"{est.n} φ_init with depths at both Δγ (need {s.min_runs})"
         measured = (f"depth(Δγ = {hi.dgamma:g}) − depth(Δγ = {lo.dgamma:g}) = "
-                    + ("-" if est is None else est.text(".3g", " d"))
+                    + ("-" if est is None else est.text(" d"))
                     + f" over {len(diffs)} φ_init ({_runs_text(len(used))})")
         checks.append(Check(label, measured, verdict, why, _names(used)))
     return checks
@@ -372,7 +385,7 @@ def evaluate(groups: Sequence[Group], s: ReportSettings | None = None) -> list[C
               f"φ* of the jammed runs: mean ± 2 SE within [{phi_rcp - s.phi_star_tol:g}, "
               f"{phi_rcp + s.phi_star_tol:g}]",
               [tolerance_check(g, jamming_value("phi_star"), phi_rcp - s.phi_star_tol,
-                               phi_rcp + s.phi_star_tol, s, ".3f",
+                               phi_rcp + s.phi_star_tol, s,
                                extra=jammed_extra(g)) for g in groups]),
         Claim("N_monotone", "N falls monotonically with φ_init",
               "Fig. 2c: the crack count decreases as φ_init grows",
@@ -418,13 +431,13 @@ def evaluate(groups: Sequence[Group], s: ReportSettings | None = None) -> list[C
               f"[{s.alpha_mean_paper - s.alpha_mean_tol:g}, "
               f"{s.alpha_mean_paper + s.alpha_mean_tol:g}]°",
               [tolerance_check(g, alpha_value("mean_deg"), s.alpha_mean_paper - s.alpha_mean_tol,
-                               s.alpha_mean_paper + s.alpha_mean_tol, s, ".3g", "°")
+                               s.alpha_mean_paper + s.alpha_mean_tol, s, "°")
                for g in groups]),
         Claim("alpha_spread", "α is sharply distributed",
               f"Fig. 4a, b (experiments): standard deviation {s.alpha_std_paper:g}°",
               f"per-run standard deviation of the cracks' α: mean + 2 SE <= {alpha_hi:.3g}° "
               f"({s.alpha_std_factor:g} times the paper's)",
-              [tolerance_check(g, alpha_value("std_deg"), 0.0, alpha_hi, s, ".3g", "°")
+              [tolerance_check(g, alpha_value("std_deg"), 0.0, alpha_hi, s, "°")
                for g in groups]),
         Claim("depth_dgamma", "cracks are shallower at larger Δγ",
               "Fig. 4a, b: the larger Δγ gives shallower cracks",
