@@ -36,7 +36,7 @@ TEST_LDFLAGS_test_output := -Wl,--wrap=calloc -Wl,--wrap=getrandom
 
 .PHONY: always all deps deps-run deps-test venv demo paper test test-c test-python check-sanitize check-fuzz check-fuzz-reader fuzz \
 	fuzz-merge check-valgrind \
-	bench bench-default bench-lammps estimator-figures readme-results fidelity-figures clean
+	bench bench-default bench-lammps estimator-figures results-table fidelity-figures clean
 
 all: raftbox
 
@@ -113,19 +113,19 @@ demo: raftbox
 # The paper's claims measured (docs/reproduce.md): 1 to 4 hours on 2 cores (measured), resumable
 # (rerun to finish an interrupted study; FORCE=--force replaces an existing report).
 PAPER_DIR ?= paper-200
-# The committed copy of its report, which the README's results table is generated from.
+# The committed copy of its report, which docs/reproduce.md's results table is generated from.
 PAPER_DOCS := docs/reproduce-200
 paper: raftbox
 	$(VENV)/bin/raftan reproduce params/reproduce-200.toml -o $(PAPER_DIR) $(FORCE)
 	mkdir -p $(PAPER_DOCS) && rm -rf $(PAPER_DOCS)/report-figures
 	cp -r $(PAPER_DIR)/report.md $(PAPER_DIR)/report.html $(PAPER_DIR)/report.json \
 		$(PAPER_DIR)/report-figures $(PAPER_DIR)/results.csv $(PAPER_DOCS)/
-	$(MAKE) --no-print-directory readme-results
+	$(MAKE) --no-print-directory results-table
 
-# The README's results table from the committed report (tests/python/test_readme_results.py
+# docs/reproduce.md's results table from the committed report (tests/python/test_results_table.py
 # fails when the two differ).
-readme-results: $(STAMP)
-	$(VENV_PY) -m raftan.reproduce.readme $(PAPER_DOCS)/report.json README.md
+results-table: $(STAMP)
+	$(VENV_PY) -m raftan.reproduce.results_table $(PAPER_DOCS)/report.json docs/reproduce.md
 
 # docs/fidelity/: the fidelity study's table and figures (docs/fidelity.md) from its sweep
 # folder and the paper study's (its dgamma 3 and 6 points are grid points of the study),

@@ -336,11 +336,11 @@ def test_ensemble_and_analyze_count_the_same_cracks(small_jammed, tmp_path):
     assert ens["t_sat"]["value"] == pytest.approx(cracks["t_from"])
 
 
-# --------------------------------------------------------------------------- README
-def test_readme_exit_status_table_matches_the_behaviour(small_unjammed, tmp_path):
-    """README's raftan table: 0 for a run that did not jam, 2 for a truncated file and an
-    output that exists or is an input; each checked against the command."""
-    text = (ROOT / "README.md").read_text()
+# --------------------------------------------------------------------------- exit status
+def test_exit_status_table_matches_the_behaviour(small_unjammed, tmp_path):
+    """docs/reliability.md's raftan table: 0 for a run that did not jam, 2 for a truncated
+    file and an output that exists or is an input; each checked against the command."""
+    text = (ROOT / "docs" / "reliability.md").read_text()
     section = text.split("\n## Exit status\n", 1)[1].split("\n## ", 1)[0]
     section = section.split("\nraftan:\n", 1)[1]
     rows = {line.split("|")[1].strip(): line for line in section.splitlines()

@@ -25,15 +25,13 @@ QUICK_SIZED = "--set system.radius=40 --set run.frames=12 --quiet"
 
 SKIP = {
     "make demo": "the set-up itself (apt-get, .venv, the build); its run and analysis are the quick.ini commands",
-    "make test": "the whole suite, about 21 minutes, this test included",
-    "raftan render default.h5 -o default.mp4": "a 200-frame movie takes a minute; test_raftan_render.py renders mp4",
+    "make test": "the whole suite, about 40 minutes, this test included",
     "raftan sweep params/sweep-quick.toml -o sq": "16 raftbox runs, minutes; test_raftan_sweep.py runs tiny sweeps",
 }
 
-# Exit statuses a command may end with besides 0, and why.
-ALSO_ALLOWED = {
-    "raftan compare": ({1}, "two different runs: exit 1 is the documented 'beyond the tolerances'"),
-}
+# Exit statuses a command may end with besides 0, and why (none: the README's compare is of
+# one seed on 1 and 2 threads, the same trajectory, so it must pass).
+ALSO_ALLOWED: dict[str, tuple[set[int], str]] = {}
 
 
 def readme_commands(text: str) -> list[str]:

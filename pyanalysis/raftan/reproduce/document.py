@@ -1,7 +1,7 @@
 """report.md and report.html of a study: the claims table, the verdict rules, the runs used
 and the figures (PNG files beside report.md, inline base64 PNGs in report.html); and
-report.json, the claims as data, from which the README's results table is generated
-(:func:`summary_table`, ``make readme-results``).
+report.json, the claims as data, from which docs/reproduce.md's results table is generated
+(:func:`summary_table`, ``make results-table``).
 
 The documents are rendered from one list of claims, so they say the same.
 """

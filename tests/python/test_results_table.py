@@ -1,5 +1,5 @@
-"""The README's results table is the committed 200 d report's (generated, never edited by
-hand), and the generator puts exactly the report's claims and verdicts there."""
+"""docs/reproduce.md's results table is the committed 200 d report's (generated, never
+edited by hand), and the generator puts exactly the report's claims and verdicts there."""
 from __future__ import annotations
 
 import json
@@ -7,17 +7,19 @@ from pathlib import Path
 
 import pytest
 
-from raftan.reproduce.readme import END, block, splice
+from raftan.reproduce.results_table import END, block, splice
 
 ROOT = Path(__file__).resolve().parents[2]
 REPORT = ROOT / "docs" / "reproduce-200" / "report.json"
 
 
-def test_readme_table_is_the_committed_reports():
+def test_the_pages_table_is_the_committed_reports():
     if not REPORT.exists():
         pytest.skip("no committed report at docs/reproduce-200 (make paper writes it)")
-    text = (ROOT / "README.md").read_text(encoding="utf-8")
-    assert splice(text, block(REPORT, ROOT)) == text, "run make readme-results"
+    text = (ROOT / "docs" / "reproduce.md").read_text(encoding="utf-8")
+    assert splice(text, block(REPORT, ROOT / "docs")) == text, "run make results-table"
+    # One generated copy: the README links to it.
+    assert END not in (ROOT / "README.md").read_text(encoding="utf-8")
 
 
 def test_generated_block_carries_each_claim_and_verdict(tmp_path):
