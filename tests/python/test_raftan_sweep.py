@@ -703,17 +703,19 @@ def test_dgamma_sweep_end_to_end(tmp_path):
     assert "nothing to run" in sweep_cli(path, "-o", out).stderr
 
 
-def test_ctrl_c_exits_130_and_the_sweep_resumes(tmp_path):
+@pytest.mark.parametrize("command", ["sweep", "reproduce"])
+def test_ctrl_c_exits_130_and_the_sweep_resumes(tmp_path, command):
     """Ctrl-C (SIGINT to the terminal's whole process group: raftan, its Dask workers and
     their raftbox runs) once a point has finished: exit 130, one message saying what was
     kept and how to resume, no click "Aborted!", no traceback, no half-written run left;
-    the same command then runs only the rest."""
+    the same command then runs only the rest. raftan reproduce runs its study the same way."""
     import signal
 
     path = write(tmp_path / "c.toml", f'base = "{QUICK}"\n[grid]\nsystem.seed = [1, 2, 3, 4]\n'
                                       f'[set]\nsystem.radius = 45\nrun.frames = 30\n')
     out = tmp_path / "out"
-    proc = subprocess.Popen(RAFTAN + [str(path), "-o", str(out), "--workers", "1"],
+    cli = [sys.executable, "-m", "raftan.cli", command]
+    proc = subprocess.Popen(cli + [str(path), "-o", str(out), "--workers", "1"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
     deadline = time.monotonic() + TIMEOUT
@@ -731,9 +733,11 @@ def test_ctrl_c_exits_130_and_the_sweep_resumes(tmp_path):
     assert "Aborted!" not in stderr and "Traceback" not in stderr, stderr
     line = next(ln for ln in stderr.splitlines() if ln.startswith("raftan: interrupted"))
     kept = int(re.search(r"(\d+) of 4 points are complete and kept", line).group(1))
-    assert 1 <= kept < 4 and f"raftan sweep {path} -o {out}" in line
+    assert 1 <= kept < 4 and f"raftan {command} {path} -o {out}" in line
     assert not list(out.glob("points/*/run.*.partial.h5*"))
     assert len([r for r in table(out) if r["status"] in ("ok", "not_jammed")]) == kept
-    res = sweep_cli(path, "-o", out)
+    res = subprocess.run(cli + [str(path), "-o", str(out)], capture_output=True, text=True,
+                         timeout=TIMEOUT)
+    assert res.returncode == 0, res.stderr
     assert f"{kept} complete" in res.stderr and f"{4 - kept} to run" in res.stderr
     assert len(table(out)) == 4

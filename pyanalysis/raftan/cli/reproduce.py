@@ -11,6 +11,7 @@ from ..sweep.run import check_folder, run_sweep
 from ..sweep.file import RaftboxKeys, SweepError, find_raftbox, load_sweep
 from ._util import fail, force_option, guard_outputs
 from .options import check_run_options, run_options
+from .sweep import interrupted
 
 
 @click.command()
@@ -37,7 +38,8 @@ def reproduce(study_file: str, outdir: str, scheduler: str | None, workers: int 
 
     An existing report needs --force; the points themselves are always resumed.
     Exit status: 0 when every point finished, 1 when some point failed (the report is
-    written from the others), 2 on bad input (nothing is run or written).
+    written from the others), 2 on bad input (nothing is run or written), 130 when
+    interrupted (Ctrl-C): the finished points are kept, and the same command resumes.
     """
     check_run_options(scheduler, workers)
     out = Path(outdir)
@@ -54,9 +56,14 @@ def reproduce(study_file: str, outdir: str, scheduler: str | None, workers: int 
                 fail(f"-o {outdir}: no such folder (--no-run reports on an existing study)")
         else:
             check_folder(spec, outdir, [study_file, spec.base, raftbox], force)
-            outcome = run_sweep(spec, outdir, raftbox, scheduler=scheduler, workers=workers,
-                                threads=threads, progress=not quiet and sys.stderr.isatty(),
-                                log=lambda m: click.echo(m, err=True))
+            try:
+                outcome = run_sweep(spec, outdir, raftbox, scheduler=scheduler,
+                                    workers=workers, threads=threads,
+                                    progress=not quiet and sys.stderr.isatty(),
+                                    log=lambda m: click.echo(m, err=True))
+            except KeyboardInterrupt:
+                # An hour-long study stopped by Ctrl-C: say what it kept, as raftan sweep does.
+                interrupted(spec, study_file, outdir, "reproduce")
             failed = [r["point"] for r in outcome.rows if r["status"] == "failed"]
         # Imported here: matplotlib and scipy only once the study is there.
         from ..reproduce.build import build_report

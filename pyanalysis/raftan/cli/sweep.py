@@ -63,7 +63,7 @@ def sweep(sweep_file: str, outdir: str, scheduler: str | None, workers: int | No
         fail(str(exc))
     except KeyboardInterrupt:
         # click would print a bare "Aborted!" and exit 1, which means "some point failed".
-        interrupted(spec, sweep_file, outdir)
+        interrupted(spec, sweep_file, outdir, "sweep")
     series = build_series(outcome.rows, [k for k, _ in spec.grid])
     out = Path(outdir).resolve()
     write_summary(out / "summary.csv", series)
@@ -90,8 +90,9 @@ def sweep(sweep_file: str, outdir: str, scheduler: str | None, workers: int | No
 EXIT_INTERRUPTED = 130  # 128 + SIGINT, as raftbox and the shell report an interrupt
 
 
-def interrupted(spec, sweep_file: str, outdir: str) -> None:
-    """Say what an interrupted sweep kept and how to resume it, then exit 130."""
+def interrupted(spec, sweep_file: str, outdir: str, command: str) -> None:
+    """Say what an interrupted sweep (of ``raftan COMMAND``: sweep or reproduce) kept and how
+    to resume it, then exit 130."""
     try:
         done = sum(state.todo == "done" for _, _, state in plan(spec, Path(outdir).resolve()))
     except (SweepError, OSError):
@@ -99,6 +100,6 @@ def interrupted(spec, sweep_file: str, outdir: str) -> None:
     kept = (f"{done} of {len(spec.points())} points are complete and kept" if done is not None
             else "the complete points are kept")
     click.echo(f"raftan: interrupted: {kept} in {outdir} (results.csv lists them; the runs "
-               f"cut short are removed and run again); resume with: raftan sweep "
+               f"cut short are removed and run again); resume with: raftan {command} "
                f"{sweep_file} -o {outdir}", err=True)
     sys.exit(EXIT_INTERRUPTED)
