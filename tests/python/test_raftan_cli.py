@@ -103,8 +103,8 @@ def test_analyze_table_and_json(crack_run, tmp_path):
 
 def test_plot_key_numbers_say_what_they_are(crack_run):
     """The summary page's key numbers: alpha is the cracks' half-opening angle, the faces
-    beside; each theory row says what N is divided by (not "N / it"); the mass-conservation
-    estimate with the run's own phi* beside the one with phi_RCP."""
+    beside; each theory row gives the prediction, then N as a fraction of it (not "N / it");
+    the mass-conservation estimate with the run's own phi* beside the one with phi_RCP."""
     from raftan import plots
     from raftan.analysis import Analysis
     from raftan.io import open_trajectory
@@ -118,7 +118,7 @@ def test_plot_key_numbers_say_what_they_are(crack_run):
     assert not any("/ it" in v for v in rows.values())
     mass_star = 4 * np.pi * doc["jamming"]["phi_star"] / 0.5
     assert rows["4\u03c0 \u03c6*/\u03c6_init"] == (
-        f"{mass_star:.3g}  (N / (4\u03c0 \u03c6*/\u03c6_init) = {n / mass_star:.3f})")
+        f"{mass_star:.3g}  (N is {n / mass_star:.2f} of it)")
 
 
 def test_every_documented_key_is_in_the_json(ramp_run):
