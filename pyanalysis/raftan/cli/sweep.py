@@ -9,7 +9,7 @@ import click
 
 from ..sweep.study import build_series, write_summary
 from ..sweep.run import check_folder, measured_elsewhere, measured_points, plan, run_sweep
-from ..sweep.file import RaftboxKeys, SweepError, find_raftbox, load_sweep
+from ..sweep.file import RaftboxKeys, Sweep, SweepError, find_raftbox, load_sweep
 from ._util import fail, force_option
 from .options import check_run_options, run_options
 
@@ -56,14 +56,15 @@ def sweep(sweep_file: str, outdir: str, scheduler: str | None, workers: int | No
                 else:
                     click.echo(f"{point.name}\t{state.todo}\t{state.why}")
             return
-        outcome = run_sweep(spec, outdir, raftbox, scheduler=scheduler, workers=workers,
-                            threads=threads, progress=not quiet and sys.stderr.isatty(),
-                            log=lambda m: click.echo(m, err=True), measured=measured)
+        try:
+            outcome = run_sweep(spec, outdir, raftbox, scheduler=scheduler, workers=workers,
+                                threads=threads, progress=not quiet and sys.stderr.isatty(),
+                                log=lambda m: click.echo(m, err=True), measured=measured)
+        except KeyboardInterrupt:
+            # click would print a bare "Aborted!" and exit 1, which means "some point failed".
+            interrupted(spec, sweep_file, outdir, "sweep")
     except SweepError as exc:
         fail(str(exc))
-    except KeyboardInterrupt:
-        # click would print a bare "Aborted!" and exit 1, which means "some point failed".
-        interrupted(spec, sweep_file, outdir, "sweep")
     series = build_series(outcome.rows, [k for k, _ in spec.grid])
     out = Path(outdir).resolve()
     write_summary(out / "summary.csv", series)
@@ -90,7 +91,7 @@ def sweep(sweep_file: str, outdir: str, scheduler: str | None, workers: int | No
 EXIT_INTERRUPTED = 130  # 128 + SIGINT, as raftbox and the shell report an interrupt
 
 
-def interrupted(spec, sweep_file: str, outdir: str, command: str) -> None:
+def interrupted(spec: Sweep, sweep_file: str, outdir: str, command: str) -> None:
     """Say what an interrupted sweep (of ``raftan COMMAND``: sweep or reproduce) kept and how
     to resume it, then exit 130."""
     try:
