@@ -27,6 +27,7 @@ A single member gives the values without a standard error (None).
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -130,10 +131,11 @@ def measure_ensemble(paths: Sequence[str], settings: Settings | None = None, *,
         raise TrajectoryError("ensemble: no trajectory given")
     settings = settings or Settings()
     analysis = Analysis(settings)
-    members = []
-    for path in paths:
-        with open_trajectory(str(path)) as trajectory:
-            members.append(analysis.compute(trajectory))
+    # Every member opened (and so checked) before any is analysed: a bad one is reported at
+    # once, not after the analyses of those before it.
+    with contextlib.ExitStack() as stack:
+        trajectories = [stack.enter_context(open_trajectory(str(p))) for p in paths]
+        members = [analysis.compute(t) for t in trajectories]
     t_sat, phi_late = ensemble_saturation(members, level=level, late=late)
     counts: list[float | None] = []
     angles: list[float | None] = []

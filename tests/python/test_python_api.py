@@ -50,7 +50,7 @@ def test_the_pages_examples_run(tmp_path, monkeypatch):
         if shown:
             assert out.getvalue().splitlines() == shown, block
     res, figs, rows = namespace["res"], namespace["figs"], namespace["rows"]
-    assert res.jamming.jammed and res.n_cracks >= 3, res.jamming
+    assert res.jamming.jammed and res.n_cracks >= 3 and not res.wall["reached"], res.jamming
     assert 0.6 < res.jamming.phi_star < 0.84 and res.R_star > 0 and res.W_star > 0
     assert tuple(figs) == FIGURES and (tmp_path / "profiles.png").stat().st_size > 10_000
     assert len(rows) == 24 and namespace["doc"]["status"] == "ok"

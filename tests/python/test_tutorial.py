@@ -34,6 +34,6 @@ def test_tutorial_runs(tmp_path):
     text = "".join(o.get("text", "") for o in outputs if o.output_type == "stream")
     # phi_theta, profiles, fronts, snapshots, the two peaks: every figure drawn as an image.
     assert len(images) == 5, [o.output_type for o in outputs]
-    assert "jammed: True" in text and "dgamma (k/d)" in text
+    assert "jammed: True" in text and "band at the wall: False" in text and "dgamma (k/d)" in text
     assert sorted(p.name for p in docs.glob("*.h5")) == ["tutorial-dgamma12.h5",
                                                          "tutorial-dgamma3.h5"]

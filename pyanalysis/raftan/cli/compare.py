@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import sys
 
 import click
@@ -49,11 +50,12 @@ def compare(a: str, b: str, tol_phi: float, tol_front: float, tol_phi_star: floa
     settings = settings_from(kwargs)
     if json_out:
         guard_outputs([json_out], inputs=[a, b], force=force, option="--json")
-    results = []
-    for path in (a, b):
-        with open_trajectory(path) as traj:
-            results.append(Analysis(settings).compute(traj))
-        echo_notes(results[-1])
+    # Both opened before either is analysed: bad input in B is reported at once, alone.
+    with contextlib.ExitStack() as stack:
+        trajs = [stack.enter_context(open_trajectory(path)) for path in (a, b)]
+        results = [Analysis(settings).compute(traj) for traj in trajs]
+    for res in results:
+        echo_notes(res)
     tol = Tolerances(phi_final=tol_phi, front=tol_front, phi_star=tol_phi_star,
                      t_star=tol_t_star, n=tol_n, alpha=tol_alpha)
     rows = compare_results(results[0], results[1], tol, fit_from=settings.fit_from)
