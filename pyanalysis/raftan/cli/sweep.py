@@ -9,7 +9,7 @@ import click
 
 from ..sweep.study import build_series, write_summary
 from ..sweep.run import check_folder, measured_elsewhere, measured_points, plan, run_sweep
-from ..sweep.file import RaftboxKeys, SweepError, find_raftbox, load_sweep
+from ..sweep.file import RaftboxKeys, Sweep, SweepError, find_raftbox, load_sweep
 from ._util import fail, force_option
 from .options import check_run_options, run_options
 
@@ -36,10 +36,12 @@ def sweep(sweep_file: str, outdir: str, scheduler: str | None, workers: int | No
     """Run the parameter study of SWEEP.toml: each point of its grid is run by raftbox
     (--set section.key=value over the base INI) and analysed; writes DIR/results.csv (one
     row per point), DIR/summary.csv (means and standard deviations over seeds) and the
-    figures DIR/N_vs_phi_init.png and DIR/RW_vs_phi_init.png.
+    figures DIR/N_vs_KEY.png and DIR/RW_vs_KEY.png against the swept key (phi_init when
+    the grid varies it, else its first key other than the seed, e.g. N_vs_dgamma.png).
 
     Exit status: 0 when every point finished (jammed or not), 1 when some point failed
-    (the others are done and recorded), 2 on bad input (nothing is run).
+    (the others are done and recorded), 2 on bad input (nothing is run), 130 when
+    interrupted (Ctrl-C): the finished points are kept, and the same command resumes.
     """
     check_run_options(scheduler, workers)
     try:
@@ -54,9 +56,13 @@ def sweep(sweep_file: str, outdir: str, scheduler: str | None, workers: int | No
                 else:
                     click.echo(f"{point.name}\t{state.todo}\t{state.why}")
             return
-        outcome = run_sweep(spec, outdir, raftbox, scheduler=scheduler, workers=workers,
-                            threads=threads, progress=not quiet and sys.stderr.isatty(),
-                            log=lambda m: click.echo(m, err=True), measured=measured)
+        try:
+            outcome = run_sweep(spec, outdir, raftbox, scheduler=scheduler, workers=workers,
+                                threads=threads, progress=not quiet and sys.stderr.isatty(),
+                                log=lambda m: click.echo(m, err=True), measured=measured)
+        except KeyboardInterrupt:
+            # click would print a bare "Aborted!" and exit 1, which means "some point failed".
+            interrupted(spec, sweep_file, outdir, "sweep")
     except SweepError as exc:
         fail(str(exc))
     series = build_series(outcome.rows, [k for k, _ in spec.grid])
@@ -80,3 +86,21 @@ def sweep(sweep_file: str, outdir: str, scheduler: str | None, workers: int | No
         click.echo(f"raftan: {len(failed)} points failed (see their point.json): "
                    f"{', '.join(failed[:5])}{' ...' if len(failed) > 5 else ''}", err=True)
         sys.exit(1)
+
+
+EXIT_INTERRUPTED = 130  # 128 + SIGINT, as raftbox and the shell report an interrupt
+
+
+def interrupted(spec: Sweep, sweep_file: str, outdir: str, command: str) -> None:
+    """Say what an interrupted sweep (of ``raftan COMMAND``: sweep or reproduce) kept and how
+    to resume it, then exit 130."""
+    try:
+        done = sum(state.todo == "done" for _, _, state in plan(spec, Path(outdir).resolve()))
+    except (SweepError, OSError):
+        done = None
+    kept = (f"{done} of {len(spec.points())} points are complete and kept" if done is not None
+            else "the complete points are kept")
+    click.echo(f"raftan: interrupted: {kept} in {outdir} (results.csv lists them; the runs "
+               f"cut short are removed and run again); resume with: raftan {command} "
+               f"{sweep_file} -o {outdir}", err=True)
+    sys.exit(EXIT_INTERRUPTED)
