@@ -1,4 +1,8 @@
-"""Band edges, jamming point and power-law fits against synthetic ground truth."""
+"""Band edges, jamming point and power-law fits against synthetic ground truth, and t* on
+the committed peak series of real runs."""
+
+import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -207,3 +211,28 @@ def test_saturation_time_needs_a_rise():
     assert saturation_time(t[:3], np.full(3, 0.8), 0.3) is None
     with pytest.raises(ValueError):
         saturation_time(t, np.full(t.size, 0.8), 0.3, level=1.0)
+
+
+REAL_PEAKS = Path(__file__).parent / "data" / "peak-series-200d.json"
+
+
+def real_peak_series() -> dict:
+    return json.loads(REAL_PEAKS.read_text())["runs"]
+
+
+def test_t_star_of_dense_real_bands_stays_when_the_run_is_extended():
+    """The 200 d study's runs at phi_init 0.3 to 0.6 (16 real peak series, committed): every
+    one jams at half its length in t, and its t* there lies within 10% of the whole run's.
+    (The sparse bands at phi_init 0.1 and 0.2 are left out: a late fluctuation of their
+    peak still reads as a step up in three of them, docs/estimators.md.)"""
+    dense = {k: r for k, r in real_peak_series().items()
+             if float(k.split(",")[0].split("=")[1]) >= 0.3}
+    assert len(dense) == 16
+    for name, r in dense.items():
+        t = np.asarray(r["time"], dtype=float)
+        y = np.array([np.nan if v is None else v for v in r["phi_peak"]], dtype=float)
+        whole = find_jamming(t, y, r["phi_0"])
+        half = t <= 0.5 * t[-1]
+        cut = find_jamming(t[half], y[half], r["phi_0"])
+        assert whole.jammed and cut.jammed, name
+        assert cut.t_star == pytest.approx(whole.t_star, rel=0.10), name
