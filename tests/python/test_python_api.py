@@ -97,9 +97,15 @@ def test_an_interrupt_stops_raftbox_cleanly(tmp_path):
         time.sleep(0.5)
         os.kill(os.getpid(), signal.SIGINT)
 
-    threading.Thread(target=interrupt_once_writing, daemon=True).start()
-    with pytest.raises(KeyboardInterrupt):
-        run_raftbox(QUICK, out, {"run.frames": 200}, threads=1)
+    # A test run started in the background by a non-interactive shell inherits SIGINT
+    # ignored, so Python raises no KeyboardInterrupt: hold the handler a terminal's has.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        threading.Thread(target=interrupt_once_writing, daemon=True).start()
+        with pytest.raises(KeyboardInterrupt):
+            run_raftbox(QUICK, out, {"run.frames": 200}, threads=1)
+    finally:
+        signal.signal(signal.SIGINT, previous)
     with h5py.File(out, "r") as f:
         assert f["checkpoint"].attrs["completed"] == 0
         assert "SIGINT" in str(f["checkpoint"].attrs["stop_reason"])

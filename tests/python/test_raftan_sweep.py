@@ -715,9 +715,12 @@ def test_ctrl_c_exits_130_and_the_sweep_resumes(tmp_path, command):
                                       f'[set]\nsystem.radius = 45\nrun.frames = 30\n')
     out = tmp_path / "out"
     cli = [sys.executable, "-m", "raftan.cli", command]
+    # SIGINT at its default, as under a terminal: a test run started in the background by
+    # a non-interactive shell would hand its ignored SIGINT on to raftan.
     proc = subprocess.Popen(cli + [str(path), "-o", str(out), "--workers", "1"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+                            start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + TIMEOUT
     while time.monotonic() < deadline and proc.poll() is None:
         records = [json.loads(p.read_text()) for p in out.glob("points/*/point.json")
