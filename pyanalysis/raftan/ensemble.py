@@ -32,7 +32,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .analysis import Analysis, CrackWindow, Results, Settings, cracks_at, window_frames
+from .analysis import (Analysis, CrackWindow, Results, Settings, crack_detector, cracks_at,
+                       window_frames)
 from .fronts import saturation_time
 from .errors import TrajectoryError
 from .io import open_trajectory
@@ -137,7 +138,7 @@ def measure_ensemble(paths: Sequence[str], settings: Settings | None = None, *,
     t_sat, phi_late = ensemble_saturation(members, level=level, late=late)
     counts: list[float | None] = []
     angles: list[float | None] = []
-    detector = settings.detector()
+    detector = crack_detector(settings)
     for path, m in zip(paths, members):
         if t_sat.value is None:
             counts.append(None)

@@ -86,7 +86,7 @@ from typing import Callable, Iterator, TextIO
 import numpy as np
 from scipy.spatial import Voronoi
 
-from .analysis import Settings, band_edges_at
+from .analysis import Settings, band_edges_at, crack_detector
 from .errors import RaftanError
 from .io import Trajectory
 
@@ -291,7 +291,7 @@ class Exporter:
         traj = self.traj
         edges = band_edges_at(traj, indices, self.settings) if self.observables else None
         front = traj.observables.get("front_radius")
-        det = self.settings.detector()
+        det = crack_detector(self.settings)
         for j, i in enumerate(indices):
             pos = traj.positions(i)
             obs: dict[str, np.ndarray] = {}

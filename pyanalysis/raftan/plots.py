@@ -37,9 +37,9 @@ from matplotlib.colors import LogNorm, Normalize
 from matplotlib.figure import Figure
 from matplotlib.ticker import LogFormatter, MaxNLocator
 
-from .analysis import Results
 from .cracks.detector import CrackResult
 from .io import Trajectory
+from .measures import Results, measures
 from .raster import View, coverage
 from .scales import Scale, length_scale, time_scale
 
@@ -342,7 +342,7 @@ def snapshot_caption(snaps: list[Snapshot]) -> str:
 def draw_alpha(ax, res: Results) -> None:
     """Histogram of the primary cracks' half-opening angles with their mean and standard
     deviation, the signed face angles beside as an outline."""
-    st = res.alpha_stats()
+    st = res.to_dict()["alpha"]
     a, faces = res.crack_alphas, res.alphas
     edges = np.asarray(st["histogram"]["edges_deg"])
     if a.size:
@@ -376,57 +376,10 @@ def draw_alpha(ax, res: Results) -> None:
 
 
 def key_numbers(res: Results) -> list[tuple[str, str]]:
-    """(name, value) rows of the summary page."""
+    """(name, value) rows of the summary page: every measure's, in pipeline order."""
     d = res.to_dict()
-    j, th, c, a = d["jamming"], d["theory"], d["cracks"], d["alpha"]
     ls, ts = _scales(res)
-
-    def f(x, fmt=".4g"):
-        return "-" if x is None else f"{x:{fmt}}"
-
-    def both(x, sc: Scale, nat: str):
-        if x is None:
-            return "-"
-        return f"{x:.4g} {nat}" + ("" if sc.natural else f" = {sc(x):.4g} {sc.unit}")
-
-    rows = [("particles", f"{res.n_particles}")] if res.n_particles else []
-    rows += [("frames", f"{res.n_frames}" + (f" ({res.frames_skipped} skipped)"
-                                             if res.frames_skipped else "")),
-            ("\u03c6_0", f"{res.phi_0:.3f}")]
-    if j["jammed"]:
-        rows += [("t*", both(j["t_star"], ts, "\u03c4") + (" (upper bound)"
-                                                             if j["t_star_upper_bound"] else "")),
-                 ("\u03c6*", f(j["phi_star"], ".4f")),
-                 ("R* = R_T(t*)", both(j["R_star"], ls, "d")),
-                 ("W* = W(t*)", both(j["W_star"], ls, "d"))]
-        for k, v in d["exponents"].items():
-            if k == "R_s" and res.front_radius is None:
-                continue                      # no front in the file (camera frames)
-            rows.append((f"exponent {k}", "-" if not v else
-                         f"{v['exponent']:.3f} \u00b1 {v['stderr']:.3f}"))
-        rows += [("N, cracks from t*", f(c["N"], "d")
-                  + f"  (median of N(t); at t*: {f(c['N_star'], 'd')}, final: "
-                  f"{f(c['N_final'], 'd')}, born after t*: {f(c['born_after_star'], 'd')})"),
-                 ("\u03b1, half-opening", f"{f(a['mean_deg'], '.1f')} \u00b1 "
-                  f"{f(a['std_deg'], '.1f')}\u00b0 ({a['n_cracks_measured']} cracks)"),
-                 ("\u03b1, faces", f"{f(a['faces_mean_deg'], '.1f')} \u00b1 "
-                  f"{f(a['faces_std_deg'], '.1f')}\u00b0 ({a['n_faces']} faces)"),
-                 # Each prediction, then the measured N divided by it, named in full.
-                 ("N_strain = 2\u03c0 R*/W*", f(th["N_strain"], ".3g")
-                  + f"  (N / N_strain = {f(th['N_over_N_strain'], '.3f')})")]
-        if th["N_mass"] is not None:
-            rows.append(("N_mass = 4\u03c0 \u03c6_RCP/\u03c6_0", f(th["N_mass"], ".3g")
-                         + f"  (C2 = N / N_mass = {f(th['C2'], '.3f')})"))
-        if th["phi_init"] and j["phi_star"] is not None:
-            n_mass_star = 4.0 * math.pi * j["phi_star"] / th["phi_init"]
-            ratio = f"{c['N'] / n_mass_star:.3f}" if c["N"] is not None else "-"
-            rows.append(("N_mass* = 4\u03c0 \u03c6*/\u03c6_0", f"{n_mass_star:.3g}  "
-                         f"(N / N_mass* = {ratio})"))
-    else:
-        rows.append(("jamming", "not reached: " + (j["reason"] or "")))
-        if th["N_mass"] is not None:
-            rows.append(("N_mass = 4\u03c0 \u03c6_RCP/\u03c6_0", f(th["N_mass"], ".3g")))
-    return rows
+    return [row for m in measures() if m.key_numbers for row in m.key_numbers(d, ls, ts)]
 
 
 def _key_lines(res: Results) -> tuple[list[str], list[str]]:

@@ -2,137 +2,24 @@
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
-from .analysis import Results
 from .io import Trajectory
+from .measures import Results, measures
+from .measures.text import fmt as _f
 
 __all__ = ["summary", "info_dict", "info_text", "comparison_text"]
 
 
-def _f(x: Any, fmt: str = ".4g", unit: str = "") -> str:
-    if x is None:
-        return "-"
-    return f"{x:{fmt}}{(' ' + unit) if unit else ''}"
-
-
 def summary(res: Results) -> str:
-    """Human-readable summary table of one analysis."""
+    """Human-readable summary table of one analysis: every measure's rows, in pipeline
+    order, in three aligned columns (name, value, what it is)."""
     d = res.to_dict()
-    j, si, th = d["jamming"], d["si"], d["theory"]
-    t = res.time
-    rows: list[tuple[str, str, str]] = []
-
-    def row(name: str, value: str, extra: str = "") -> None:
-        rows.append((name, value, extra))
-
-    def si_s(x):
-        return f"= {x:.4g} s" if si and x is not None else ""
-
-    def si_m(x):
-        return f"= {x:.4g} m" if si and x is not None else ""
-
-    row("file", res.path)
-    row("status", d["status"], "" if j["jammed"] else "a result: what could be measured is below")
-    row("frames", f"{res.n_frames} complete",
-        f"{res.frames_skipped} incomplete skipped" if res.frames_skipped else "")
-    if res.run["completed"] is not None:
-        reason = res.run["stop_reason"] or "no reason recorded"
-        row("raftbox run", "completed" if res.run["completed"] else "INCOMPLETE",
-            "reached its stop condition" if res.run["completed"] else reason)
-    row("time", f"{t[0]:.4g} .. {t[-1]:.4g} tau",
-        "first .. last frame" + (f" = {t[0] * si['time_s']:.4g} .. "
-                                 f"{t[-1] * si['time_s']:.4g} s" if si else ""))
-    row("particles", f"{res.n_particles}")
-    row("phi_0 (undisturbed)", f"{res.phi_0:.4f}", "phi_init of the run" if res.phi_init else
-        "measured outside the band at the first frame")
-    e = res.edges
-    row("R_T, R_L, W at the end", f"{_f(e.R_T[-1], '.2f')}, {_f(e.R_L[-1], '.2f')}, "
-        f"{_f(e.W[-1], '.2f')} d", f"band: trailing edge, leading edge, width; peak phi "
-        f"{e.peak[-1]:.3f}")
-    wall = d["wall"]
-    if wall["reached"]:
-        row("band at the wall", f"R_L up to {wall['R_L_max']:.1f} d",
-            f"within {wall['margin']:g} d of the wall R_sys = {wall['R_sys']:g} d from t = "
-            f"{wall['t_reached']:.4g} tau: the wall confines the band")
-    if j["t_sat"] is not None:
-        row("t_sat (saturation)", f"{j['t_sat']:.4g} tau",
-            f"peak reaches phi_0 + 95% of its rise to the late plateau phi_late = "
-            f"{j['phi_late']:.4f}")
-    rows.append(("", "", ""))
-    if j["jammed"]:
-        row("phi* (saturated peak)", f"{j['phi_star']:.4f}",
-            "mean peak phi from t* on"
-            + (f"; it creeps {j['creep']:+.4f} per e-fold of t ({j['creep_ratio']:+.2f} of the "
-               f"rise)" if j["creep"] is not None and j["creep_ratio"] is not None else ""))
-        row("t* (jamming)", f"{j['t_star']:.4g} tau",
-            ("upper bound (jammed before the first frame) " if j["t_star_upper_bound"] else
-             "end of the last rise of peak phi against ln t"
-             + (f", 68% interval {j['t_star_lo']:.4g} .. {j['t_star_hi']:.4g} tau "
-                if j["t_star_lo"] is not None else " "))
-            + si_s(si and si["t_star_s"]))
-        row("R* = R_T(t*)", f"{_f(j['R_star'], '.3f')} d", si_m(si and si["R_star_m"]))
-        row("W* = W(t*)", f"{_f(j['W_star'], '.3f')} d", si_m(si and si["W_star_m"]))
-        rows.append(("", "", ""))
-        for k, v in d["exponents"].items():
-            if v:
-                row(f"exponent of {k}(t)", f"{v['exponent']:.4f} +- {v['stderr']:.4f}",
-                    f"power-law fit over {v['n_points']} frames, t >= {v['t_min']:.4g} tau")
-            else:
-                row(f"exponent of {k}(t)", "-")
-        rows.append(("", "", ""))
-        c = d["cracks"]
-        row("N, cracks from t*", _f(c["N"], "d"),
-            f"primary cracks, median of N(t) over {len(c['frames'])} frames; N* at t*: "
-            f"{c['N_star']}, N_final: {c['N_final']}, range {c['N_min']}..{c['N_max']}; "
-            f"born after t*: {c['born_after_star']}")
-    _sat_cracks(row, d["cracks"]["from_t_sat"])
-    if j["jammed"]:
-        a = d["alpha"]
-        row(f"alpha, frame {a['frame']}",
-            f"{_f(a['mean_deg'], '.1f')} +- {_f(a['std_deg'], '.1f')} deg",
-            f"half-opening angle, mean +- std over {a['n_cracks_measured']} of {a['N']} "
-            f"primary cracks")
-        row("alpha, faces", f"{_f(a['faces_mean_deg'], '.1f')} +- "
-            f"{_f(a['faces_std_deg'], '.1f')} deg",
-            f"signed face angle, mean +- std over {a['n_faces']} faces")
-        h = a["histogram"]
-        hist = ", ".join(f"{lo:g}-{lo + (h['edges_deg'][1] - h['edges_deg'][0]):g}:{n}"
-                         for lo, n in zip(h["edges_deg"], h["counts"]) if n)
-        if hist:
-            row("faces histogram (deg)", hist)
-        rows.append(("", "", ""))
-        row("N_strain = 2 pi R*/W*", _f(th["N_strain"], ".3f"),
-            f"strain-relief prediction; N / N_strain = {_f(th['N_over_N_strain'], '.3f')}")
-        row("N_mass = 4 pi phi_RCP/phi_init", _f(th["N_mass"], ".3f"),
-            f"mass-conservation prediction; C2 = N / N_mass = {_f(th['C2'], '.3f')}")
-        if th["phi_init"] and j["phi_star"] is not None:
-            # phi_RCP is the paper's stand-in for the band's packing; phi* is the measured one.
-            n_mass_star = 4.0 * math.pi * j["phi_star"] / th["phi_init"]
-            row("N_mass* = 4 pi phi*/phi_init", f"{n_mass_star:.3f}",
-                "the same with the measured phi*; N / N_mass* = "
-                + (f"{c['N'] / n_mass_star:.3f}" if c["N"] is not None else "-"))
-    else:
-        rows.append(("", "", ""))
-        row("jamming", "not reached", j["reason"] or "")
-        row("N_mass = 4 pi phi_RCP/phi_init", _f(th["N_mass"], ".3f"),
-            "mass-conservation prediction")
+    rows = [row for m in measures() if m.summary for row in m.summary(d)]
     w0 = max(len(r[0]) for r in rows)
+    # Long values (a histogram) do not widen the value column.
     w1 = max(len(r[1]) for r in rows if r[2] and len(r[1]) < 40)
     return "\n".join(f"{a:<{w0}}  {b:<{w1}}  {c}".rstrip() for a, b, c in rows)
-
-
-def _sat_cracks(row, w: dict[str, Any] | None) -> None:
-    """The rows of the cracks from t_sat on (what ``raftan ensemble`` counts per run)."""
-    if not w:
-        return
-    row("N, cracks from t_sat", _f(w["N"], "g"),
-        f"median count over {len(w['frames'])} frames, t >= {w['t_from']:.4g} tau (raftan "
-        f"ensemble's N)")
-    row("alpha, cracks from t_sat", f"{_f(w['alpha_mean_deg'], '.1f')} deg",
-        f"mean half-opening angle of the {w['n_cracks_measured']} primary cracks of those "
-        f"frames (raftan ensemble's alpha)")
 
 
 def info_dict(traj: Trajectory) -> dict[str, Any]:

@@ -58,8 +58,8 @@ def test_saturation_of_the_mean_series_averages_the_noise(members):
     with open_trajectory(members[0].path) as tr:
         base = Analysis().compute(tr)
     rng = np.random.default_rng(7)
-    noisy = [replace(base, edges=replace(base.edges, peak=base.edges.peak
-                                         + rng.normal(0, 0.015, base.edges.peak.size)))
+    noisy = [replace(base, detail={**base.detail, "band_edges": replace(
+        base.edges, peak=base.edges.peak + rng.normal(0, 0.015, base.edges.peak.size))})
              for _ in range(8)]
     t_sat, _ = ensemble_saturation(noisy)
     own = np.array(t_sat.members)

@@ -9,7 +9,7 @@ import click
 from ..export import FORMATS, TYPE_BY, ExportError, export, select_frames
 from ..io import open_trajectory
 from ._util import fail_error, force_option, guard_outputs
-from .options import FRAME_NAMES, frame_options, settings_from
+from .options import frame_names, frame_options, settings_from
 
 
 @click.command("export")
@@ -45,7 +45,7 @@ def export_cmd(trajectory: str, output: str, fmt: str, spec: str | None, type_by
     output without --force, an output that is the input).
     """
     quiet = kwargs["quiet"]
-    settings = settings_from(kwargs, FRAME_NAMES)
+    settings = settings_from(kwargs, frame_names())
     guard_outputs([output], inputs=[trajectory], force=force)
     with open_trajectory(trajectory) as traj:
         try:

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from ..analysis import settings_of
+from ..analysis import crack_detector, settings_of
 from ..cracks.detector import CrackDetector
 from ..io import open_trajectory
 from ..sweep.run import _read_json
@@ -136,7 +136,7 @@ def read_point(folder: Path, measures: bool = True) -> dict[str, Any] | None:
         "N_final": cracks.get("N_final"), "alpha_mean_deg": alpha.get("mean_deg"),
         "alpha_std_deg": alpha.get("std_deg"), "C2": (doc.get("theory") or {}).get("C2")}
     if measures and (folder / "run.h5").exists():
-        det = settings_of(doc).detector()
+        det = crack_detector(settings_of(doc))
         with open_trajectory(folder / "run.h5") as traj:
             for k, suffix in ((len(doc["series"]["time"]) - 1, "_final"),
                               (jam.get("frame_star"), "_star")):

@@ -54,6 +54,7 @@ from typing import Any
 from urllib.parse import quote
 
 from ..analysis import Settings
+from ..measures.registry import settings_table
 from ..reproduce.settings import ReportSettings
 
 __all__ = ["SweepError", "KeySpec", "RaftboxKeys", "Point", "Sweep", "find_raftbox",
@@ -63,7 +64,7 @@ TOP_LEVEL = ("base", "description", "grid", "set", "analysis", "reproduce", "cen
              "variants")
 # The sweep names every trajectory itself (DIR/points/NAME/run.h5).
 RESERVED = ("run.output",)
-ANALYSIS_FIELDS = tuple(f.name for f in dataclasses.fields(Settings) if f.name != "progress")
+ANALYSIS_FIELDS = tuple(settings_table())
 REPORT_FIELDS = tuple(f.name for f in dataclasses.fields(ReportSettings))
 
 

@@ -26,7 +26,6 @@ from __future__ import annotations
 import contextlib
 import csv
 import ctypes
-import dataclasses
 import fnmatch
 import fcntl
 import json
@@ -174,7 +173,7 @@ def folder_state(folder: Path, parameters: dict[str, str], expected: dict[str, s
 
 
 def _settings_dict(settings: Settings) -> dict[str, Any]:
-    d = dataclasses.asdict(settings)
+    d = settings.as_dict()
     d.pop("progress")
     return d
 
