@@ -12,7 +12,8 @@ from typing import Any
 import numpy as np
 
 from .errors import TrajectoryError
-from .io import Trajectory
+from .io import Trajectory, open_trajectory
+from .jsonfile import read_json
 from .measures import Results, Settings, measures, settings_of
 from .measures.frames import (Context, band_edges_at, crack_detector, cracks_at,
                               stride_frames, wall_contact, window_frames)
@@ -20,7 +21,7 @@ from .measures.outputs import CrackWindow
 
 __all__ = ["Settings", "settings_of", "Results", "Analysis", "save_profiles", "stride_frames",
            "cracks_at", "band_edges_at", "CrackWindow", "window_frames", "profiles_path",
-           "wall_contact", "crack_detector"]
+           "wall_contact", "crack_detector", "results_of", "is_analysis_json"]
 
 
 class Analysis:
@@ -37,6 +38,14 @@ class Analysis:
             if m.compute is not None:
                 m.compute(ctx)
         return res
+
+    def complete(self, res: Results, traj: Trajectory, names: tuple[str, ...]) -> None:
+        """Run the measures ``names`` on ``traj`` into ``res``, a stored analysis of it:
+        what its JSON does not keep (the profile of every frame) for the figures."""
+        ctx = Context(traj, self.settings, res)
+        for m in measures():
+            if m.name in names and m.compute is not None:
+                m.compute(ctx)
 
     def _start(self, traj: Trajectory) -> Results:
         """The Results of ``traj`` before any measure: what the file holds."""
@@ -70,6 +79,24 @@ def _parameters(traj: Trajectory) -> dict[str, Any]:
         "t_start": traj.parameters.get("t_start"),
         "dt": traj.parameters.get("dt", traj.param("run", "dt")),
     }
+
+
+def is_analysis_json(path: str) -> bool:
+    """Whether ``path`` names an analysis JSON (``raftan analyze --json``) by its name."""
+    return path.lower().endswith(".json")
+
+
+def results_of(path: str, settings: Settings) -> Results:
+    """The Results of ``path``: an analysis JSON (:func:`is_analysis_json`) read back, with
+    the settings it was made with; else the trajectory analysed with ``settings``.
+    TrajectoryError when it is neither."""
+    if is_analysis_json(path):
+        doc = read_json(path)
+        if doc is None or "series" not in doc:
+            raise TrajectoryError(f"{path}: not an analysis JSON (raftan analyze --json)")
+        return Results.from_json(doc)
+    with open_trajectory(path) as traj:
+        return Analysis(settings).compute(traj)
 
 
 def profiles_path(path: str) -> str:

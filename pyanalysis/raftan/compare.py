@@ -72,8 +72,8 @@ def _profile_difference(A: Results, B: Results) -> float | None:
     sel = (A.r >= lo) & (A.r <= hi)
     if not sel.any():
         return None
-    pb = np.interp(A.r[sel], B.r, B.phi[-1])
-    return float(np.mean(np.abs(A.phi[-1][sel] - pb)))
+    pb = np.interp(A.r[sel], B.r, B.phi_final)
+    return float(np.mean(np.abs(A.phi_final[sel] - pb)))
 
 
 def _front_difference(A: Results, B: Results, key: str, fit_from: float

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .analysis import (Analysis, CrackWindow, Results, Settings, crack_detector, cracks_at,
+from .analysis import (CrackWindow, Results, Settings, crack_detector, cracks_at, results_of,
                        window_frames)
 from .fronts import saturation_time
 from .errors import TrajectoryError
@@ -124,22 +124,20 @@ def ensemble_saturation(members: Sequence[Results], *, level: float = 0.95,
 def measure_ensemble(paths: Sequence[str], settings: Settings | None = None, *,
                      level: float = 0.95, late: float = 0.25) -> EnsembleResult:
     """t_sat, phi_late, N and alpha of the trajectories ``paths``, one configuration's
-    members (definitions in the module docstring). ``settings`` gives the profile, band-edge
+    members (definitions in the module docstring); a path ending in .json is a member's
+    analysis JSON, read back with its own settings (the cracks of the ensemble's t_sat on
+    from the trajectory it names). ``settings`` gives the profile, band-edge
     and crack-detector settings and ``crack_stride``. Raises TrajectoryError for an
     unreadable member or members without common frame times."""
     if not paths:
         raise TrajectoryError("ensemble: no trajectory given")
     settings = settings or Settings()
-    analysis = Analysis(settings)
-    members = []
-    for path in paths:
-        with open_trajectory(str(path)) as trajectory:
-            members.append(analysis.compute(trajectory))
+    members = [results_of(str(path), settings) for path in paths]
     t_sat, phi_late = ensemble_saturation(members, level=level, late=late)
     counts: list[float | None] = []
     angles: list[float | None] = []
     detector = crack_detector(settings)
-    for path, m in zip(paths, members):
+    for m in members:
         if t_sat.value is None:
             counts.append(None)
             angles.append(None)
@@ -148,7 +146,8 @@ def measure_ensemble(paths: Sequence[str], settings: Settings | None = None, *,
         if m.sat_cracks is not None and m.sat_cracks.frames == frames:
             window = m.sat_cracks       # the member's own t_sat: counted by its analysis
         else:
-            with open_trajectory(str(path)) as trajectory:
+            # A member read from its analysis JSON: its cracks from the trajectory it names.
+            with open_trajectory(m.path) as trajectory:
                 window = CrackWindow(t_sat.value, frames,
                                      [cracks_at(detector, trajectory, i, m.edges)
                                       for i in frames])

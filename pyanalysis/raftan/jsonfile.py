@@ -1,4 +1,5 @@
-"""The one JSON writer of raftan's outputs: indented, written whole or not at all."""
+"""The one JSON writer of raftan's outputs (indented, written whole or not at all), and the
+reader of the JSON files raftan writes."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ import uuid
 from pathlib import Path
 from typing import Any
 
-__all__ = ["write_json"]
+__all__ = ["write_json", "read_json"]
 
 
 def write_json(doc: dict[str, Any], path: str | os.PathLike) -> None:
@@ -37,3 +38,14 @@ def write_json(doc: dict[str, Any], path: str | os.PathLike) -> None:
     finally:
         if tmp.exists():
             tmp.unlink()
+
+
+def read_json(path: str | os.PathLike) -> dict[str, Any] | None:
+    """The JSON object in ``path``; None when it cannot be read, is no JSON, or holds
+    something other than an object (a point folder's file half-written or damaged)."""
+    try:
+        with open(path) as fh:
+            doc = json.load(fh)
+    except (OSError, ValueError):
+        return None
+    return doc if isinstance(doc, dict) else None

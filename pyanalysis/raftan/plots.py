@@ -38,6 +38,7 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import LogFormatter, MaxNLocator
 
 from .cracks.detector import CrackResult
+from .measures.frames import crack_detector, cracks_at
 from .io import Trajectory
 from .measures import Results, measures
 from .raster import View, coverage
@@ -95,10 +96,9 @@ class Snapshot:
 
 
 def snapshots_of(res: Results, traj: Trajectory) -> list[Snapshot]:
-    """The frames to draw: the first frame at or after t* (when jammed) and the last."""
-    found = dict(zip(res.crack_frames, res.crack_results))
-    if res.alpha_frame is not None and res.alpha_result is not None:
-        found[res.alpha_frame] = res.alpha_result
+    """The frames to draw: the first frame at or after t* (when jammed) and the last, with
+    their cracks where the analysis measured them (detected again from ``traj`` for an
+    analysis read from its JSON, which keeps the numbers but not the outlines)."""
     last = res.n_frames - 1
     picks = []
     if res.jamming.jammed and res.jamming.frame_star is not None:
@@ -106,6 +106,13 @@ def snapshots_of(res: Results, traj: Trajectory) -> list[Snapshot]:
         picks.append((res.jamming.frame_star, T_STAR_LABEL))
     if not picks or picks[0][0] != last:
         picks.append((last, "last frame"))
+    found = dict(zip(res.crack_frames, res.crack_results))
+    if res.alpha_frame is not None and res.alpha_result is not None:
+        found[res.alpha_frame] = res.alpha_result
+    if res.stored is not None:
+        measured = (set(res.crack_frames) | {res.alpha_frame}) & {k for k, _ in picks}
+        detector = crack_detector(res.settings)
+        found = {k: cracks_at(detector, traj, k, res.edges) for k in measured}
     front = res.front_radius
     out = []
     for k, label in picks:

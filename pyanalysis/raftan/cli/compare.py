@@ -6,9 +6,8 @@ import sys
 
 import click
 
-from ..analysis import Analysis
+from ..analysis import results_of
 from ..compare import Tolerances, compare_results
-from ..io import open_trajectory
 from ..report import comparison_text
 from ._util import echo_notes, force_option, guard_outputs, write_json
 from .options import analysis_options, settings_from
@@ -42,7 +41,8 @@ _T = Tolerances()
 def compare(a: str, b: str, tol_phi: float, tol_front: float, tol_phi_star: float,
             tol_t_star: float, tol_n: float, tol_alpha: float, json_out: str | None,
             force: bool, **kwargs) -> None:
-    """Analyse trajectories A and B with the same settings and print their results side by
+    """Analyse trajectories A and B with the same settings (or read an analysis JSON,
+    A.json from `raftan analyze --json`, as it was made) and print their results side by
     side with the differences. Exits 0 when every difference is within its tolerance, 1
     when one exceeds it, 2 on bad input. A run that did not jam is compared on what it
     has (the rest n/a, or EXCEEDS against a run that jammed)."""
@@ -51,8 +51,7 @@ def compare(a: str, b: str, tol_phi: float, tol_front: float, tol_phi_star: floa
         guard_outputs([json_out], inputs=[a, b], force=force, option="--json")
     results = []
     for path in (a, b):
-        with open_trajectory(path) as traj:
-            results.append(Analysis(settings).compute(traj))
+        results.append(results_of(path, settings))
         echo_notes(results[-1])
     tol = Tolerances(phi_final=tol_phi, front=tol_front, phi_star=tol_phi_star,
                      t_star=tol_t_star, n=tol_n, alpha=tol_alpha)

@@ -42,8 +42,8 @@ def fidelity(study_file: str, folders: tuple[str, ...], outdir: str, no_measures
 
     Exit status: 0, or 2 on bad input (nothing written).
     """
-    from ..fidelity.study import (collect, load_plan, read_previous, save_figures,
-                                  write_markdown, write_table)
+    from ..fidelity.plots import save_figures
+    from ..fidelity.study import collect, load_plan, read_previous, write_markdown, write_table
 
     try:
         plan = load_plan(study_file)

@@ -6,7 +6,7 @@ import os
 
 import click
 
-from ..analysis import Analysis
+from ..analysis import Analysis, results_of
 from ..io import open_trajectory
 from ..plots import FIGURES, FORMATS, plot_run
 from ._util import echo_notes, fail, force_option, guard_outputs
@@ -23,7 +23,9 @@ from .options import analysis_options, settings_from
 @force_option
 @analysis_options
 def plot(trajectory: str, outdir: str, fmt: str, force: bool, **kwargs) -> None:
-    """Analyse TRAJECTORY (as `raftan analyze`, with the same options) and write its
+    """Analyse TRAJECTORY (as `raftan analyze`, with the same options), or read its
+    analysis JSON (TRAJECTORY.json from `raftan analyze --json`, with the settings it was
+    made with; the disks and profiles drawn from the trajectory it names), and write its
     figures to OUTDIR: profiles (phi_theta/phi* against r over time), fronts (R_L, R_T, W,
     R_s against t with the power-law fits), snapshots (the raft at t* and at the last frame
     with its cracks and faces), alpha (histogram of the crack face angles) and summary (one
@@ -43,8 +45,12 @@ def plot(trajectory: str, outdir: str, fmt: str, force: bool, **kwargs) -> None:
         fail(f"{outdir}: cannot create the folder ({exc.strerror or exc})")
     if not os.access(outdir, os.W_OK):
         fail(f"{outdir}: folder is not writable")
-    with open_trajectory(trajectory) as traj:
-        res = Analysis(settings).compute(traj)
+    res = results_of(trajectory, settings)
+    # From an analysis JSON, the figures' disks and every frame's profile come from the
+    # trajectory it names; every measured value from the JSON.
+    with open_trajectory(res.path) as traj:
+        if res.stored is not None:
+            Analysis(res.settings).complete(res, traj, ("profiles",))
         try:
             paths = plot_run(res, traj, outdir, fmt)
         except OSError as exc:

@@ -14,6 +14,7 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -151,3 +152,17 @@ def figure_variants(rows: list[dict[str, Any]], plan: Plan) -> Figure:
                  f"{plan.centre.get(PHI, float('nan')):g}): mean ± std over seeds;\n"
                  "dashed line and grey band: the centre's mean ± std")
     return fig
+
+
+def save_figures(rows: list[dict[str, Any]], plan: Plan, outdir: Path) -> list[str]:
+    """phase_diagram.png, vs_dgamma.png and (with variants) variants.png into ``outdir``;
+    their paths."""
+    figures = [("phase_diagram.png", figure_phase), ("vs_dgamma.png", figure_vs_dgamma)]
+    if plan.variants:
+        figures.append(("variants.png", figure_variants))
+    paths = []
+    for name, make in figures:
+        fig = make(rows, plan)
+        fig.savefig(outdir / name, dpi=150)
+        paths.append(str(outdir / name))
+    return paths

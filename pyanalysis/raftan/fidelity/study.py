@@ -22,25 +22,26 @@ from typing import Any
 
 import numpy as np
 
-from ..analysis import crack_detector, settings_of
+from ..analysis import Results, crack_detector
 from ..cracks.detector import CrackDetector
 from ..io import open_trajectory
-from ..sweep.run import _read_json
+from ..jsonfile import read_json
 from ..sweep.study import Stat
 from .bandmeasures import BandMeasures, band_measures
 
 __all__ = ["Plan", "load_plan", "read_point", "read_previous", "collect", "cracked_boundary",
-           "cells", "write_table", "write_markdown", "save_figures", "MEASURES", "FINISHED"]
+           "cells", "write_table", "write_markdown", "MEASURES", "FINISHED", "ANALYSIS"]
 
 DGAMMA, PHI, SEED = "surfactant.dgamma", "system.phi_init", "system.seed"
 FINISHED = ("ok", "not_jammed")
 MEASURES = tuple(f"{k}_{w}" for w in ("final", "star")
                  for k in ("phi_band", "phi_uncracked", "depth_over_W", "cracked_fraction"))
+# The columns of raftan analyze's values this table selects (raftan.measures.registry).
+ANALYSIS = ("phi_star", "phi_late", "t_star", "R_star", "W_star", "N", "N_final",
+            "alpha_mean_deg", "alpha_std_deg", "C2")
 # results.csv: the point, then raftan analyze's values, then the band measures.
-COLUMNS = ("point", "variant", DGAMMA, PHI, SEED, "status", "source", "sat_tol", "phi_star",
-           "phi_late", "t_star", "R_star", "W_star", "N", "N_final", "alpha_mean_deg",
-           "alpha_std_deg",
-           "C2") + MEASURES
+COLUMNS = ("point", "variant", DGAMMA, PHI, SEED, "status", "source", "sat_tol") + ANALYSIS \
+    + MEASURES
 # Means over seeds in the tables and figures.
 SUMMARY = ("phi_star", "phi_uncracked_final", "N", "depth_over_W_final",
            "cracked_fraction_final", "t_star", "W_star", "phi_late", "N_final")
@@ -103,15 +104,14 @@ def load_plan(sweep_file: str | Path) -> Plan:
                 variants={n: _text(t) for n, t in doc.get("variants", {}).items()})
 
 
-def _frame_measures(traj, doc: dict[str, Any], k: int, detector: CrackDetector
+def _frame_measures(traj, res: Results, k: int, detector: CrackDetector
                     ) -> BandMeasures | None:
-    """The band measures of frame ``k`` of the analysis ``doc``'s series (None when its
-    band edges are not measured)."""
-    series = doc["series"]
-    R_T, R_L = series["R_T"][k], series["R_L"][k]
-    if R_T is None or R_L is None or not R_L > R_T > 0:
+    """The band measures of frame ``k`` of the analysis ``res`` (None when its band edges
+    are not measured)."""
+    R_T, R_L = float(res.edges.R_T[k]), float(res.edges.R_L[k])
+    if not R_L > R_T > 0:
         return None
-    frame = int(np.argmin(np.abs(traj.time - series["time"][k])))
+    frame = int(np.argmin(np.abs(traj.time - res.time[k])))
     return band_measures(traj.positions(frame), traj.diameter, R_T, R_L, detector=detector)
 
 
@@ -119,28 +119,24 @@ def read_point(folder: Path, measures: bool = True) -> dict[str, Any] | None:
     """The row of a finished point folder (None if it is not finished): its grid values,
     status, raftan analyze's values and, with ``measures``, the band measures of its last
     frame and of t* (frame_star) from run.h5 with the analysis's crack settings."""
-    record = _read_json(folder / "point.json")
+    record = read_json(folder / "point.json")
     if not record or record.get("status") not in FINISHED:
         return None
-    doc = _read_json(folder / "analysis.json")
+    doc = read_json(folder / "analysis.json")
     if doc is None:
         return None
-    jam, cracks, alpha = doc.get("jamming", {}), doc.get("cracks", {}), doc.get("alpha", {})
+    res = Results.from_json(doc)
+    values = res.columns()
     row: dict[str, Any] = {
         "status": record["status"], "source": str(folder),
         "overrides": record.get("overrides", {}),
         "sat_tol": (record.get("settings") or doc.get("settings", {})).get("sat_tol"),
-        "phi_star": jam.get("phi_star"), "phi_late": jam.get("phi_late"),
-        "t_star": jam.get("t_star"),
-        "R_star": jam.get("R_star"), "W_star": jam.get("W_star"), "N": cracks.get("N"),
-        "N_final": cracks.get("N_final"), "alpha_mean_deg": alpha.get("mean_deg"),
-        "alpha_std_deg": alpha.get("std_deg"), "C2": (doc.get("theory") or {}).get("C2")}
+        **{k: values[k] for k in ANALYSIS}}
     if measures and (folder / "run.h5").exists():
-        det = crack_detector(settings_of(doc))
+        det = crack_detector(res.settings)
         with open_trajectory(folder / "run.h5") as traj:
-            for k, suffix in ((len(doc["series"]["time"]) - 1, "_final"),
-                              (jam.get("frame_star"), "_star")):
-                m = _frame_measures(traj, doc, k, det) if k is not None else None
+            for k, suffix in ((res.n_frames - 1, "_final"), (res.jamming.frame_star, "_star")):
+                m = _frame_measures(traj, res, k, det) if k is not None else None
                 if m is not None:
                     row.update(m.as_dict(suffix))
     return row
@@ -316,20 +312,3 @@ def write_markdown(path: Path, rows: list[dict[str, Any]], plan: Plan) -> None:
             for s in cells(rows, name).values():
                 lines.append(_md_line([name], s))
     path.write_text("\n".join(lines) + "\n")
-
-
-# --------------------------------------------------------------------------- figures
-def save_figures(rows: list[dict[str, Any]], plan: Plan, outdir: Path) -> list[str]:
-    """phase_diagram.png, vs_dgamma.png and (with variants) variants.png into ``outdir``;
-    their paths."""
-    from .plots import figure_phase, figure_variants, figure_vs_dgamma
-
-    figures = [("phase_diagram.png", figure_phase), ("vs_dgamma.png", figure_vs_dgamma)]
-    if plan.variants:
-        figures.append(("variants.png", figure_variants))
-    paths = []
-    for name, make in figures:
-        fig = make(rows, plan)
-        fig.savefig(outdir / name, dpi=150)
-        paths.append(str(outdir / name))
-    return paths

@@ -19,7 +19,7 @@ from typing import Any, Callable
 
 __all__ = ["Setting", "Block", "Column", "Row", "Measure", "register", "unregister",
            "measures", "measure", "settings_table", "block_order", "columns",
-           "json_keys_markdown", "path_value"]
+           "json_keys_markdown", "with_json_keys", "path_value"]
 
 # A summary-table row: (name, value, what it is); ("", "", "") is a blank line.
 Row = tuple[str, str, str]
@@ -185,3 +185,15 @@ def path_value(doc: dict[str, Any], path: str) -> Any:
         if node is None:
             return None
     return node
+
+
+def with_json_keys(text: str) -> str:
+    """docs/analysis.md's ``text`` with the key list of its "JSON keys" section (its first
+    run of "- " lines up to a blank line) replaced by :func:`json_keys_markdown`."""
+    head, sep, rest = text.partition("\n## JSON keys\n")
+    if not sep:
+        raise ValueError('no "## JSON keys" section')
+    start = rest.index("\n- `") + 1
+    end = rest.find("\n\n", start)
+    end = len(rest) if end < 0 else end + 1
+    return head + sep + rest[:start] + json_keys_markdown() + rest[end:]

@@ -17,7 +17,7 @@ import numpy as np
 from ..cracks.detector import CrackResult, Track
 from ..fronts import BandEdges, Jamming, PowerLaw, Saturation
 from .outputs import Alpha, Cracks, CrackWindow, JammingOut, Profiles
-from .registry import block_order, measure, path_value
+from .registry import block_order, columns, measure, path_value
 from .settings import Settings, settings_of
 
 __all__ = ["Results", "clean"]
@@ -93,6 +93,12 @@ class Results:
     def value(self, path: str) -> Any:
         """The value at dotted ``path`` of the JSON document (None where absent)."""
         return path_value(self.to_dict(), path)
+
+    def columns(self, sweep_only: bool = False) -> dict[str, Any]:
+        """Every registered column's value (:func:`~raftan.measures.registry.columns`), by
+        column name; None where not measured."""
+        doc = self.to_dict()
+        return {c.name: path_value(doc, c.path) for c in columns(sweep_only)}
 
     def stage(self, name: str) -> Any:
         """The output of measure ``name``: computed, or restored from a stored JSON;

@@ -7,7 +7,7 @@ Layout of the output folder DIR::
     DIR/points/NAME/point.json     the point's record: grid values, status, error, wall times,
                                    the analysis settings and the trajectory's size and mtime
     DIR/points/NAME/raftbox.log    raftbox's messages
-    DIR/results.csv                one row per point (:data:`COLUMNS`)
+    DIR/results.csv                one row per point (:func:`table_columns`)
     DIR/summary.csv, DIR/*.png     the study (raftan.sweep.study, raftan.sweep.plots)
     DIR/.raftan-sweep.json         which sweep file made the folder (:func:`check_folder`)
 
@@ -47,13 +47,14 @@ from typing import Any, Callable, Iterator
 from tqdm import tqdm
 
 from .. import __version__
-from ..analysis import Analysis, Settings
+from ..analysis import Analysis, Results, Settings
 from ..errors import TrajectoryError, one_line
 from ..io import open_trajectory
-from ..jsonfile import write_json
+from ..jsonfile import read_json, write_json
+from ..measures import registry
 from .file import Point, RaftboxKeys, Sweep, SweepError
 
-__all__ = ["PointJob", "PointState", "SweepOutcome", "COLUMNS", "point_state", "run_point",
+__all__ = ["PointJob", "PointState", "SweepOutcome", "table_columns", "point_state", "run_point",
            "folder_state", "point_row", "result_columns", "write_results", "plan", "run_sweep",
            "trajectory_problem", "check_folder", "MARKER"]
 
@@ -61,23 +62,19 @@ FINISHED = ("ok", "not_jammed")
 # Resolved values every row carries, whether or not the grid varies them.
 ALWAYS = ("system.radius", "system.phi_init", "surfactant.dgamma", "system.seed",
           "surfactant.phi_rcp")
-COLUMNS = ("point", "status", "t_star", "R_star", "W_star", "phi_star", "N", "N_star",
-           "N_final", "alpha_mean_deg", "alpha_std_deg", "alpha_faces", "exp_R_L",
-           "exp_R_L_err", "exp_R_T", "exp_R_T_err", "exp_W", "exp_W_err", "exp_R_s",
-           "exp_R_s_err", "N_strain", "N_mass", "C2", "particles", "t_end",
-           "wall_raftbox_s", "wall_analysis_s", "wall_time_s", "error")
+# A point's own columns of results.csv, before and after the analysis's.
+HEAD = ("point", "status")
+TAIL = ("wall_raftbox_s", "wall_analysis_s", "wall_time_s", "error")
+
+
+def table_columns() -> tuple[str, ...]:
+    """results.csv's columns after the grid and resolved values: :data:`HEAD`, every
+    registered measure's sweep columns (:func:`raftan.measures.registry.columns`), then
+    :data:`TAIL`."""
+    return (*HEAD, *(c.name for c in registry.columns(sweep_only=True)), *TAIL)
 
 
 # --------------------------------------------------------------------------- point files
-def _read_json(path: Path) -> dict[str, Any] | None:
-    try:
-        with open(path) as fh:
-            doc = json.load(fh)
-    except (OSError, ValueError):
-        return None
-    return doc if isinstance(doc, dict) else None
-
-
 def _fingerprint(path: Path) -> dict[str, int]:
     st = path.stat()
     return {"size": st.st_size, "mtime_ns": st.st_mtime_ns}
@@ -147,7 +144,7 @@ def folder_state(folder: Path, parameters: dict[str, str], expected: dict[str, s
                  keys: RaftboxKeys, settings: dict[str, Any]) -> PointState:
     """The state of a point's folder, from the point's grid values, resolved configuration
     and analysis settings; raises SweepError when the folder holds other parameters."""
-    record = _read_json(folder / "point.json")
+    record = read_json(folder / "point.json")
     if record is not None and record.get("parameters") != parameters:
         raise SweepError(f"{folder}: point.json records parameters "
                          f"{record.get('parameters')}, not {parameters}: use another "
@@ -167,7 +164,7 @@ def folder_state(folder: Path, parameters: dict[str, str], expected: dict[str, s
         return PointState("analyse", "analysis of an older trajectory", record)
     if record.get("settings") != settings:
         return PointState("analyse", "analysis settings changed", record)
-    if _read_json(folder / "analysis.json") is None:
+    if read_json(folder / "analysis.json") is None:
         return PointState("analyse", "analysis.json missing or unreadable", record)
     return PointState("done", "complete", record)
 
@@ -313,45 +310,28 @@ def point_row(sweep: Sweep, point: Point, folder: Path) -> dict[str, Any]:
         text = conf[k]
         row.setdefault(k, repr(float(text)) if sweep.keys.specs[k].kind == "number" and
                        k not in dict(sweep.overrides(point)) else text)
-    record = _read_json(folder / "point.json") or {}
-    doc = (_read_json(folder / "analysis.json") or {}) if record.get("status") in FINISHED else {}
-    jam = doc.get("jamming", {})
-    cracks = doc.get("cracks", {})
-    alpha = doc.get("alpha", {})
-    theory = doc.get("theory", {})
-    exps = doc.get("exponents", {}) or {}
-    series = doc.get("series", {})
+    record = read_json(folder / "point.json") or {}
+    doc = (read_json(folder / "analysis.json") or {}) if record.get("status") in FINISHED else {}
     wall = [record.get("wall_raftbox_s"), record.get("wall_analysis_s")]
+    row.update(Results.from_json(doc).columns(sweep_only=True))
     row.update({
         "point": point.name,
         "status": record.get("status", "missing"),
-        "t_star": jam.get("t_star"), "R_star": jam.get("R_star"), "W_star": jam.get("W_star"),
-        "phi_star": jam.get("phi_star"),
-        "N": cracks.get("N"), "N_star": cracks.get("N_star"), "N_final": cracks.get("N_final"),
-        "alpha_mean_deg": alpha.get("mean_deg"), "alpha_std_deg": alpha.get("std_deg"),
-        "alpha_faces": alpha.get("n_faces"),
-        "N_strain": theory.get("N_strain"), "N_mass": theory.get("N_mass"),
-        "C2": theory.get("C2"), "particles": doc.get("particles"),
-        "t_end": (series.get("time") or [None])[-1],
         "wall_raftbox_s": wall[0], "wall_analysis_s": wall[1],
         "wall_time_s": sum(w for w in wall if w is not None) if any(w is not None for w in wall)
         else None,
         "error": record.get("error"),
     })
-    for q in ("R_L", "R_T", "W", "R_s"):
-        fit = exps.get(q) or {}
-        row[f"exp_{q}"] = fit.get("exponent")
-        row[f"exp_{q}_err"] = fit.get("stderr")
     return {k: _num(v) for k, v in row.items()}
 
 
 def result_columns(sweep: Sweep) -> list[str]:
     """The grid keys, then (with variants) the variant's name and the keys variants set,
-    then :data:`ALWAYS` and :data:`COLUMNS`."""
+    then :data:`ALWAYS` and :func:`table_columns`."""
     grid = [k for k, _ in sweep.grid]
     varied = (["variant"] + [k for k in sweep.variant_keys() if k not in ALWAYS]
               if sweep.variants else [])
-    return grid + varied + [k for k in ALWAYS if k not in grid] + list(COLUMNS)
+    return grid + varied + [k for k in ALWAYS if k not in grid] + list(table_columns())
 
 
 def write_results(path: Path, columns: list[str], rows: list[dict[str, Any]]) -> None:
@@ -396,7 +376,7 @@ def check_folder(sweep: Sweep, outdir: str | os.PathLike, inputs: list[str],
     if not out.is_dir():
         raise SweepError(f"-o {outdir}: exists and is not a folder")
     mine = str(Path(sweep.path).resolve())
-    marker = _read_json(out / MARKER)
+    marker = read_json(out / MARKER)
     if marker is not None:
         owner = marker.get("sweep_file")
         if owner == mine or force:
@@ -505,7 +485,7 @@ def run_sweep(sweep: Sweep, outdir: str | os.PathLike, raftbox: str, *,
     outdir.mkdir(parents=True, exist_ok=True)
     lock = _Lock(outdir)
     marker = {"sweep_file": str(Path(sweep.path).resolve())}
-    if _read_json(outdir / MARKER) != marker:
+    if read_json(outdir / MARKER) != marker:
         write_json(marker, outdir / MARKER)
     try:
         return _run_locked(sweep, outdir, raftbox, states, scheduler, workers, threads,
@@ -635,7 +615,7 @@ def _submit(sweep: Sweep, raftbox: str, todo: list[State], scheduler: str | None
                 elif fut.status == "lost":
                     # Finished, then its worker died before the result was fetched: the
                     # point's folder holds the record.
-                    record = _read_json(folder / "point.json") or {"status": "failed"}
+                    record = read_json(folder / "point.json") or {"status": "failed"}
                 else:
                     try:
                         exc = fut.exception()
@@ -692,7 +672,7 @@ def _record_lost(job: PointJob, error: str) -> dict[str, Any]:
     """Record a point whose task Dask could not finish (e.g. its workers kept dying)."""
     folder = Path(job.folder)
     folder.mkdir(parents=True, exist_ok=True)
-    record = _read_json(folder / "point.json") or {"name": job.name,
+    record = read_json(folder / "point.json") or {"name": job.name,
                                                    "parameters": job.parameters}
     record.update(status="failed", error=error, finished=time.time())
     write_json(record, folder / "point.json")
