@@ -1,4 +1,9 @@
-"""Figures of one analysed run (the only module that uses matplotlib).
+"""Figures of one analysed run (matplotlib, no pyplot). matplotlib is imported by this
+module and the other figure modules only: the studies' (:mod:`raftan.sweep.plots`,
+:mod:`raftan.fidelity.plots`, :mod:`raftan.reproduce.figures`, the report's
+:mod:`raftan.reproduce.document`) and the crack estimators' and labels'
+(:mod:`raftan.cracks.estimator_plots`, :mod:`raftan.cracks.labels`, there inside its drawing
+functions only).
 
 :func:`run_figures` draws, from an :class:`raftan.analysis.Results` and its trajectory, and
 :func:`plot_run` writes (``raftan plot``):

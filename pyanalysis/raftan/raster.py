@@ -38,7 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-__all__ = ["View", "coverage", "camera", "quantize", "Camera"]
+__all__ = ["View", "coverage", "camera", "quantize", "Camera", "corner_area"]
 
 # Corner evaluations per chunk: bounds the temporaries to a few hundred MB at any resolution.
 _CHUNK_CORNERS = 1 << 22
@@ -114,7 +114,7 @@ class View:
                                 (self.y_top - xy[:, 1]) / self.pixel])
 
 
-def _corner_area(x: np.ndarray, y: np.ndarray, a: np.ndarray) -> np.ndarray:
+def corner_area(x: np.ndarray, y: np.ndarray, a: np.ndarray) -> np.ndarray:
     """g(x, y): signed area of the disk of radius ``a`` at the origin inside [0, x] x [0, y]
     (see the module docstring); arrays broadcast together."""
     ax = np.minimum(np.abs(x), a)
@@ -159,7 +159,7 @@ def coverage(positions: np.ndarray, diameters: np.ndarray | float, view: View) -
         j0, i0, a = j0_all[sl], i0_all[sl], ra[sl, None, None]
         cx = (j0[:, None] + offs[None, :] - u[sl, None])[:, None, :]    # (P, 1, s+1)
         cy = (i0[:, None] + offs[None, :] - v[sl, None])[:, :, None]    # (P, s+1, 1)
-        g = _corner_area(cx, cy, a)                                      # (P, s+1, s+1)
+        g = corner_area(cx, cy, a)                                      # (P, s+1, s+1)
         area = g[:, 1:, 1:] - g[:, :-1, 1:] - g[:, 1:, :-1] + g[:, :-1, :-1]
         ii = i0[:, None, None] + np.arange(s)[None, :, None]
         jj = j0[:, None, None] + np.arange(s)[None, None, :]

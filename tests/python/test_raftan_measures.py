@@ -160,3 +160,25 @@ def test_plot_and_compare_take_an_analysis_json(power_run, tmp_path):
     r = runner.invoke(main, ["compare", str(doc), power_run.path, "--json", "-", "-q"])
     assert r.exit_code == 0, r.output
     assert all(row["difference"] in (0, None) for row in json.loads(r.stdout)["rows"])
+
+
+def test_matplotlib_only_in_the_figure_modules_plots_names():
+    """The modules that import matplotlib are raftan.plots and those its docstring names."""
+    import ast
+    import re
+    from pathlib import Path
+
+    import raftan
+    from raftan import plots
+    root = Path(raftan.__file__).parent
+    users = set()
+    for path in root.rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = ([a.name for a in node.names] if isinstance(node, ast.Import) else
+                     [node.module or ""] if isinstance(node, ast.ImportFrom) else [])
+            if any(n.split(".")[0] == "matplotlib" for n in names):
+                rel = path.relative_to(root.parent).with_suffix("")
+                users.add(".".join(rel.parts))
+    first = plots.__doc__.split("\n\n", 1)[0]
+    named = set(re.findall(r":mod:`(raftan\.[\w.]+)`", first)) | {"raftan.plots"}
+    assert users == named

@@ -22,7 +22,7 @@ from raftan.reproduce.claims import (FAILS, HOLDS, UNDECIDED, UNMEASURED, VERDIC
 from raftan.reproduce.document import Report, html_page, markdown
 from raftan.reproduce.figures import alpha_figure
 from raftan.reproduce.runs import Run, groups_of
-from raftan.reproduce.settings import ReportSettings
+from raftan.sweep.report_settings import ReportSettings
 from raftan.cli import main
 from raftan.sweep.file import REPORT_FIELDS, RaftboxKeys, SweepError, load_sweep
 

@@ -70,7 +70,7 @@ from ..errors import TrajectoryError, one_line
 from .frametimes import frame_times
 from ..io.image import FORMAT_NAME, FORMAT_VERSION
 from .levels import class_level_bias, class_levels, pixel_phi
-from ..raster import _corner_area
+from ..raster import corner_area
 
 __all__ = ["ImageSettings", "FrameSource", "process", "HOLE_MIN_AREA"]
 
@@ -386,10 +386,10 @@ def annulus_weights(shape: tuple[int, int], centre: tuple[float, float], width: 
             inside = np.where(live, 1.0, 0.0)
             if cut.any():
                 a = (k[cut] + 1) * width
-                inside[cut] = (_corner_area(x1[cut], y1[cut], a)
-                               - _corner_area(x0[cut], y1[cut], a)
-                               - _corner_area(x1[cut], y0[cut], a)
-                               + _corner_area(x0[cut], y0[cut], a))
+                inside[cut] = (corner_area(x1[cut], y1[cut], a)
+                               - corner_area(x0[cut], y1[cut], a)
+                               - corner_area(x1[cut], y0[cut], a)
+                               + corner_area(x0[cut], y0[cut], a))
             w = inside - below
             ok = live & (w > 1e-12)
             rows.append(k[ok])

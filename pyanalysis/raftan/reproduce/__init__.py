@@ -2,12 +2,10 @@
 (Bandi, Tallinen & Mahadevan, EPL 2011), as a report with one row per claim and the
 paper-style figures (docs/reproduce.md).
 
-- :mod:`.settings`  the ``[reproduce]`` table of a study file (:class:`ReportSettings`)
+- :mod:`raftan.sweep.report_settings`  the ``[reproduce]`` table of a study file
+  (:class:`ReportSettings`)
 - :mod:`.runs`      a study's point folders read back (analysis.json, run.h5)
 - :mod:`.claims`    each claim's measurement and verdict rule
 - :mod:`.figures`   the paper-style figures (matplotlib)
 - :mod:`.document`  report.md and report.html
-
-Nothing is imported here, so that :mod:`raftan.sweep.file` can read the settings without
-pulling in the rest.
 """

@@ -36,7 +36,7 @@ from scipy import stats
 from ..io import PHI_RCP
 from ..sweep.study import fit_c2
 from .runs import DGAMMA_KEY, Group, Run
-from .settings import ReportSettings
+from ..sweep.report_settings import ReportSettings
 
 __all__ = ["HOLDS", "FAILS", "UNDECIDED", "UNMEASURED", "VERDICTS", "Estimate", "Check", "Claim",
            "combine", "interval_verdict", "monotone_decrease", "evaluate", "CLAIMS"]

@@ -24,7 +24,7 @@ from ..sweep.study import Series
 from ..sweep.plots import OKABE_ITO, figure_n, figure_rw
 from .claims import Estimate, mean_depth
 from .runs import Group, Run, nearest_phi_init, run_positions, run_profiles
-from .settings import ReportSettings
+from ..sweep.report_settings import ReportSettings
 
 __all__ = ["FigureCaption", "paper_figures"]
 

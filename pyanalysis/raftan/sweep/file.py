@@ -14,7 +14,7 @@ A sweep file is TOML::
     [analysis]                         # optional: raftan.analysis.Settings fields
     crack_stride = 2
     [reproduce]                        # optional: raftan reproduce's report settings
-    phi_init_shown = 0.4               # (raftan.reproduce.settings.ReportSettings)
+    phi_init_shown = 0.4               # (raftan.sweep.report_settings.ReportSettings)
     [centre]                           # optional: grid values every variant starts from
     surfactant.dgamma = 3
     system.phi_init = 0.3
@@ -55,7 +55,7 @@ from urllib.parse import quote
 
 from ..analysis import Settings
 from ..measures.registry import settings_table
-from ..reproduce.settings import ReportSettings
+from .report_settings import ReportSettings
 
 __all__ = ["SweepError", "KeySpec", "RaftboxKeys", "Point", "Sweep", "find_raftbox",
            "load_sweep", "value_text"]

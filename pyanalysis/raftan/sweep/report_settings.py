@@ -1,5 +1,7 @@
 """The ``[reproduce]`` table of a study file: which runs the figures show, which crack
-count series the claims use, and the tolerances of the verdict rules (docs/reproduce.md)."""
+count series the claims use, and the tolerances of the verdict rules (docs/reproduce.md).
+Read with the rest of the sweep file (:mod:`raftan.sweep.file`), used by
+:mod:`raftan.reproduce`."""
 
 from __future__ import annotations
 
