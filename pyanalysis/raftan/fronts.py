@@ -264,6 +264,59 @@ def _find_knee(x: np.ndarray, y: np.ndarray, half_width: float, still: float, to
     return _Knee("knee", float(max(x_knee, x[0])), rate)
 
 
+def _settled_knee(knee: _Knee, t: np.ndarray, x: np.ndarray, y: np.ndarray, window: float,
+                  tol: float) -> tuple[_Knee, bool] | Jamming:
+    """The knee to take t* from and whether t* is an upper bound (no rise seen: the first
+    frame); or the not-jammed result when the series cannot tell (too short, still rising)."""
+    if knee.kind == "short":
+        # Too few frames (or too short in ln t) for one window: flat when the whole series
+        # rises by less than tol, else undecided.
+        if np.ptp(x) > 0 and abs(np.polyfit(x, y, 1)[0]) * np.ptp(x) < tol:
+            return _Knee("knee", float(x[0])), True
+        return Jamming(False, f"too short to reach jamming: {t.size} frames over a factor "
+                       f"{t[-1] / t[0]:.3g} in t, too few to tell a plateau from a rise "
+                       f"(window: a factor {np.exp(2 * window):.3g})", None, None, None, None)
+    if knee.kind == "flat":
+        return _Knee("knee", float(x[0]), knee.rise_rate), True
+    if knee.kind == "rising":
+        return Jamming(False, f"too short to reach jamming: the peak packing fraction still "
+                       f"rises at t = {np.exp(knee.x):.4g}, the last time with a whole window "
+                       f"of frames about it (phi_p = {y[-1]:.3f} at the last frame, "
+                       f"t = {t[-1]:.4g})", None, None, None, None, rise_rate=knee.rise_rate)
+    return knee, False
+
+
+def _late_line(x: np.ndarray, y: np.ndarray, c: float
+               ) -> tuple[float, float | None, float, float | None]:
+    """The peak from ln t* = ``c`` on: (phi*, the creep (slope per e-fold of t, None with
+    fewer than 2 frames), its standard error (0 with fewer than 4), the rise to the end)."""
+    after = x >= c - 1e-12
+    n_after = int(after.sum())
+    phi_star = float(np.mean(y[after])) if n_after else float(y[-1])
+    if not (n_after >= 2 and np.ptp(x[after]) > 0):
+        return phi_star, None, 0.0, None
+    creep_err = 0.0
+    if n_after >= 4:
+        (slope, _), cov = np.polyfit(x[after] - c, y[after], 1, cov=True)
+        creep_err = float(np.sqrt(max(cov[0, 0], 0.0)))
+    else:
+        slope, _ = np.polyfit(x[after] - c, y[after], 1)
+    return phi_star, float(slope), creep_err, float(slope) * float(x[-1] - c)
+
+
+def _knee_interval(x: np.ndarray, y: np.ndarray, window: float, still: float, tol: float,
+                   n_boot: int, seed: int) -> tuple[float | None, float | None]:
+    """t*'s 68% interval (tau) over ``n_boot`` bootstrap resamplings of the frames."""
+    rng = np.random.default_rng(seed)
+    draws = rng.multinomial(x.size, np.full(x.size, 1.0 / x.size), size=n_boot)
+    knees = [k.x for k in (_find_knee(x, y, window, still, tol, w) for w in draws)
+             if k.kind == "knee"]
+    if not knees:
+        return None, None
+    lo, hi = (float(np.exp(v)) for v in np.percentile(knees, [16, 84]))
+    return lo, hi
+
+
 def find_jamming(t: np.ndarray, peak: np.ndarray, phi_0: float, *, tol: float = 0.02,
                  min_frames_after: int = 3, min_contrast: float = 0.05,
                  window: float = 0.35, still: float = 0.25, creep_max: float = 0.25,
@@ -286,47 +339,17 @@ def find_jamming(t: np.ndarray, peak: np.ndarray, phi_0: float, *, tol: float = 
         return Jamming(False, "too short to reach jamming: fewer than 2 frames",
                        None, None, None, None)
     x = np.log(t)
-    knee = _find_knee(x, y, window, still, tol)
-    upper = False
-    if knee.kind == "short":
-        # Too few frames (or too short in ln t) for one window: flat when the whole series
-        # rises by less than tol, else undecided.
-        if np.ptp(x) > 0 and abs(np.polyfit(x, y, 1)[0]) * np.ptp(x) < tol:
-            knee, upper = _Knee("knee", float(x[0])), True
-        else:
-            return Jamming(False, f"too short to reach jamming: {t.size} frames over a factor "
-                           f"{t[-1] / t[0]:.3g} in t, too few to tell a plateau from a rise "
-                           f"(window: a factor {np.exp(2 * window):.3g})", None, None, None, None)
-    elif knee.kind == "flat":
-        knee, upper = _Knee("knee", float(x[0]), knee.rise_rate), True
-    elif knee.kind == "rising":
-        return Jamming(False, f"too short to reach jamming: the peak packing fraction still "
-                       f"rises at t = {np.exp(knee.x):.4g}, the last time with a whole window "
-                       f"of frames about it (phi_p = {y[-1]:.3f} at the last frame, "
-                       f"t = {t[-1]:.4g})", None, None, None, None, rise_rate=knee.rise_rate)
+    settled = _settled_knee(_find_knee(x, y, window, still, tol), t, x, y, window, tol)
+    if isinstance(settled, Jamming):
+        return settled
+    knee, upper = settled
     c = knee.x
     t_star = float(np.exp(c))
     after = x >= c - 1e-12
     n_after = int(after.sum())
-    rise = creep = None
-    creep_err = 0.0
-    phi_star = float(np.mean(y[after])) if n_after else float(y[-1])
-    if n_after >= 2 and np.ptp(x[after]) > 0:
-        if n_after >= 4:
-            (slope, _), cov = np.polyfit(x[after] - c, y[after], 1, cov=True)
-            creep_err = float(np.sqrt(max(cov[0, 0], 0.0)))
-        else:
-            slope, _ = np.polyfit(x[after] - c, y[after], 1)
-        creep = float(slope)
-        rise = creep * float(x[-1] - c)
-    lo = hi = None
-    if not upper and n_boot > 0:
-        rng = np.random.default_rng(seed)
-        draws = rng.multinomial(x.size, np.full(x.size, 1.0 / x.size), size=n_boot)
-        knees = [k.x for k in (_find_knee(x, y, window, still, tol, w) for w in draws)
-                 if k.kind == "knee"]
-        if knees:
-            lo, hi = (float(np.exp(v)) for v in np.percentile(knees, [16, 84]))
+    phi_star, creep, creep_err, rise = _late_line(x, y, c)
+    lo, hi = (_knee_interval(x, y, window, still, tol, n_boot, seed)
+              if not upper and n_boot > 0 else (None, None))
     rate = knee.rise_rate
     ratio = creep / rate if creep is not None and rate else None
     frame_star = int(fidx[np.argmax(after)]) if n_after else None

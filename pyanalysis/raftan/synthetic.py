@@ -248,6 +248,59 @@ def _attr(value):
     return np.bytes_(value) if isinstance(value, str) else value
 
 
+def _write_particles(f: h5py.File, steps: np.ndarray, times: np.ndarray,
+                     frames: Sequence[np.ndarray], diameter: np.ndarray, nf: int,
+                     compression: int, mass: float) -> None:
+    """The H5MD header and /particles/trajectory: every frame's positions (d), the first
+    ``nf`` frames' (zero) velocities, the diameters (d) and masses."""
+    N = len(diameter)
+    h5 = f.create_group("h5md")
+    h5.attrs["version"] = np.array([1, 1], dtype=np.int32)
+    h5.create_group("author").attrs["name"] = _attr("raftan synthetic")
+    cr = h5.create_group("creator")
+    cr.attrs["name"] = _attr("raftbox")
+    cr.attrs["version"] = _attr("synthetic")
+    tr = f.create_group("particles/trajectory")
+    box = tr.create_group("box")
+    box.attrs["dimension"] = np.int32(3)
+    box.attrs["boundary"] = np.array([b"none"] * 3, dtype="S4")
+    kw = dict(compression="gzip", compression_opts=compression)
+    for name, count in (("position", len(frames)), ("velocity", nf)):
+        g = tr.create_group(name)
+        g.create_dataset("step", data=steps[:count], maxshape=(None,))
+        g.create_dataset("time", data=times[:count], maxshape=(None,))
+        ds = g.create_dataset("value", shape=(count, N, 3), dtype=np.float32,
+                              maxshape=(None, N, 3), chunks=(1, N, 3), **kw)
+        buf = np.zeros((N, 3), dtype=np.float32)
+        for k in range(count):
+            if name == "position":
+                buf[:, :2] = frames[k]
+            ds[k] = buf                             # velocities stay zero
+    tr.create_dataset("diameter", data=np.asarray(diameter, dtype=np.float64))
+    tr.create_dataset("mass", data=np.full(N, mass))
+
+
+def _write_parameters(f: h5py.File, times: np.ndarray, N: int, engine: str, dt: float,
+                      system: dict, surfactant: dict, run: dict, units: dict) -> None:
+    """/parameters: raftbox's top-level attributes, its config text and one group per
+    section."""
+    p = f.create_group("parameters")
+    sections = {"system": system, "forces": {"attraction": 1.0, "attraction_range": 0.1,
+                                             "friction": 0.0},
+                "surfactant": surfactant, "run": run, "units": units}
+    config = "\n".join(f"[{s}]\n" + "\n".join(f"{k} = {v}" for k, v in kv.items())
+                       for s, kv in sections.items())
+    for k, v in {"dimension": 2, "seed": int(system.get("seed", 0)), "engine": engine,
+                 "raftbox_version": "synthetic", "box2d_version": "none",
+                 "particle_count": N, "t_start": float(times[0]), "dt": dt,
+                 "config": config}.items():
+        p.attrs[k] = _attr(v)
+    for s, kv in sections.items():
+        g = p.create_group(s)
+        for k, v in kv.items():
+            g.attrs[k] = _attr(v)
+
+
 def write_trajectory(path: str | os.PathLike, times: np.ndarray, frames: Sequence[np.ndarray],
                      diameter: np.ndarray, *, front_radius: np.ndarray,
                      system: dict, surfactant: dict, run: dict | None = None,
@@ -264,31 +317,9 @@ def write_trajectory(path: str | os.PathLike, times: np.ndarray, frames: Sequenc
     dt = float(run.get("dt", 0.05)) if run else 0.05
     steps = np.round((times - times[0]) / dt).astype(np.int64)
     with h5py.File(path, "w") as f:
-        h5 = f.create_group("h5md")
-        h5.attrs["version"] = np.array([1, 1], dtype=np.int32)
-        h5.create_group("author").attrs["name"] = _attr("raftan synthetic")
-        cr = h5.create_group("creator")
-        cr.attrs["name"] = _attr("raftbox")
-        cr.attrs["version"] = _attr("synthetic")
-        tr = f.create_group("particles/trajectory")
-        box = tr.create_group("box")
-        box.attrs["dimension"] = np.int32(3)
-        box.attrs["boundary"] = np.array([b"none"] * 3, dtype="S4")
-        kw = dict(compression="gzip", compression_opts=compression)
         nf = F - drop_last
-        for name, count in (("position", F), ("velocity", nf)):
-            g = tr.create_group(name)
-            g.create_dataset("step", data=steps[:count], maxshape=(None,))
-            g.create_dataset("time", data=times[:count], maxshape=(None,))
-            ds = g.create_dataset("value", shape=(count, N, 3), dtype=np.float32,
-                                  maxshape=(None, N, 3), chunks=(1, N, 3), **kw)
-            buf = np.zeros((N, 3), dtype=np.float32)
-            for k in range(count):
-                if name == "position":
-                    buf[:, :2] = frames[k]
-                ds[k] = buf                             # velocities stay zero
-        tr.create_dataset("diameter", data=np.asarray(diameter, dtype=np.float64))
-        tr.create_dataset("mass", data=np.full(N, float(system.get("mass", 1.0))))
+        _write_particles(f, steps, times, frames, diameter, nf, compression,
+                         float(system.get("mass", 1.0)))
         obs = f.create_group("observables")
         K = float(surfactant.get("K", 0.94))
         c = np.sqrt(float(surfactant.get("phi_rcp", PHI_RCP)) / (system["phi_init"] * times))
@@ -298,25 +329,11 @@ def write_trajectory(path: str | os.PathLike, times: np.ndarray, frames: Sequenc
             g.create_dataset("step", data=steps[:nf], maxshape=(None,))
             g.create_dataset("time", data=times[:nf], maxshape=(None,))
             g.create_dataset("value", data=val[:nf], maxshape=(None,))
-        p = f.create_group("parameters")
         run = dict(run or {})
         run.setdefault("engine", engine)
         run.setdefault("dt", dt)
-        units = dict(units or {"d": 0.0, "dgamma": 0.0, "mu": 0.0, "rho": 0.0})
-        sections = {"system": system, "forces": {"attraction": 1.0, "attraction_range": 0.1,
-                                                 "friction": 0.0},
-                    "surfactant": {"K": K, **surfactant}, "run": run, "units": units}
-        config = "\n".join(f"[{s}]\n" + "\n".join(f"{k} = {v}" for k, v in kv.items())
-                           for s, kv in sections.items())
-        for k, v in {"dimension": 2, "seed": int(system.get("seed", 0)), "engine": engine,
-                     "raftbox_version": "synthetic", "box2d_version": "none",
-                     "particle_count": N, "t_start": float(times[0]), "dt": dt,
-                     "config": config}.items():
-            p.attrs[k] = _attr(v)
-        for s, kv in sections.items():
-            g = p.create_group(s)
-            for k, v in kv.items():
-                g.attrs[k] = _attr(v)
+        _write_parameters(f, times, N, engine, dt, system, {"K": K, **surfactant}, run,
+                          dict(units or {"d": 0.0, "dgamma": 0.0, "mu": 0.0, "rho": 0.0}))
 
 
 @dataclass
@@ -335,6 +352,33 @@ class BandRun:
     crack_frames: np.ndarray    # (F,) bool: frame has cracks
     n_particles: int
     phi_0: float
+
+
+def _band_packing(times: np.ndarray, phi_band: float, phi_start: float | None,
+                  t_jam: float | None) -> np.ndarray:
+    """The band's packing fraction at each of ``times`` (tau): rising linearly in ln t from
+    ``phi_start`` to ``phi_band`` at ``t_jam``, then flat (flat throughout without them)."""
+    if t_jam is None or phi_start is None:
+        return np.full(len(times), phi_band)
+    frac = np.clip(np.log(times / times[0]) / np.log(t_jam / times[0]), 0.0, 1.0)
+    return phi_start + (phi_band - phi_start) * frac
+
+
+def _equal_counts(frames: list[np.ndarray], outers: list[np.ndarray], R_L: np.ndarray,
+                  rng: np.random.Generator) -> int:
+    """Remove random disks of the undisturbed region (``outers``) from each frame, in place,
+    down to the smallest frame's count; returns that count. ValueError when a frame has
+    too few (its band reaches the wall)."""
+    n = min(len(p) for p in frames)
+    for k in range(len(frames)):
+        extra = len(frames[k]) - n
+        if extra:
+            cand = np.nonzero(outers[k])[0]
+            if cand.size < extra:
+                raise ValueError(f"frame {k}: the band reaches the wall (R_L = {R_L[k]:.1f} d)")
+            drop = rng.choice(cand, size=extra, replace=False)
+            frames[k] = np.delete(frames[k], drop, axis=0)
+    return n
 
 
 def band_run(path: str | os.PathLike, *, R_sys: float = 120.0, phi_0: float = 0.3,
@@ -365,11 +409,7 @@ def band_run(path: str | os.PathLike, *, R_sys: float = 120.0, phi_0: float = 0.
     times = np.asarray(times, dtype=float)
     F = len(times)
     R_T = R_T0 * (times / times[0]) ** exponent
-    if t_jam is None or phi_start is None:
-        phib = np.full(F, phi_band)
-    else:
-        frac = np.clip(np.log(times / times[0]) / np.log(t_jam / times[0]), 0.0, 1.0)
-        phib = phi_start + (phi_band - phi_start) * frac
+    phib = _band_packing(times, phi_band, phi_start, t_jam)
     R_L = R_T * np.sqrt(phib / (phib - phi_0))
     cracked = np.ones(F, bool) if t_jam is None else times >= t_jam
     thetas = (crack_theta0 + 2 * np.pi * np.arange(n_cracks) / max(n_cracks, 1)) % (2 * np.pi)
@@ -384,15 +424,7 @@ def band_run(path: str | os.PathLike, *, R_sys: float = 120.0, phi_0: float = 0.
         outers.append(outer)
         if progress:
             progress(k)
-    n = min(len(p) for p in frames)
-    for k in range(F):
-        extra = len(frames[k]) - n
-        if extra:
-            cand = np.nonzero(outers[k])[0]
-            if cand.size < extra:
-                raise ValueError(f"frame {k}: the band reaches the wall (R_L = {R_L[k]:.1f} d)")
-            drop = rng.choice(cand, size=extra, replace=False)
-            frames[k] = np.delete(frames[k], drop, axis=0)
+    n = _equal_counts(frames, outers, R_L, rng)
     fe = exponent if front_exponent is None else front_exponent
     front = front_factor * R_T * (times / times[0]) ** (fe - exponent)
     nw = F if frames_written is None else frames_written

@@ -356,7 +356,8 @@ THEORY = register(Measure(
     summary=_theory_summary,
     key_numbers=_theory_keys,
     columns=(Column("N_strain", "theory.N_strain"), Column("N_mass", "theory.N_mass"),
-             Column("C2", "theory.C2")),
+             Column("C2", "theory.C2"),
+             Column("N_over_N_strain", "theory.N_over_N_strain", sweep=False)),
     restore=lambda r: r.to_dict()["theory"],
 ))
 

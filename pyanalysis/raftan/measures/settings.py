@@ -34,9 +34,7 @@ class Settings:
             raise AttributeError(f"Settings has no setting {name!r}") from None
 
     def __setattr__(self, name: str, value: Any) -> None:
-        if name not in self._values:
-            raise AttributeError(f"Settings has no setting {name!r}")
-        self._values[name] = value
+        raise AttributeError("Settings are read-only: make new ones, Settings(**values)")
 
     def __eq__(self, other: object) -> bool:
         return isinstance(other, Settings) and self._values == other._values
@@ -47,10 +45,6 @@ class Settings:
     def as_dict(self) -> dict[str, Any]:
         """Every setting by name (the JSON's ``settings``), ``progress`` last."""
         return dict(self._values)
-
-    def replace(self, **values: Any) -> "Settings":
-        """A copy with ``values`` changed."""
-        return Settings(**{**self._values, **values})
 
 
 def settings_of(doc: dict[str, Any]) -> Settings:

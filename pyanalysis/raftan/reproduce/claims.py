@@ -160,52 +160,40 @@ def monotone_decrease(x: Sequence[float], y: Sequence[float], p_value: float
 
 
 # ------------------------------------------------------------------ per-run values
-def _get(block: dict, key: str) -> float | None:
-    v = block.get(key)
-    return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else None
-
-
 def exponent_of(q: str, s: ReportSettings) -> Callable[[Run], float | None]:
     """The fitted exponent of R_L, R_T or W when its fit spans ``min_fit_decades``."""
     def value(run: Run) -> float | None:
-        fit = run.block("exponents").get(q) if run.jammed else None
-        if not fit or not fit.get("t_min") or not fit.get("t_max"):
+        fit = run.results.fits.get(q) if run.jammed else None
+        if not fit or not fit.t_min or not fit.t_max:
             return None
-        if math.log10(fit["t_max"] / fit["t_min"]) < s.min_fit_decades:
+        if math.log10(fit.t_max / fit.t_min) < s.min_fit_decades:
             return None
-        return _get(fit, "exponent")
+        return float(fit.exponent)
     return value
 
 
-def jamming_value(key: str) -> Callable[[Run], float | None]:
-    return lambda run: _get(run.block("jamming"), key) if run.jammed else None
+def column_value(name: str) -> Callable[[Run], float | None]:
+    """A jammed run's value of the registered column ``name`` (raftan.measures)."""
+    return lambda run: run.value(name) if run.jammed else None
 
 
-def crack_count(run: Run) -> float | None:
-    return _get(run.block("cracks"), "N") if run.jammed else None
-
-
-def n_over_strain(run: Run) -> float | None:
-    return _get(run.block("theory"), "N_over_N_strain") if run.jammed else None
+crack_count = column_value("N")
+n_over_strain = column_value("N_over_N_strain")
 
 
 def new_crack_fraction(s: ReportSettings) -> Callable[[Run], float | None]:
     """(N_final - N(t*)) / N_final from the count series ``s.n_series``."""
     def value(run: Run) -> float | None:
-        series = run.block("cracks").get(s.n_series) if run.jammed else None
+        series = run.results.value(f"cracks.{s.n_series}") if run.jammed else None
         if not series or not series[-1]:
             return None
         return (float(series[-1]) - float(series[0])) / float(series[-1])
     return value
 
 
-def alpha_value(key: str) -> Callable[[Run], float | None]:
-    return lambda run: _get(run.block("alpha"), key) if run.jammed else None
-
-
 def mean_depth(run: Run) -> float | None:
     """Mean depth (tip radius - R_T, d) of the cracks of the alpha frame."""
-    depths = [c.get("depth") for c in run.block("alpha").get("cracks") or []]
+    depths = [c.get("depth") for c in run.results.value("alpha.cracks") or []]
     depths = [d for d in depths if isinstance(d, (int, float))]
     return float(np.mean(depths)) if run.jammed and depths else None
 
@@ -247,7 +235,7 @@ def monotone_check(group: Group, f: Callable[[Run], float | None],
 
 def w_star_check(group: Group, s: ReportSettings) -> Check:
     """Relative change of W* across the phi_init range from a straight-line fit."""
-    used, vals = _values(group.runs, jamming_value("W_star"))
+    used, vals = _values(group.runs, column_value("W_star"))
     x = np.array([r.phi_init for r in used])
     if np.unique(x).size < 3:
         return Check(group.label, f"{_runs_text(len(used))}", UNMEASURED,
@@ -291,13 +279,13 @@ def n_mass_check(group: Group, s: ReportSettings) -> Check:
 def n_mass_star_check(group: Group, s: ReportSettings) -> Check:
     """C2* of N = C2* 4 pi phi*/phi_init, each run's own phi* in place of phi_RCP."""
     runs = [r for r in group.runs if (crack_count(r) or 0) > 0
-            and (jamming_value("phi_star")(r) or 0) > 0]
+            and (column_value("phi_star")(r) or 0) > 0]
     if len(runs) < 2:
         return Check(group.label, f"{_runs_text(len(runs))} with N > 0 and φ*", UNMEASURED,
                      f"{_runs_text(len(runs))} with N and φ* (need {max(2, s.min_runs)})",
                      _names(runs))
     n = np.array([crack_count(r) for r in runs])
-    phi_star = np.array([jamming_value("phi_star")(r) for r in runs])
+    phi_star = np.array([column_value("phi_star")(r) for r in runs])
     # fit_c2's 4 pi phi_rcp / phi_init with phi_rcp = 1 and phi_init / phi* per run.
     c2, c2_err = fit_c2(np.array([r.phi_init for r in runs]) / phi_star, n, 1.0)
     verdict, why = interval_verdict(Estimate(c2, c2_err, len(runs)), 1.0 / s.c2_factor,
@@ -351,29 +339,22 @@ def _exponent_claim(q: str, name: str, s: ReportSettings, groups: Sequence[Group
                          s) for g in groups])
 
 
-def evaluate(groups: Sequence[Group], s: ReportSettings | None = None) -> list[Claim]:
-    """Every claim of :data:`CLAIMS`, checked in every group."""
-    s = s or ReportSettings()
-    phi_rcp = float(next((r.row.get("surfactant.phi_rcp") for g in groups for r in g.runs
-                          if r.row.get("surfactant.phi_rcp")), PHI_RCP))
-    f = s.n_strain_factor
-    alpha_hi = s.alpha_std_factor * s.alpha_std_paper
+def _jammed_extra(g: Group) -> str:
+    done = [r for r in g.runs if r.finished]
+    return f"; {sum(r.jammed for r in done)} of {len(done)} finished runs jammed"
 
-    def jammed_extra(g: Group) -> str:
-        done = [r for r in g.runs if r.finished]
-        return f"; {sum(r.jammed for r in done)} of {len(done)} finished runs jammed"
 
-    claims = [_exponent_claim(q, name, s, groups)
-              for q, name in (("R_L", "R_L"), ("R_T", "R_T"), ("W", "W"))]
-    claims += [
+def _band_claims(groups: Sequence[Group], s: ReportSettings, phi_rcp: float) -> list[Claim]:
+    """phi* near phi_RCP; N and R* falling with phi_init; W* flat."""
+    return [
         Claim("phi_star", f"the peak of φ_θ saturates at φ* close to φ_RCP = {phi_rcp:g}",
               "Fig. 2a: the peak packing fraction saturates (jamming) near random close "
               "packing",
               f"φ* of the jammed runs: mean ± 2 SE within [{phi_rcp - s.phi_star_tol:g}, "
               f"{phi_rcp + s.phi_star_tol:g}]",
-              [tolerance_check(g, jamming_value("phi_star"), phi_rcp - s.phi_star_tol,
+              [tolerance_check(g, column_value("phi_star"), phi_rcp - s.phi_star_tol,
                                phi_rcp + s.phi_star_tol, s, ".3f",
-                               extra=jammed_extra(g)) for g in groups]),
+                               extra=_jammed_extra(g)) for g in groups]),
         Claim("N_monotone", "N falls monotonically with φ_init",
               "Fig. 2c: the crack count decreases as φ_init grows",
               f"monotone decrease: Spearman ρ < 0 with p < {s.p_value:g} over the runs and "
@@ -382,12 +363,19 @@ def evaluate(groups: Sequence[Group], s: ReportSettings | None = None) -> list[C
         Claim("R_star_monotone", "R* falls monotonically with φ_init",
               "text and Fig. 2c: the hole radius at jamming decreases as φ_init grows",
               f"as for N: Spearman ρ < 0 with p < {s.p_value:g}, no significant step up",
-              [monotone_check(g, jamming_value("R_star"), s) for g in groups]),
+              [monotone_check(g, column_value("R_star"), s) for g in groups]),
         Claim("W_star_flat", "W* does not depend on φ_init",
               "Fig. 2c inset: W*/d is independent of φ_init",
               f"straight-line fit of W* against φ_init: its change across the studied range, "
               f"relative to the mean W*, within ±{100 * s.w_star_change:.0f} % (± 2 SE)",
               [w_star_check(g, s) for g in groups]),
+    ]
+
+
+def _count_claims(groups: Sequence[Group], s: ReportSettings) -> list[Claim]:
+    """N against the strain-relief and mass-conservation predictions; no new cracks."""
+    f = s.n_strain_factor
+    return [
         Claim("N_strain", "N ~ 2π R*/W*",
               "Fig. 2c: N follows 2π R*/W* (strain relief over the band width)",
               f"N / (2π R*/W*) per run: mean ± 2 SE within [{1 / f:.3g}, {f:g}]",
@@ -411,20 +399,27 @@ def evaluate(groups: Sequence[Group], s: ReportSettings | None = None) -> list[C
               f"{s.new_crack_fraction:g}",
               [tolerance_check(g, new_crack_fraction(s), -math.inf, s.new_crack_fraction, s)
                for g in groups]),
+    ]
+
+
+def _alpha_claims(groups: Sequence[Group], s: ReportSettings) -> list[Claim]:
+    """alpha's mean and spread against the paper's; depth against dgamma."""
+    alpha_hi = s.alpha_std_factor * s.alpha_std_paper
+    return [
         Claim("alpha_mean", f"the cracks' angle α has mean {s.alpha_mean_paper:g}°",
               f"Fig. 4a, b (experiments): mean α = {s.alpha_mean_paper:g}°",
               f"per-run mean of α, each primary crack's half-opening angle (the mean of its "
               f"two signed face angles; alpha frame): mean ± 2 SE within "
               f"[{s.alpha_mean_paper - s.alpha_mean_tol:g}, "
               f"{s.alpha_mean_paper + s.alpha_mean_tol:g}]°",
-              [tolerance_check(g, alpha_value("mean_deg"), s.alpha_mean_paper - s.alpha_mean_tol,
+              [tolerance_check(g, column_value("alpha_mean_deg"), s.alpha_mean_paper - s.alpha_mean_tol,
                                s.alpha_mean_paper + s.alpha_mean_tol, s, ".3g", "°")
                for g in groups]),
         Claim("alpha_spread", "α is sharply distributed",
               f"Fig. 4a, b (experiments): standard deviation {s.alpha_std_paper:g}°",
               f"per-run standard deviation of the cracks' α: mean + 2 SE <= {alpha_hi:.3g}° "
               f"({s.alpha_std_factor:g} times the paper's)",
-              [tolerance_check(g, alpha_value("std_deg"), 0.0, alpha_hi, s, ".3g", "°")
+              [tolerance_check(g, column_value("alpha_std_deg"), 0.0, alpha_hi, s, ".3g", "°")
                for g in groups]),
         Claim("depth_dgamma", "cracks are shallower at larger Δγ",
               "Fig. 4a, b: the larger Δγ gives shallower cracks",
@@ -432,7 +427,17 @@ def evaluate(groups: Sequence[Group], s: ReportSettings | None = None) -> list[C
               "smallest, paired by φ_init: mean + 2 SE over the φ_init values <= 0",
               depth_checks(groups, s)),
     ]
-    return claims
+
+
+def evaluate(groups: Sequence[Group], s: ReportSettings | None = None) -> list[Claim]:
+    """Every claim of :data:`CLAIMS`, checked in every group."""
+    s = s or ReportSettings()
+    phi_rcp = float(next((r.row.get("surfactant.phi_rcp") for g in groups for r in g.runs
+                          if r.row.get("surfactant.phi_rcp")), PHI_RCP))
+    claims = [_exponent_claim(q, name, s, groups)
+              for q, name in (("R_L", "R_L"), ("R_T", "R_T"), ("W", "W"))]
+    return (claims + _band_claims(groups, s, phi_rcp) + _count_claims(groups, s)
+            + _alpha_claims(groups, s))
 
 
 CLAIMS = ("exponent_R_L", "exponent_R_T", "exponent_W", "phi_star", "N_monotone",

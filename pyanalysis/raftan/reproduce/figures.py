@@ -43,8 +43,9 @@ def _panels(groups: Sequence[Group], height: float) -> tuple[Figure, list[Any]]:
 
 
 def _series(run: Run, key: str) -> np.ndarray:
-    return np.array([np.nan if v is None else v for v in run.block("series").get(key) or []],
-                    float)
+    """A run's frame times ("time", tau) or one of its band-edge series (R_T, R_L, W; d)."""
+    res = run.results
+    return np.asarray(res.time if key == "time" else getattr(res.edges, key), float)
 
 
 def profiles_figure(groups: Sequence[Group], s: ReportSettings) -> FigureCaption | None:
@@ -57,7 +58,7 @@ def profiles_figure(groups: Sequence[Group], s: ReportSettings) -> FigureCaption
     cmap = matplotlib.colormaps["cividis"]
     for ax, (g, run) in zip(axes, shown):
         r, t, phi = run_profiles(run)
-        phi_star = run.block("jamming")["phi_star"]
+        phi_star = run.results.jamming.phi_star
         norm = LogNorm(t[0], t[-1]) if t[0] > 0 and t[-1] > t[0] else Normalize(t[0], t[-1])
         for tk, p in zip(t, phi):
             ax.plot(r, p / phi_star, color=cmap(norm(tk)), lw=0.8)
@@ -90,12 +91,12 @@ def fronts_figure(groups: Sequence[Group], s: ReportSettings) -> FigureCaption |
                 y = _series(run, q)
                 ok = np.isfinite(y) & (y > 0) & (t > 0)
                 ax.plot(t[ok], y[ok], color=c, lw=0.9, label=q if i == 0 else None)
-            t_star = run.block("jamming").get("t_star")
+            t_star = run.results.jamming.t_star
             if t_star:
                 ax.axvline(t_star, color="0.6", lw=0.6, ls="-.")
         run = runs[0]
         t, R_L = _series(run, "time"), _series(run, "R_L")
-        t_star = run.block("jamming")["t_star"]
+        t_star = run.results.jamming.t_star
         k = int(np.nanargmin(np.abs(t - t_star)))
         tt = np.geomspace(max(t_star / 3, t[t > 0][0]), t[-1], 20)
         ax.plot(tt, 1.3 * R_L[k] * (tt / t[k]) ** 0.75, "k--", lw=1.4,
@@ -114,8 +115,7 @@ def fronts_figure(groups: Sequence[Group], s: ReportSettings) -> FigureCaption |
 
 def crack_alphas(run: Run) -> list[float]:
     """The half-opening angles of the run's primary cracks at its alpha frame, degrees."""
-    return [c["alpha_deg"] for c in run.block("alpha").get("cracks") or []
-            if isinstance(c.get("alpha_deg"), (int, float))]
+    return run.results.crack_alphas.tolist()
 
 
 def alpha_figure(groups: Sequence[Group], s: ReportSettings) -> FigureCaption | None:
@@ -125,7 +125,7 @@ def alpha_figure(groups: Sequence[Group], s: ReportSettings) -> FigureCaption | 
     for g in groups:
         runs = [r for r in g.runs if r.jammed]
         cracks = [a for r in runs for a in crack_alphas(r)]
-        faces = [a for r in runs for a in r.block("alpha").get("faces_deg") or []]
+        faces = [a for r in runs for a in r.results.alphas.tolist()]
         if cracks or faces:
             pooled.append((g, len(runs), np.asarray(cracks, float), np.asarray(faces, float)))
     if not pooled:
@@ -203,7 +203,7 @@ def snapshots_figure(groups: Sequence[Group], s: ReportSettings) -> FigureCaptio
         return None
     fig, axes = _panels([g for g, _ in shown], PANEL_IN + 0.3)
     for ax, (g, run) in zip(axes, shown):
-        alpha = run.block("alpha")
+        alpha = run.results.to_dict()["alpha"]
         frame = int(alpha["frame"])
         pos, diam = run_positions(run, frame)
         R_T, R_L = _series(run, "R_T")[frame], _series(run, "R_L")[frame]
@@ -232,7 +232,7 @@ def snapshots_figure(groups: Sequence[Group], s: ReportSettings) -> FigureCaptio
 
 def crack_count_figure(groups: Sequence[Group], s: ReportSettings) -> FigureCaption | None:
     """N(t) from t* on against t/t*, every jammed run, colour by phi_init."""
-    have = [(g, [r for r in g.runs if r.jammed and r.block("cracks").get(s.n_series)])
+    have = [(g, [r for r in g.runs if r.jammed and r.results.value(f"cracks.{s.n_series}")])
             for g in groups]
     have = [(g, runs) for g, runs in have if runs]
     if not have:
@@ -242,10 +242,10 @@ def crack_count_figure(groups: Sequence[Group], s: ReportSettings) -> FigureCapt
     for ax, (g, runs) in zip(axes, have):
         seen = set()
         for r in runs:
-            t = np.asarray(r.block("cracks")["times"], float)
-            n = np.asarray(r.block("cracks")[s.n_series], float)
+            t = np.asarray(r.results.value("cracks.times"), float)
+            n = np.asarray(r.results.value(f"cracks.{s.n_series}"), float)
             i = phis.index(r.phi_init)
-            ax.step(t / r.block("jamming")["t_star"], n, where="post", lw=0.9,
+            ax.step(t / r.results.jamming.t_star, n, where="post", lw=0.9,
                     color=OKABE_ITO[i % len(OKABE_ITO)],
                     label=None if r.phi_init in seen else f"φ_init = {r.phi_init:g}")
             seen.add(r.phi_init)

@@ -1,18 +1,20 @@
 """A study's runs read back from its point folders: the results.csv row and analysis.json
-of each point (:mod:`raftan.sweep.run`), and, for the figures that need them, profiles and
-positions from run.h5. Nothing is run or analysed again. Lengths in d, times in tau.
+of each point (:mod:`raftan.sweep.run`), read back as a :class:`raftan.measures.Results`,
+and, for the figures that need them, profiles and positions from run.h5. Nothing is run or analysed again. Lengths in d, times in tau.
 """
 
 from __future__ import annotations
 
 import json
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..io import open_trajectory
+from ..measures import Results
 from ..profiles import PackingProfile
 from ..sweep.study import SEED_KEY, X_KEY, series_label
 from ..sweep.run import point_row, point_state
@@ -55,9 +57,17 @@ class Run:
     def dgamma(self) -> float:
         return float(self.row[DGAMMA_KEY])
 
-    def block(self, name: str) -> dict[str, Any]:
-        """A block of analysis.json ("jamming", "cracks", ...), {} when absent."""
-        return self.doc.get(name) or {}
+    @cached_property
+    def results(self) -> Results:
+        """The point's analysis read back from its analysis.json (empty when the point is
+        not complete: ask only of finished runs)."""
+        return Results.from_json(self.doc)
+
+    def value(self, column: str) -> float | None:
+        """The value of a registered column (raftan.measures: "t_star", "N", ...) as a
+        float; None when not measured."""
+        v = self.results.columns().get(column)
+        return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else None
 
 
 @dataclass
@@ -123,7 +133,7 @@ def run_profiles(run: Run, count: int = 12, dr: float | None = None
     run.h5 with the analysis' bin width: (r (K,) d, t (F,) tau, phi (F, K))."""
     from ..plots import profile_frames
 
-    width = dr or run.block("settings").get("dr", 0.5)
+    width = dr or run.results.settings.dr
     with open_trajectory(run.folder / "run.h5") as traj:
         frames = profile_frames(traj.time, count)
         R = traj.system_radius or float(np.max(np.hypot(*traj.positions(0).T)))

@@ -406,6 +406,26 @@ def _table_values(path: str, table: str, given: dict[str, Any], defaults: Any,
     return values
 
 
+def _read_grid(doc: dict[str, Any], path: str, keys: RaftboxKeys
+               ) -> list[tuple[str, list[str]]]:
+    """[grid] of a sweep file: each key with its values as raftbox text, checked (a
+    value given twice is refused)."""
+    grid: list[tuple[str, list[str]]] = []
+    where = f"{path}: grid"
+    for name, values in _flatten(doc.get("grid", {})):
+        if not isinstance(values, list):
+            values = [values]
+        if not values:
+            raise SweepError(f"{where}: {name}: empty list of values")
+        texts = [_checked(keys, where, name, v) for v in values]
+        spec = keys.specs[name]
+        for i, t in enumerate(texts):
+            if any(spec.same(t, u) for u in texts[:i]):
+                raise SweepError(f"{where}: {name}: value {t} given twice")
+        grid.append((name, texts))
+    return grid
+
+
 def load_sweep(path: str | os.PathLike, keys: RaftboxKeys) -> Sweep:
     """Read and validate a sweep file; raises :class:`SweepError` on any problem."""
     path = os.fspath(path)
@@ -433,19 +453,7 @@ def load_sweep(path: str | os.PathLike, keys: RaftboxKeys) -> Sweep:
         if table in doc and not isinstance(doc[table], dict):
             raise SweepError(f"{path}: {table}: not a table (expected [{table}])")
 
-    grid: list[tuple[str, list[str]]] = []
-    for name, values in _flatten(doc.get("grid", {})):
-        where = f"{path}: grid"
-        if not isinstance(values, list):
-            values = [values]
-        if not values:
-            raise SweepError(f"{where}: {name}: empty list of values")
-        texts = [_checked(keys, where, name, v) for v in values]
-        spec = keys.specs[name]
-        for i, t in enumerate(texts):
-            if any(spec.same(t, u) for u in texts[:i]):
-                raise SweepError(f"{where}: {name}: value {t} given twice")
-        grid.append((name, texts))
+    grid = _read_grid(doc, path, keys)
     if not grid:
         raise SweepError(f"{path}: grid: empty (expected [grid] with at least one "
                          f"section.key = [values])")

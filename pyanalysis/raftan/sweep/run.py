@@ -549,15 +549,11 @@ def _run_locked(sweep: Sweep, outdir: Path, raftbox: str, states: list[State],
     return out
 
 
-def _submit(sweep: Sweep, raftbox: str, todo: list[State], scheduler: str | None,
-            workers: int | None, threads: int, progress: bool, log: Callable[[str], None],
-            out: SweepOutcome, rows: dict[str, dict[str, Any]],
-            checkpoint: Callable[[], None]) -> None:
-    """Submit the ``todo`` points, follow them to the end and record each in ``rows``."""
-    # Imported here: distributed takes a second to import, and every raftan command
-    # imports this module through the CLI.
-    from distributed import Client, LocalCluster, as_completed
+Jobs = dict[str, tuple[Point, Path, PointJob]]
 
+
+def _jobs(sweep: Sweep, raftbox: str, todo: list[State], threads: int) -> Jobs:
+    """A Dask key and a :class:`PointJob` for each point of ``todo``."""
     token = uuid.uuid4().hex[:8]
     settings = _settings_dict(sweep.settings)
     jobs = {}
@@ -568,90 +564,118 @@ def _submit(sweep: Sweep, raftbox: str, todo: list[State], scheduler: str | None
             raftbox=raftbox, base=sweep.base, overrides=tuple(sweep.overrides(point)),
             expected=sweep.expected(point), keys=sweep.keys, settings=settings,
             threads=threads, simulate=state.todo == "run", previous_raftbox_s=prev))
+    return jobs
 
-    cluster = None
+
+def _connect(scheduler: str | None, workers: int | None, threads: int, n_points: int
+             ) -> tuple[Any, Any]:
+    """A Dask client of the scheduler at ``scheduler``, or of a LocalCluster started here
+    (then also returned, to be closed); SweepError when the scheduler cannot be reached."""
+    # Imported here: distributed takes a second to import, and every raftan command
+    # imports this module through the CLI.
+    from distributed import Client, LocalCluster
+
     if scheduler:
         where = ({"scheduler_file": scheduler} if os.path.isfile(scheduler)
                  else {"address": scheduler})
         try:
-            client = Client(**where, timeout="30s")
+            return Client(**where, timeout="30s"), None
         except (OSError, TimeoutError, ValueError) as exc:
             raise SweepError(f"--scheduler {scheduler}: cannot connect "
                              f"({' '.join(str(exc).split())})") from None
-    else:
-        n = workers or max(1, _cpu_count() // threads)
-        n = min(n, len(todo))
-        # No dashboard; its HTTP server (health checks) on a free port, not 8787.
-        # The workers start with SIGINT ignored (a disposition kept across exec): Ctrl-C at a
-        # terminal reaches the whole process group, and each worker would print a
-        # traceback; this process takes the interrupt and closes the cluster instead.
-        with _sigint_ignored():
-            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                   host="127.0.0.1", dashboard_address=":0",
-                                   scheduler_kwargs={"dashboard": False},
-                                   silence_logs=logging.ERROR)
-        client = Client(cluster)
+    n = min(workers or max(1, _cpu_count() // threads), n_points)
+    # No dashboard; its HTTP server (health checks) on a free port, not 8787.
+    # The workers start with SIGINT ignored (a disposition kept across exec): Ctrl-C at a
+    # terminal reaches the whole process group, and each worker would print a
+    # traceback; this process takes the interrupt and closes the cluster instead.
+    with _sigint_ignored():
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                               host="127.0.0.1", dashboard_address=":0",
+                               scheduler_kwargs={"dashboard": False},
+                               silence_logs=logging.ERROR)
+    return Client(cluster), cluster
+
+
+def _outcome(fut: Any, folder: Path, job: PointJob) -> dict[str, Any]:
+    """The record of a point whose future is done, however it ended."""
+    if fut.status == "finished":
+        return fut.result()
+    if fut.status == "lost":
+        # Finished, then its worker died before the result was fetched: the point's
+        # folder holds the record.
+        return read_json(folder / "point.json") or {"status": "failed"}
+    try:
+        exc = fut.exception()
+    except Exception as lost:  # noqa: BLE001  (cancelled: no exception kept)
+        exc = lost
+    return _record_lost(job, f"{type(exc).__name__}: {' '.join(str(exc).split())}")
+
+
+def _submit(sweep: Sweep, raftbox: str, todo: list[State], scheduler: str | None,
+            workers: int | None, threads: int, progress: bool, log: Callable[[str], None],
+            out: SweepOutcome, rows: dict[str, dict[str, Any]],
+            checkpoint: Callable[[], None]) -> None:
+    """Submit the ``todo`` points, follow them to the end and record each in ``rows``."""
+    jobs = _jobs(sweep, raftbox, todo, threads)
+    client, cluster = _connect(scheduler, workers, threads, len(todo))
     try:
         nthreads = sum(client.nthreads().values())
         log(f"raftan sweep: Dask scheduler {client.scheduler.address}, "
             f"{len(client.nthreads())} workers, {nthreads} threads; raftbox --threads {threads}")
         futures = {client.submit(run_point, job, key=key, pure=False): key
                    for key, (_, _, job) in jobs.items()}
-        count_executing = _executing_counter(set(jobs))
-        bar = tqdm(total=out.total, initial=out.skipped + out.elsewhere, desc="points",
-                   unit="point",
-                   file=sys.stderr, disable=not progress,
-                   ncols=shutil.get_terminal_size().columns)
-        done = out.skipped + out.elsewhere
-        pending = as_completed(futures)
-        running: int | str = 0
-        last_poll = 0.0
-        while pending.count() or pending.has_ready():
-            finished = pending.next_batch(block=False)
-            for fut in finished:
-                point, folder, job = jobs[futures[fut]]
-                if fut.status == "finished":
-                    record = fut.result()
-                elif fut.status == "lost":
-                    # Finished, then its worker died before the result was fetched: the
-                    # point's folder holds the record.
-                    record = read_json(folder / "point.json") or {"status": "failed"}
-                else:
-                    try:
-                        exc = fut.exception()
-                    except Exception as lost:  # noqa: BLE001  (cancelled: no exception kept)
-                        exc = lost
-                    record = _record_lost(job, f"{type(exc).__name__}: "
-                                               f"{' '.join(str(exc).split())}")
-                fut.release()  # nothing for Dask to keep, or to recompute if a worker dies
-                out.ran += 1
-                done += 1
-                out.failed += record.get("status") == "failed"
-                rows[point.name] = point_row(sweep, point, folder)
-                checkpoint()
-                bar.update()
-                if not progress:
-                    wall = rows[point.name].get("wall_time_s")
-                    took = f" in {wall:.1f} s" if wall is not None else ""
-                    why = f": {record.get('error')}" if record.get("status") == "failed" else ""
-                    log(f"raftan sweep: {done}/{out.total} {point.name} "
-                        f"{record.get('status')}{took}{why}")
-            now = time.monotonic()
-            if now - last_poll > 1.0:
-                last_poll = now
-                try:
-                    running = client.run_on_scheduler(count_executing)
-                except Exception:  # noqa: BLE001  (a count for the bar only)
-                    running = "?"
-            if finished or now == last_poll:
-                bar.set_postfix_str(f"completed {done - out.failed}, failed {out.failed}, "
-                                    f"running {running if pending.count() else 0}")
-            time.sleep(0.1)
-        bar.close()
+        _follow(sweep, client, jobs, futures, progress, log, out, rows, checkpoint)
     finally:
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+def _follow(sweep: Sweep, client: Any, jobs: Jobs, futures: dict[Any, str], progress: bool,
+            log: Callable[[str], None], out: SweepOutcome, rows: dict[str, dict[str, Any]],
+            checkpoint: Callable[[], None]) -> None:
+    """Record each point as its future finishes (its row, the table checkpointed), with a
+    progress bar or a line per point."""
+    from distributed import as_completed
+
+    count_executing = _executing_counter(set(jobs))
+    bar = tqdm(total=out.total, initial=out.skipped + out.elsewhere, desc="points",
+               unit="point", file=sys.stderr, disable=not progress,
+               ncols=shutil.get_terminal_size().columns)
+    done = out.skipped + out.elsewhere
+    pending = as_completed(futures)
+    running: int | str = 0
+    last_poll = 0.0
+    while pending.count() or pending.has_ready():
+        finished = pending.next_batch(block=False)
+        for fut in finished:
+            point, folder, job = jobs[futures[fut]]
+            record = _outcome(fut, folder, job)
+            fut.release()  # nothing for Dask to keep, or to recompute if a worker dies
+            out.ran += 1
+            done += 1
+            out.failed += record.get("status") == "failed"
+            rows[point.name] = point_row(sweep, point, folder)
+            checkpoint()
+            bar.update()
+            if not progress:
+                wall = rows[point.name].get("wall_time_s")
+                took = f" in {wall:.1f} s" if wall is not None else ""
+                why = f": {record.get('error')}" if record.get("status") == "failed" else ""
+                log(f"raftan sweep: {done}/{out.total} {point.name} "
+                    f"{record.get('status')}{took}{why}")
+        now = time.monotonic()
+        if now - last_poll > 1.0:
+            last_poll = now
+            try:
+                running = client.run_on_scheduler(count_executing)
+            except Exception:  # noqa: BLE001  (a count for the bar only)
+                running = "?"
+        if finished or now == last_poll:
+            bar.set_postfix_str(f"completed {done - out.failed}, failed {out.failed}, "
+                                f"running {running if pending.count() else 0}")
+        time.sleep(0.1)
+    bar.close()
 
 
 @contextlib.contextmanager
