@@ -72,10 +72,11 @@ from scipy.sparse.csgraph import connected_components
 __all__ = ["Face", "Crack", "CrackResult", "CrackDetector", "periodic_label", "Track",
            "track_cracks", "DETECTOR_DEFAULTS"]
 
-# The detector's settings, named once: analysis settings, the CLI and the studies read them.
+# The detector's and the tracker's settings, named once: the analysis settings (and so the
+# CLI and the studies) read them.
 DETECTOR_DEFAULTS = {"cell": 0.25, "dilate": 0.15, "probe": 1.0,
                      "edge_tol": 1.5, "edge_frac": 0.15, "depth_min": 1.5, "depth_frac": 0.2, "branch_min": 1.0,
-                     "face_jump": 3.0, "seal": 1.3, "seal_aspect": 2.0}
+                     "face_jump": 3.0, "seal": 1.3, "seal_aspect": 2.0, "track_arc": 2.0}
 
 
 @dataclass
@@ -666,7 +667,7 @@ class Track:
 
 
 def track_cracks(results: list[CrackResult], R_T: np.ndarray, persist: int = 3,
-                 max_arc: float = 2.0, gap: int = 1) -> tuple[list[Track], np.ndarray]:
+                 max_arc: float = DETECTOR_DEFAULTS["track_arc"], gap: int = 1) -> tuple[list[Track], np.ndarray]:
     """Follow the primary cracks forwards through the frames of ``results`` (time order).
 
     R_T : (F,) trailing edge of those frames, d. A crack of frame k continues the track

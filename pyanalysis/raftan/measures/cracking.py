@@ -130,7 +130,7 @@ CRACKS = register(Measure(
                 "last frame always).", low=1),
         Setting("crack_persist", 3, "A crack exists once seen in this many counted frames, "
                 "missing at most one between two sightings.", low=1),
-        Setting("crack_track_arc", 2.0, "A tracked crack moves at most this far (arc at R_T, "
+        Setting("crack_track_arc", _d("track_arc"), "A tracked crack moves at most this far (arc at R_T, "
                 "d) from one crack frame to the next.", "d", low=0, option=False),
     ),
     blocks=(Block("cracks", _cracks_block, r"""

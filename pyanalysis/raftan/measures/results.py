@@ -16,7 +16,7 @@ import numpy as np
 
 from ..cracks.detector import CrackResult, Track
 from ..fronts import BandEdges, Jamming, PowerLaw, Saturation
-from .outputs import Alpha, Cracks, CrackWindow, JammingOut, Profiles
+from .outputs import Alpha, Cracks, CrackWindow, Profiles
 from .registry import block_order, columns, measure, path_value
 from .settings import Settings, settings_of
 

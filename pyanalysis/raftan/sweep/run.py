@@ -28,7 +28,6 @@ import csv
 import ctypes
 import fnmatch
 import fcntl
-import json
 import logging
 import math
 import os
