@@ -134,10 +134,22 @@ def _profiles(ctx: Context) -> None:
     ctx.results.detail["profiles"] = Profiles(r, phi, phi[-1], float(phi_0))
 
 
+def _floats(values: list[Any] | None) -> np.ndarray:
+    """A JSON list of numbers as floats, null as NaN (empty for a missing list)."""
+    return np.array([nan_if_none(x) for x in values or []], dtype=float)
+
+
+def _known(cls: type, block: dict[str, Any]) -> dict[str, Any]:
+    """The fields of dataclass ``cls`` that ``block`` holds, the others at their default
+    (None where there is none: a stored document of an older raftan, or made by hand)."""
+    return {f.name: block.get(f.name, None if f.default is dataclasses.MISSING else f.default)
+            for f in dataclasses.fields(cls)}
+
+
 def _restore_profiles(res: Results) -> Profiles:
     d = res.to_dict()
-    return Profiles(np.asarray(d["profile"]["r"], dtype=float), None,
-                    np.array([nan_if_none(x) for x in d["profile"]["phi_final"]]), d["phi_0"])
+    p = d.get("profile") or {}
+    return Profiles(_floats(p.get("r")), None, _floats(p.get("phi_final")), d.get("phi_0"))
 
 
 def _profile_block(res: Results) -> dict[str, Any]:
@@ -177,13 +189,9 @@ def _band_edges(ctx: Context) -> None:
 
 
 def _restore_edges(res: Results) -> BandEdges:
-    s = res.to_dict()["series"]
-
-    def arr(key: str) -> np.ndarray:
-        return np.array([nan_if_none(x) for x in s[key]], dtype=float)
-
-    return BandEdges(R_T=arr("R_T"), R_L=arr("R_L"), W=arr("W"), peak=arr("phi_peak"),
-                     r_peak=arr("r_peak"))
+    s = res.to_dict().get("series") or {}
+    return BandEdges(R_T=_floats(s.get("R_T")), R_L=_floats(s.get("R_L")), W=_floats(s.get("W")),
+                     peak=_floats(s.get("phi_peak")), r_peak=_floats(s.get("r_peak")))
 
 
 def _series_block(res: Results) -> dict[str, Any]:
@@ -265,7 +273,7 @@ WALL = register(Measure(
 - `wall.R_sys`: the wall's radius, d (null without a wall)
 - `wall.margin`: the margin used, d""", after="run"),),
     summary=_wall_summary,
-    restore=lambda r: r.to_dict()["wall"],
+    restore=lambda r: r.to_dict().get("wall") or {"reached": False},
 ))
 
 
@@ -299,13 +307,13 @@ def _jamming_block(res: Results) -> dict[str, Any]:
 
 
 def _restore_jamming(res: Results) -> JammingOut:
-    b = res.to_dict()["jamming"]
-    fields = {f.name for f in dataclasses.fields(Jamming)}
-    jam = Jamming(**{k: v for k, v in b.items() if k in fields and k != "reason"},
-                  reason=b["reason"] or "")
+    b = res.to_dict().get("jamming") or {}
+    jam = Jamming(**{**_known(Jamming, b), "jammed": bool(b.get("jammed")),
+                     "reason": b.get("reason") or ""})
     # The crossed packing fraction is not in the JSON.
-    sat = Saturation(b["t_sat"], b["phi_late"], math.nan) if b["t_sat"] is not None else None
-    return JammingOut(jam, sat, b["R_star"], b["W_star"])
+    sat = (Saturation(b["t_sat"], b.get("phi_late"), math.nan)
+           if b.get("t_sat") is not None else None)
+    return JammingOut(jam, sat, b.get("R_star"), b.get("W_star"))
 
 
 def _si(si: DOC | None, key: str, unit: str) -> str:
@@ -452,6 +460,6 @@ FITS = register(Measure(
     summary=_fits_summary,
     key_numbers=_fits_keys,
     columns=_exponent_columns(),
-    restore=lambda r: {k: PowerLaw(**v) if v else None
-                       for k, v in r.to_dict()["exponents"].items()},
+    restore=lambda r: {k: PowerLaw(**_known(PowerLaw, v)) if v else None
+                       for k, v in (r.to_dict().get("exponents") or {}).items()},
 ))

@@ -99,8 +99,8 @@ def _cracks_keys(d: DOC, ls: Any, ts: Any) -> list[tuple[str, str]]:
 
 
 def _restore_cracks(res: Results) -> Cracks:
-    c = res.to_dict()["cracks"]
-    return Cracks(c["frames"], None, None, c["N_series"], None)
+    c = res.to_dict().get("cracks") or {}
+    return Cracks(c.get("frames") or [], None, None, c.get("N_series") or [], None)
 
 
 def _d(key: str) -> float:
@@ -217,10 +217,11 @@ def _alpha_block(res: Results) -> dict[str, Any]:
 
 
 def _restore_alpha(res: Results) -> Alpha:
-    a = res.to_dict()["alpha"]
-    return Alpha(a["frame"], None,
-                 np.array([c["alpha_deg"] for c in a["cracks"] if c["alpha_deg"] is not None],
-                          dtype=float), np.array(a["faces_deg"], dtype=float))
+    a = res.to_dict().get("alpha") or {}
+    return Alpha(a.get("frame"), None,
+                 np.array([c["alpha_deg"] for c in a.get("cracks") or []
+                           if c.get("alpha_deg") is not None], dtype=float),
+                 np.array(a.get("faces_deg") or [], dtype=float))
 
 
 def _alpha_summary(d: DOC) -> list[Row]:
@@ -358,7 +359,7 @@ THEORY = register(Measure(
     columns=(Column("N_strain", "theory.N_strain"), Column("N_mass", "theory.N_mass"),
              Column("C2", "theory.C2"),
              Column("N_over_N_strain", "theory.N_over_N_strain", sweep=False)),
-    restore=lambda r: r.to_dict()["theory"],
+    restore=lambda r: r.to_dict().get("theory") or {},
 ))
 
 

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass, field
-from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -57,10 +56,10 @@ class Run:
     def dgamma(self) -> float:
         return float(self.row[DGAMMA_KEY])
 
-    @cached_property
+    @property
     def results(self) -> Results:
-        """The point's analysis read back from its analysis.json (empty when the point is
-        not complete: ask only of finished runs)."""
+        """The point's analysis read back from its analysis.json, as it is now (empty when
+        the point is not complete: ask only of finished runs)."""
         return Results.from_json(self.doc)
 
     def value(self, column: str) -> float | None:
