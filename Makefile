@@ -24,7 +24,15 @@ CFLAGS ?= -O2 -g
 # Recursive (=): pkg-config runs after `make deps` has installed the libraries.
 RB_CFLAGS = -std=c17 -D_DEFAULT_SOURCE -Wall -Wextra -ffp-contract=off -Ibuild \
 	-I$(BOX2D)/include $(shell pkg-config --cflags gsl hdf5 inih 2>/dev/null)
-RB_LIBS = $(BOX2D)/lib64/libbox2d.a $(shell pkg-config --libs gsl hdf5 inih 2>/dev/null) -lm -pthread
+# HDF5_LINK=static (the wheel's build, hatch_build.py): HDF5 from its archive. Debian's shared
+# libhdf5 needs libcurl for its S3 driver, and with it OpenSSL, GnuTLS, Kerberos and LDAP, which
+# a wheel would have to carry; from the archive the linker takes only what raftbox calls.
+ifeq ($(HDF5_LINK),static)
+HDF5_LIBS = $(shell pkg-config --libs-only-L hdf5 2>/dev/null) -Wl,-Bstatic -lhdf5 -Wl,-Bdynamic -lsz -lz -ldl
+else
+HDF5_LIBS = $(shell pkg-config --libs hdf5 2>/dev/null)
+endif
+RB_LIBS = $(BOX2D)/lib64/libbox2d.a $(shell pkg-config --libs gsl inih 2>/dev/null) $(HDF5_LIBS) -lm -pthread
 
 CORE := status signals params particles flow cells forces init tasks engine engine_box2d engine_reference h5 output checkpoint run
 CORE_OBJECTS := $(CORE:%=build/%.o)
@@ -34,9 +42,9 @@ C_TESTS := $(patsubst tests/c/%.c,build/tests/%,$(wildcard tests/c/test_*.c))
 # repeats the temporary file names the writer draws (its __wrap_getrandom).
 TEST_LDFLAGS_test_output := -Wl,--wrap=calloc -Wl,--wrap=getrandom
 
-.PHONY: always all deps deps-run deps-test venv demo paper test test-c test-python check-sanitize check-fuzz check-fuzz-reader fuzz \
+.PHONY: always all deps deps-run deps-test venv wheel demo paper test test-c test-python check-sanitize check-fuzz check-fuzz-reader fuzz \
 	fuzz-merge check-valgrind \
-	bench bench-default bench-lammps estimator-figures readme-results fidelity-figures clean
+	bench bench-default bench-lammps estimator-figures results-table fidelity-figures clean
 
 all: raftbox
 
@@ -75,21 +83,27 @@ $(STAMP): pyanalysis/pyproject.toml tests/requirements.txt
 
 venv: $(STAMP)
 
-# pyb2d3's wheel carries Box2D's headers and static library inside site-packages.
-$(BOX2D)/.stamp: $(STAMP)
+# pyb2d3's wheel carries Box2D's headers and static library inside site-packages: those of
+# .venv, or of BOX2D_SITE (the wheel's build environment, which needs no .venv).
+BOX2D_SITE ?=
+$(BOX2D)/.stamp: $(if $(BOX2D_SITE),,$(STAMP))
 	@mkdir -p $(BOX2D)
-	site=$$($(VENV_PY) -c 'import sysconfig; print(sysconfig.get_paths()["platlib"])'); \
-	test -f $$site/lib64/libbox2d.a || { echo "error: pyb2d3 in $(VENV) has no lib64/libbox2d.a" >&2; exit 1; }; \
+	site=$(or $(BOX2D_SITE),$$($(VENV_PY) -c 'import sysconfig; print(sysconfig.get_paths()["platlib"])')); \
+	test -f $$site/lib64/libbox2d.a || { echo "error: pyb2d3 in $$site has no lib64/libbox2d.a" >&2; exit 1; }; \
 	ln -sfn $$site/include $(BOX2D)/include; ln -sfn $$site/lib64 $(BOX2D)/lib64
 	@touch $@
 
 # The commit raftbox is built from (git describe, "-dirty" when tracked files differ from it;
-# "unknown" outside a git checkout), written into every trajectory. The header is rewritten only
-# when the id changes, so an unchanged tree rebuilds nothing.
+# "unknown" outside a git checkout; RB_BUILD_ID when given, as the wheel's build, which compiles a
+# copy of csrc/, gives it) and the kind of build (RB_BUILD_KIND: checkout, or wheel), written into
+# every trajectory. The header is rewritten only when they change, so an unchanged tree rebuilds
+# nothing.
+RB_BUILD_KIND ?= checkout
+RB_BUILD_ID ?=
 build/build_id.h: always
 	@mkdir -p build
-	@id=$$(git describe --always --dirty --abbrev=12 2>/dev/null || echo unknown); \
-	printf '#define RB_BUILD "%s"\n' "$$id" > $@.new; \
+	@id=$(or $(RB_BUILD_ID),$$(git describe --always --dirty --abbrev=12 2>/dev/null || echo unknown)); \
+	printf '#define RB_BUILD "%s"\n#define RB_BUILD_KIND "%s"\n' "$$id" "$(RB_BUILD_KIND)" > $@.new; \
 	if cmp -s $@.new $@; then rm -f $@.new; else mv $@.new $@; fi
 always:
 
@@ -106,6 +120,17 @@ build/tests/%: tests/c/%.c $(CORE_OBJECTS) | deps-test
 	@mkdir -p build/tests
 	$(CC) $(CFLAGS) $(RB_CFLAGS) -Icsrc -o $@ $^ $(RB_LIBS) -lcmocka $(TEST_LDFLAGS_$*)
 
+# The raftbox wheel (docs/install.md#building-the-wheel) in WHEEL_DIR: pip's isolated build of
+# pyproject.toml (hatch_build.py runs this Makefile on a copy of csrc/ there), then auditwheel
+# copies the shared libraries raftbox needs into it. patchelf, which auditwheel runs, is the
+# one in .venv (tests/requirements.txt): Debian 12's 0.14.3 is older than auditwheel accepts.
+WHEEL_DIR ?= dist
+wheel: $(STAMP)
+	rm -rf $(WHEEL_DIR)/unrepaired
+	$(VENV_PY) -m build --wheel -o $(WHEEL_DIR)/unrepaired .
+	PATH="$(CURDIR)/$(VENV)/bin:$$PATH" $(VENV)/bin/auditwheel repair -w $(WHEEL_DIR) $(WHEEL_DIR)/unrepaired/raftbox-*.whl
+	rm -rf $(WHEEL_DIR)/unrepaired
+
 demo: raftbox
 	./raftbox --force params/quick.ini -o demo.h5
 	$(VENV)/bin/raftan analyze demo.h5
@@ -113,19 +138,19 @@ demo: raftbox
 # The paper's claims measured (docs/reproduce.md): 1 to 4 hours on 2 cores (measured), resumable
 # (rerun to finish an interrupted study; FORCE=--force replaces an existing report).
 PAPER_DIR ?= paper-200
-# The committed copy of its report, which the README's results table is generated from.
+# The committed copy of its report, which docs/reproduce.md's results table is generated from.
 PAPER_DOCS := docs/reproduce-200
 paper: raftbox
 	$(VENV)/bin/raftan reproduce params/reproduce-200.toml -o $(PAPER_DIR) $(FORCE)
 	mkdir -p $(PAPER_DOCS) && rm -rf $(PAPER_DOCS)/report-figures
 	cp -r $(PAPER_DIR)/report.md $(PAPER_DIR)/report.html $(PAPER_DIR)/report.json \
 		$(PAPER_DIR)/report-figures $(PAPER_DIR)/results.csv $(PAPER_DOCS)/
-	$(MAKE) --no-print-directory readme-results
+	$(MAKE) --no-print-directory results-table
 
-# The README's results table from the committed report (tests/python/test_readme_results.py
+# docs/reproduce.md's results table from the committed report (tests/python/test_results_table.py
 # fails when the two differ).
-readme-results: $(STAMP)
-	$(VENV_PY) -m raftan.reproduce.readme $(PAPER_DOCS)/report.json README.md
+results-table: $(STAMP)
+	$(VENV_PY) -m raftan.reproduce.results_table $(PAPER_DOCS)/report.json docs/reproduce.md
 
 # docs/fidelity/: the fidelity study's table and figures (docs/fidelity.md) from its sweep
 # folder and the paper study's (its dgamma 3 and 6 points are grid points of the study),
@@ -253,4 +278,4 @@ estimator-figures: raftbox
 		$(ESTIMATOR_RUNS)/r150.json
 
 clean:
-	rm -rf build raftbox demo.h5
+	rm -rf build raftbox demo.h5 dist

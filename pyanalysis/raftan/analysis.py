@@ -7,6 +7,8 @@ JSON document of ``raftan analyze --json`` (keys listed in docs/analysis.md).
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -71,6 +73,7 @@ def _parameters(traj: Trajectory) -> dict[str, Any]:
         "seed": traj.parameters.get("seed"),
         "raftbox_version": traj.parameters.get("raftbox_version"),
         "raftbox_build": traj.parameters.get("raftbox_build"),
+        "raftbox_build_kind": traj.parameters.get("raftbox_build_kind"),
         "R_sys": traj.system_radius,
         "phi_init": traj.phi_init,
         "phi_rcp": traj.phi_rcp,
@@ -86,17 +89,23 @@ def is_analysis_json(path: str) -> bool:
     return path.lower().endswith(".json")
 
 
-def results_of(path: str, settings: Settings) -> Results:
-    """The Results of ``path``: an analysis JSON (:func:`is_analysis_json`) read back, with
-    the settings it was made with; else the trajectory analysed with ``settings``.
-    TrajectoryError when it is neither."""
-    if is_analysis_json(path):
-        doc = read_json(path)
-        if doc is None or "series" not in doc:
-            raise TrajectoryError(f"{path}: not an analysis JSON (raftan analyze --json)")
-        return Results.from_json(doc)
-    with open_trajectory(path) as traj:
-        return Analysis(settings).compute(traj)
+def _stored(path: str) -> Results:
+    doc = read_json(path)
+    if doc is None or "series" not in doc:
+        raise TrajectoryError(f"{path}: not an analysis JSON (raftan analyze --json)")
+    return Results.from_json(doc)
+
+
+def results_of(paths: Sequence[str], settings: Settings) -> list[Results]:
+    """The Results of each of ``paths``: an analysis JSON (:func:`is_analysis_json`) read
+    back, with the settings it was made with; else the trajectory analysed with
+    ``settings``. Every input is opened (and so checked) before any is analysed, so that
+    bad input is reported at once, not after the analyses of those before it;
+    TrajectoryError for one that is neither."""
+    with contextlib.ExitStack() as stack:
+        inputs = [_stored(p) if is_analysis_json(p) else stack.enter_context(open_trajectory(p))
+                  for p in paths]
+        return [x if isinstance(x, Results) else Analysis(settings).compute(x) for x in inputs]
 
 
 def profiles_path(path: str) -> str:

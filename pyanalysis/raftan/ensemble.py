@@ -132,7 +132,7 @@ def measure_ensemble(paths: Sequence[str], settings: Settings | None = None, *,
     if not paths:
         raise TrajectoryError("ensemble: no trajectory given")
     settings = settings or Settings()
-    members = [results_of(str(path), settings) for path in paths]
+    members = results_of([str(p) for p in paths], settings)
     t_sat, phi_late = ensemble_saturation(members, level=level, late=late)
     counts: list[float | None] = []
     angles: list[float | None] = []

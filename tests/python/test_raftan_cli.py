@@ -103,8 +103,8 @@ def test_analyze_table_and_json(crack_run, tmp_path):
 
 def test_plot_key_numbers_say_what_they_are(crack_run):
     """The summary page's key numbers: alpha is the cracks' half-opening angle, the faces
-    beside; each theory row says what N is divided by (not "N / it"); the mass-conservation
-    estimate with the run's own phi* beside the one with phi_RCP."""
+    beside; each theory row gives the prediction, then N as a fraction of it (not "N / it");
+    the mass-conservation estimate with the run's own phi* beside the one with phi_RCP."""
     from raftan import plots
     from raftan.analysis import Analysis
     from raftan.io import open_trajectory

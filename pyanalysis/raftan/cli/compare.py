@@ -49,10 +49,10 @@ def compare(a: str, b: str, tol_phi: float, tol_front: float, tol_phi_star: floa
     settings = settings_from(kwargs)
     if json_out:
         guard_outputs([json_out], inputs=[a, b], force=force, option="--json")
-    results = []
-    for path in (a, b):
-        results.append(results_of(path, settings))
-        echo_notes(results[-1])
+    # Both opened before either is analysed: bad input in B is reported at once, alone.
+    results = results_of([a, b], settings)
+    for res in results:
+        echo_notes(res)
     tol = Tolerances(phi_final=tol_phi, front=tol_front, phi_star=tol_phi_star,
                      t_star=tol_t_star, n=tol_n, alpha=tol_alpha)
     rows = compare_results(results[0], results[1], tol, fit_from=settings.fit_from)

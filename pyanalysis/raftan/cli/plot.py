@@ -45,7 +45,7 @@ def plot(trajectory: str, outdir: str, fmt: str, force: bool, **kwargs) -> None:
         fail(f"{outdir}: cannot create the folder ({exc.strerror or exc})")
     if not os.access(outdir, os.W_OK):
         fail(f"{outdir}: folder is not writable")
-    res = results_of(trajectory, settings)
+    (res,) = results_of([trajectory], settings)
     # From an analysis JSON, the figures' disks and every frame's profile come from the
     # trajectory it names; every measured value from the JSON.
     with open_trajectory(res.path) as traj:

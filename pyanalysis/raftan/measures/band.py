@@ -80,6 +80,9 @@ RUN = register(Measure(
 - `parameters.raftbox_version`
 - `parameters.raftbox_build`: the commit raftbox was built from (and any that resumed the run),
   null for files written before raftbox recorded it
+- `parameters.raftbox_build_kind`: `checkout` (`make`'s raftbox) or `wheel` (pip's;
+  [install.md](install.md)), and any other kind that resumed the run; null for files written
+  before raftbox recorded it
 - `parameters.engine`
 - `parameters.seed`
 - `parameters.R_sys`
