@@ -27,13 +27,13 @@ A single member gives the values without a standard error (None).
 
 from __future__ import annotations
 
-import contextlib
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from .analysis import Analysis, CrackWindow, Results, Settings, cracks_at, window_frames
+from .analysis import (CrackWindow, Results, Settings, crack_detector, cracks_at, results_of,
+                       window_frames)
 from .fronts import saturation_time
 from .errors import TrajectoryError
 from .io import open_trajectory
@@ -124,23 +124,20 @@ def ensemble_saturation(members: Sequence[Results], *, level: float = 0.95,
 def measure_ensemble(paths: Sequence[str], settings: Settings | None = None, *,
                      level: float = 0.95, late: float = 0.25) -> EnsembleResult:
     """t_sat, phi_late, N and alpha of the trajectories ``paths``, one configuration's
-    members (definitions in the module docstring). ``settings`` gives the profile, band-edge
+    members (definitions in the module docstring); a path ending in .json is a member's
+    analysis JSON, read back with its own settings (the cracks of the ensemble's t_sat on
+    from the trajectory it names). ``settings`` gives the profile, band-edge
     and crack-detector settings and ``crack_stride``. Raises TrajectoryError for an
     unreadable member or members without common frame times."""
     if not paths:
         raise TrajectoryError("ensemble: no trajectory given")
     settings = settings or Settings()
-    analysis = Analysis(settings)
-    # Every member opened (and so checked) before any is analysed: a bad one is reported at
-    # once, not after the analyses of those before it.
-    with contextlib.ExitStack() as stack:
-        trajectories = [stack.enter_context(open_trajectory(str(p))) for p in paths]
-        members = [analysis.compute(t) for t in trajectories]
+    members = results_of([str(p) for p in paths], settings)
     t_sat, phi_late = ensemble_saturation(members, level=level, late=late)
     counts: list[float | None] = []
     angles: list[float | None] = []
-    detector = settings.detector()
-    for path, m in zip(paths, members):
+    detector = crack_detector(settings)
+    for m in members:
         if t_sat.value is None:
             counts.append(None)
             angles.append(None)
@@ -149,7 +146,8 @@ def measure_ensemble(paths: Sequence[str], settings: Settings | None = None, *,
         if m.sat_cracks is not None and m.sat_cracks.frames == frames:
             window = m.sat_cracks       # the member's own t_sat: counted by its analysis
         else:
-            with open_trajectory(str(path)) as trajectory:
+            # A member read from its analysis JSON: its cracks from the trajectory it names.
+            with open_trajectory(m.path) as trajectory:
                 window = CrackWindow(t_sat.value, frames,
                                      [cracks_at(detector, trajectory, i, m.edges)
                                       for i in frames])

@@ -7,7 +7,7 @@ Layout of the output folder DIR::
     DIR/points/NAME/point.json     the point's record: grid values, status, error, wall times,
                                    the analysis settings and the trajectory's size and mtime
     DIR/points/NAME/raftbox.log    raftbox's messages
-    DIR/results.csv                one row per point (:data:`COLUMNS`)
+    DIR/results.csv                one row per point (:func:`table_columns`)
     DIR/summary.csv, DIR/*.png     the study (raftan.sweep.study, raftan.sweep.plots)
     DIR/.raftan-sweep.json         which sweep file made the folder (:func:`check_folder`)
 
@@ -26,10 +26,8 @@ from __future__ import annotations
 import contextlib
 import csv
 import ctypes
-import dataclasses
 import fnmatch
 import fcntl
-import json
 import logging
 import math
 import os
@@ -48,13 +46,14 @@ from typing import Any, Callable, Iterator
 from tqdm import tqdm
 
 from .. import __version__
-from ..analysis import Analysis, Settings
+from ..analysis import Analysis, Results, Settings
 from ..errors import TrajectoryError, one_line
 from ..io import open_trajectory
-from ..jsonfile import write_json
+from ..jsonfile import read_json, write_json
+from ..measures import registry
 from .file import Point, RaftboxKeys, Sweep, SweepError
 
-__all__ = ["PointJob", "PointState", "SweepOutcome", "COLUMNS", "point_state", "run_point",
+__all__ = ["PointJob", "PointState", "SweepOutcome", "table_columns", "point_state", "run_point",
            "folder_state", "point_row", "result_columns", "write_results", "plan", "run_sweep",
            "trajectory_problem", "check_folder", "MARKER"]
 
@@ -62,23 +61,19 @@ FINISHED = ("ok", "not_jammed")
 # Resolved values every row carries, whether or not the grid varies them.
 ALWAYS = ("system.radius", "system.phi_init", "surfactant.dgamma", "system.seed",
           "surfactant.phi_rcp")
-COLUMNS = ("point", "status", "t_star", "R_star", "W_star", "phi_star", "N", "N_star",
-           "N_final", "alpha_mean_deg", "alpha_std_deg", "alpha_faces", "exp_R_L",
-           "exp_R_L_err", "exp_R_T", "exp_R_T_err", "exp_W", "exp_W_err", "exp_R_s",
-           "exp_R_s_err", "N_strain", "N_mass", "C2", "particles", "t_end",
-           "wall_raftbox_s", "wall_analysis_s", "wall_time_s", "error")
+# A point's own columns of results.csv, before and after the analysis's.
+HEAD = ("point", "status")
+TAIL = ("wall_raftbox_s", "wall_analysis_s", "wall_time_s", "error")
+
+
+def table_columns() -> tuple[str, ...]:
+    """results.csv's columns after the grid and resolved values: :data:`HEAD`, every
+    registered measure's sweep columns (:func:`raftan.measures.registry.columns`), then
+    :data:`TAIL`."""
+    return (*HEAD, *(c.name for c in registry.columns(sweep_only=True)), *TAIL)
 
 
 # --------------------------------------------------------------------------- point files
-def _read_json(path: Path) -> dict[str, Any] | None:
-    try:
-        with open(path) as fh:
-            doc = json.load(fh)
-    except (OSError, ValueError):
-        return None
-    return doc if isinstance(doc, dict) else None
-
-
 def _fingerprint(path: Path) -> dict[str, int]:
     st = path.stat()
     return {"size": st.st_size, "mtime_ns": st.st_mtime_ns}
@@ -148,7 +143,7 @@ def folder_state(folder: Path, parameters: dict[str, str], expected: dict[str, s
                  keys: RaftboxKeys, settings: dict[str, Any]) -> PointState:
     """The state of a point's folder, from the point's grid values, resolved configuration
     and analysis settings; raises SweepError when the folder holds other parameters."""
-    record = _read_json(folder / "point.json")
+    record = read_json(folder / "point.json")
     if record is not None and record.get("parameters") != parameters:
         raise SweepError(f"{folder}: point.json records parameters "
                          f"{record.get('parameters')}, not {parameters}: use another "
@@ -168,13 +163,13 @@ def folder_state(folder: Path, parameters: dict[str, str], expected: dict[str, s
         return PointState("analyse", "analysis of an older trajectory", record)
     if record.get("settings") != settings:
         return PointState("analyse", "analysis settings changed", record)
-    if _read_json(folder / "analysis.json") is None:
+    if read_json(folder / "analysis.json") is None:
         return PointState("analyse", "analysis.json missing or unreadable", record)
     return PointState("done", "complete", record)
 
 
 def _settings_dict(settings: Settings) -> dict[str, Any]:
-    d = dataclasses.asdict(settings)
+    d = settings.as_dict()
     d.pop("progress")
     return d
 
@@ -314,45 +309,28 @@ def point_row(sweep: Sweep, point: Point, folder: Path) -> dict[str, Any]:
         text = conf[k]
         row.setdefault(k, repr(float(text)) if sweep.keys.specs[k].kind == "number" and
                        k not in dict(sweep.overrides(point)) else text)
-    record = _read_json(folder / "point.json") or {}
-    doc = (_read_json(folder / "analysis.json") or {}) if record.get("status") in FINISHED else {}
-    jam = doc.get("jamming", {})
-    cracks = doc.get("cracks", {})
-    alpha = doc.get("alpha", {})
-    theory = doc.get("theory", {})
-    exps = doc.get("exponents", {}) or {}
-    series = doc.get("series", {})
+    record = read_json(folder / "point.json") or {}
+    doc = (read_json(folder / "analysis.json") or {}) if record.get("status") in FINISHED else {}
     wall = [record.get("wall_raftbox_s"), record.get("wall_analysis_s")]
+    row.update(Results.from_json(doc).columns(sweep_only=True))
     row.update({
         "point": point.name,
         "status": record.get("status", "missing"),
-        "t_star": jam.get("t_star"), "R_star": jam.get("R_star"), "W_star": jam.get("W_star"),
-        "phi_star": jam.get("phi_star"),
-        "N": cracks.get("N"), "N_star": cracks.get("N_star"), "N_final": cracks.get("N_final"),
-        "alpha_mean_deg": alpha.get("mean_deg"), "alpha_std_deg": alpha.get("std_deg"),
-        "alpha_faces": alpha.get("n_faces"),
-        "N_strain": theory.get("N_strain"), "N_mass": theory.get("N_mass"),
-        "C2": theory.get("C2"), "particles": doc.get("particles"),
-        "t_end": (series.get("time") or [None])[-1],
         "wall_raftbox_s": wall[0], "wall_analysis_s": wall[1],
         "wall_time_s": sum(w for w in wall if w is not None) if any(w is not None for w in wall)
         else None,
         "error": record.get("error"),
     })
-    for q in ("R_L", "R_T", "W", "R_s"):
-        fit = exps.get(q) or {}
-        row[f"exp_{q}"] = fit.get("exponent")
-        row[f"exp_{q}_err"] = fit.get("stderr")
     return {k: _num(v) for k, v in row.items()}
 
 
 def result_columns(sweep: Sweep) -> list[str]:
     """The grid keys, then (with variants) the variant's name and the keys variants set,
-    then :data:`ALWAYS` and :data:`COLUMNS`."""
+    then :data:`ALWAYS` and :func:`table_columns`."""
     grid = [k for k, _ in sweep.grid]
     varied = (["variant"] + [k for k in sweep.variant_keys() if k not in ALWAYS]
               if sweep.variants else [])
-    return grid + varied + [k for k in ALWAYS if k not in grid] + list(COLUMNS)
+    return grid + varied + [k for k in ALWAYS if k not in grid] + list(table_columns())
 
 
 def write_results(path: Path, columns: list[str], rows: list[dict[str, Any]]) -> None:
@@ -397,7 +375,7 @@ def check_folder(sweep: Sweep, outdir: str | os.PathLike, inputs: list[str],
     if not out.is_dir():
         raise SweepError(f"-o {outdir}: exists and is not a folder")
     mine = str(Path(sweep.path).resolve())
-    marker = _read_json(out / MARKER)
+    marker = read_json(out / MARKER)
     if marker is not None:
         owner = marker.get("sweep_file")
         if owner == mine or force:
@@ -506,7 +484,7 @@ def run_sweep(sweep: Sweep, outdir: str | os.PathLike, raftbox: str, *,
     outdir.mkdir(parents=True, exist_ok=True)
     lock = _Lock(outdir)
     marker = {"sweep_file": str(Path(sweep.path).resolve())}
-    if _read_json(outdir / MARKER) != marker:
+    if read_json(outdir / MARKER) != marker:
         write_json(marker, outdir / MARKER)
     try:
         return _run_locked(sweep, outdir, raftbox, states, scheduler, workers, threads,
@@ -570,15 +548,11 @@ def _run_locked(sweep: Sweep, outdir: Path, raftbox: str, states: list[State],
     return out
 
 
-def _submit(sweep: Sweep, raftbox: str, todo: list[State], scheduler: str | None,
-            workers: int | None, threads: int, progress: bool, log: Callable[[str], None],
-            out: SweepOutcome, rows: dict[str, dict[str, Any]],
-            checkpoint: Callable[[], None]) -> None:
-    """Submit the ``todo`` points, follow them to the end and record each in ``rows``."""
-    # Imported here: distributed takes a second to import, and every raftan command
-    # imports this module through the CLI.
-    from distributed import Client, LocalCluster, as_completed
+Jobs = dict[str, tuple[Point, Path, PointJob]]
 
+
+def _jobs(sweep: Sweep, raftbox: str, todo: list[State], threads: int) -> Jobs:
+    """A Dask key and a :class:`PointJob` for each point of ``todo``."""
     token = uuid.uuid4().hex[:8]
     settings = _settings_dict(sweep.settings)
     jobs = {}
@@ -589,90 +563,118 @@ def _submit(sweep: Sweep, raftbox: str, todo: list[State], scheduler: str | None
             raftbox=raftbox, base=sweep.base, overrides=tuple(sweep.overrides(point)),
             expected=sweep.expected(point), keys=sweep.keys, settings=settings,
             threads=threads, simulate=state.todo == "run", previous_raftbox_s=prev))
+    return jobs
 
-    cluster = None
+
+def _connect(scheduler: str | None, workers: int | None, threads: int, n_points: int
+             ) -> tuple[Any, Any]:
+    """A Dask client of the scheduler at ``scheduler``, or of a LocalCluster started here
+    (then also returned, to be closed); SweepError when the scheduler cannot be reached."""
+    # Imported here: distributed takes a second to import, and every raftan command
+    # imports this module through the CLI.
+    from distributed import Client, LocalCluster
+
     if scheduler:
         where = ({"scheduler_file": scheduler} if os.path.isfile(scheduler)
                  else {"address": scheduler})
         try:
-            client = Client(**where, timeout="30s")
+            return Client(**where, timeout="30s"), None
         except (OSError, TimeoutError, ValueError) as exc:
             raise SweepError(f"--scheduler {scheduler}: cannot connect "
                              f"({' '.join(str(exc).split())})") from None
-    else:
-        n = workers or max(1, _cpu_count() // threads)
-        n = min(n, len(todo))
-        # No dashboard; its HTTP server (health checks) on a free port, not 8787.
-        # The workers start with SIGINT ignored (a disposition kept across exec): Ctrl-C at a
-        # terminal reaches the whole process group, and each worker would print a
-        # traceback; this process takes the interrupt and closes the cluster instead.
-        with _sigint_ignored():
-            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                   host="127.0.0.1", dashboard_address=":0",
-                                   scheduler_kwargs={"dashboard": False},
-                                   silence_logs=logging.ERROR)
-        client = Client(cluster)
+    n = min(workers or max(1, _cpu_count() // threads), n_points)
+    # No dashboard; its HTTP server (health checks) on a free port, not 8787.
+    # The workers start with SIGINT ignored (a disposition kept across exec): Ctrl-C at a
+    # terminal reaches the whole process group, and each worker would print a
+    # traceback; this process takes the interrupt and closes the cluster instead.
+    with _sigint_ignored():
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                               host="127.0.0.1", dashboard_address=":0",
+                               scheduler_kwargs={"dashboard": False},
+                               silence_logs=logging.ERROR)
+    return Client(cluster), cluster
+
+
+def _outcome(fut: Any, folder: Path, job: PointJob) -> dict[str, Any]:
+    """The record of a point whose future is done, however it ended."""
+    if fut.status == "finished":
+        return fut.result()
+    if fut.status == "lost":
+        # Finished, then its worker died before the result was fetched: the point's
+        # folder holds the record.
+        return read_json(folder / "point.json") or {"status": "failed"}
+    try:
+        exc = fut.exception()
+    except Exception as lost:  # noqa: BLE001  (cancelled: no exception kept)
+        exc = lost
+    return _record_lost(job, f"{type(exc).__name__}: {' '.join(str(exc).split())}")
+
+
+def _submit(sweep: Sweep, raftbox: str, todo: list[State], scheduler: str | None,
+            workers: int | None, threads: int, progress: bool, log: Callable[[str], None],
+            out: SweepOutcome, rows: dict[str, dict[str, Any]],
+            checkpoint: Callable[[], None]) -> None:
+    """Submit the ``todo`` points, follow them to the end and record each in ``rows``."""
+    jobs = _jobs(sweep, raftbox, todo, threads)
+    client, cluster = _connect(scheduler, workers, threads, len(todo))
     try:
         nthreads = sum(client.nthreads().values())
         log(f"raftan sweep: Dask scheduler {client.scheduler.address}, "
             f"{len(client.nthreads())} workers, {nthreads} threads; raftbox --threads {threads}")
         futures = {client.submit(run_point, job, key=key, pure=False): key
                    for key, (_, _, job) in jobs.items()}
-        count_executing = _executing_counter(set(jobs))
-        bar = tqdm(total=out.total, initial=out.skipped + out.elsewhere, desc="points",
-                   unit="point",
-                   file=sys.stderr, disable=not progress,
-                   ncols=shutil.get_terminal_size().columns)
-        done = out.skipped + out.elsewhere
-        pending = as_completed(futures)
-        running: int | str = 0
-        last_poll = 0.0
-        while pending.count() or pending.has_ready():
-            finished = pending.next_batch(block=False)
-            for fut in finished:
-                point, folder, job = jobs[futures[fut]]
-                if fut.status == "finished":
-                    record = fut.result()
-                elif fut.status == "lost":
-                    # Finished, then its worker died before the result was fetched: the
-                    # point's folder holds the record.
-                    record = _read_json(folder / "point.json") or {"status": "failed"}
-                else:
-                    try:
-                        exc = fut.exception()
-                    except Exception as lost:  # noqa: BLE001  (cancelled: no exception kept)
-                        exc = lost
-                    record = _record_lost(job, f"{type(exc).__name__}: "
-                                               f"{' '.join(str(exc).split())}")
-                fut.release()  # nothing for Dask to keep, or to recompute if a worker dies
-                out.ran += 1
-                done += 1
-                out.failed += record.get("status") == "failed"
-                rows[point.name] = point_row(sweep, point, folder)
-                checkpoint()
-                bar.update()
-                if not progress:
-                    wall = rows[point.name].get("wall_time_s")
-                    took = f" in {wall:.1f} s" if wall is not None else ""
-                    why = f": {record.get('error')}" if record.get("status") == "failed" else ""
-                    log(f"raftan sweep: {done}/{out.total} {point.name} "
-                        f"{record.get('status')}{took}{why}")
-            now = time.monotonic()
-            if now - last_poll > 1.0:
-                last_poll = now
-                try:
-                    running = client.run_on_scheduler(count_executing)
-                except Exception:  # noqa: BLE001  (a count for the bar only)
-                    running = "?"
-            if finished or now == last_poll:
-                bar.set_postfix_str(f"completed {done - out.failed}, failed {out.failed}, "
-                                    f"running {running if pending.count() else 0}")
-            time.sleep(0.1)
-        bar.close()
+        _follow(sweep, client, jobs, futures, progress, log, out, rows, checkpoint)
     finally:
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+def _follow(sweep: Sweep, client: Any, jobs: Jobs, futures: dict[Any, str], progress: bool,
+            log: Callable[[str], None], out: SweepOutcome, rows: dict[str, dict[str, Any]],
+            checkpoint: Callable[[], None]) -> None:
+    """Record each point as its future finishes (its row, the table checkpointed), with a
+    progress bar or a line per point."""
+    from distributed import as_completed
+
+    count_executing = _executing_counter(set(jobs))
+    bar = tqdm(total=out.total, initial=out.skipped + out.elsewhere, desc="points",
+               unit="point", file=sys.stderr, disable=not progress,
+               ncols=shutil.get_terminal_size().columns)
+    done = out.skipped + out.elsewhere
+    pending = as_completed(futures)
+    running: int | str = 0
+    last_poll = 0.0
+    while pending.count() or pending.has_ready():
+        finished = pending.next_batch(block=False)
+        for fut in finished:
+            point, folder, job = jobs[futures[fut]]
+            record = _outcome(fut, folder, job)
+            fut.release()  # nothing for Dask to keep, or to recompute if a worker dies
+            out.ran += 1
+            done += 1
+            out.failed += record.get("status") == "failed"
+            rows[point.name] = point_row(sweep, point, folder)
+            checkpoint()
+            bar.update()
+            if not progress:
+                wall = rows[point.name].get("wall_time_s")
+                took = f" in {wall:.1f} s" if wall is not None else ""
+                why = f": {record.get('error')}" if record.get("status") == "failed" else ""
+                log(f"raftan sweep: {done}/{out.total} {point.name} "
+                    f"{record.get('status')}{took}{why}")
+        now = time.monotonic()
+        if now - last_poll > 1.0:
+            last_poll = now
+            try:
+                running = client.run_on_scheduler(count_executing)
+            except Exception:  # noqa: BLE001  (a count for the bar only)
+                running = "?"
+        if finished or now == last_poll:
+            bar.set_postfix_str(f"completed {done - out.failed}, failed {out.failed}, "
+                                f"running {running if pending.count() else 0}")
+        time.sleep(0.1)
+    bar.close()
 
 
 @contextlib.contextmanager
@@ -693,7 +695,7 @@ def _record_lost(job: PointJob, error: str) -> dict[str, Any]:
     """Record a point whose task Dask could not finish (e.g. its workers kept dying)."""
     folder = Path(job.folder)
     folder.mkdir(parents=True, exist_ok=True)
-    record = _read_json(folder / "point.json") or {"name": job.name,
+    record = read_json(folder / "point.json") or {"name": job.name,
                                                    "parameters": job.parameters}
     record.update(status="failed", error=error, finished=time.time())
     write_json(record, folder / "point.json")
