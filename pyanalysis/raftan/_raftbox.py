@@ -10,7 +10,7 @@ from __future__ import annotations
 import os
 import sys
 
-from .build_info import _WHEEL_RAFTBOX as EXECUTABLE
+from .build_info import WHEEL_RAFTBOX as EXECUTABLE
 
 
 def main() -> None:

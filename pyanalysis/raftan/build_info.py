@@ -11,11 +11,11 @@ import shutil
 import subprocess
 from pathlib import Path
 
-__all__ = ["raftan_build", "raftbox_candidates", "locate_raftbox"]
+__all__ = ["WHEEL_RAFTBOX", "raftan_build", "raftbox_candidates", "locate_raftbox"]
 
 _RECORD = Path(__file__).with_name("_build.json")
 # The executable the wheel carries beside the record (hatch_build.py; raftan._raftbox runs it).
-_WHEEL_RAFTBOX = Path(__file__).with_name("_bin") / "raftbox"
+WHEEL_RAFTBOX = Path(__file__).with_name("_bin") / "raftbox"
 # The checkout raftan sits in (pyanalysis/raftan/ in it), when it does: make builds ./raftbox there.
 _ROOT = Path(__file__).resolve().parents[2]
 _CHECKOUT = _ROOT if (_ROOT / "csrc").is_dir() and (_ROOT / "Makefile").is_file() else None
@@ -47,7 +47,7 @@ def raftbox_candidates() -> list[tuple[str, Path | None]]:
     # The package's own copy rather than the scripts folder: `pip install --user` and
     # `--prefix` put the scripts elsewhere than beside sys.executable, and an older raftbox
     # may sit there (/usr/bin), but the executable is always inside the package.
-    return [("the wheel's", _WHEEL_RAFTBOX if _RECORD.is_file() else None),
+    return [("the wheel's", WHEEL_RAFTBOX if _RECORD.is_file() else None),
             ("the checkout's", _CHECKOUT / "raftbox" if _CHECKOUT else None),
             ("PATH's", Path(on_path) if on_path else None)]
 

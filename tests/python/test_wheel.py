@@ -314,7 +314,7 @@ def test_raftbox_search_order(tmp_path, monkeypatch):
 
     package, checkout, on_path = tmp_path / "raftan", tmp_path / "checkout", tmp_path / "path"
     monkeypatch.setattr(build_info, "_RECORD", package / "_build.json")
-    monkeypatch.setattr(build_info, "_WHEEL_RAFTBOX", package / "_bin" / "raftbox")
+    monkeypatch.setattr(build_info, "WHEEL_RAFTBOX", package / "_bin" / "raftbox")
     monkeypatch.setattr(build_info, "_CHECKOUT", checkout)
     monkeypatch.setenv("PATH", str(on_path))
     with pytest.raises(SweepError, match=r"raftbox not found \(not at [^,]*checkout/raftbox nor on PATH"):
