@@ -1,6 +1,12 @@
-"""Figures of one analysed run (the only module that uses matplotlib).
+"""Figures of one analysed run (matplotlib, no pyplot). matplotlib is imported by this
+module and the other figure modules only: the studies' (:mod:`raftan.sweep.plots`,
+:mod:`raftan.fidelity.plots`, :mod:`raftan.reproduce.figures`, the report's
+:mod:`raftan.reproduce.document`) and the crack estimators' and labels'
+(:mod:`raftan.cracks.estimator_plots`, :mod:`raftan.cracks.labels`, there inside its drawing
+functions only).
 
-:func:`plot_run` writes, from an :class:`raftan.analysis.Results` and its trajectory:
+:func:`run_figures` draws, from an :class:`raftan.analysis.Results` and its trajectory, and
+:func:`plot_run` writes (``raftan plot``):
 
 ``profiles``  phi_theta(r, t) / phi* against r at about a dozen times spread evenly in
               log t (colour: time, cividis), R_T and R_L of the last of them marked;
@@ -36,13 +42,15 @@ from matplotlib.colors import LogNorm, Normalize
 from matplotlib.figure import Figure
 from matplotlib.ticker import LogFormatter, MaxNLocator
 
-from .analysis import Results
 from .cracks.detector import CrackResult
+from .measures.frames import crack_detector, cracks_at
 from .io import Trajectory
+from .measures import Results, measures
 from .raster import View, coverage
 from .scales import Scale, length_scale, time_scale
 
-__all__ = ["OKABE_ITO", "Snapshot", "snapshots_of", "plot_run", "FORMATS", "FIGURES", "ALL_FIGURES"]
+__all__ = ["OKABE_ITO", "Snapshot", "snapshots_of", "run_figures", "plot_run", "FORMATS",
+           "FIGURES", "ALL_FIGURES"]
 
 FORMATS = ("png", "pdf", "svg")
 FIGURES = ("profiles", "fronts", "snapshots", "alpha", "summary")
@@ -74,6 +82,10 @@ STYLE = {
 }
 
 
+T_STAR_LABEL = "first frame after t*"
+PEAK_BEYOND_FRONT = 1.0   # d: a band's peak lies at most this far outside the front R_s
+
+
 @dataclass
 class Snapshot:
     """One frame to draw: positions (N, 2) d, diameters (N,) d, band edges and front (d,
@@ -91,16 +103,23 @@ class Snapshot:
 
 
 def snapshots_of(res: Results, traj: Trajectory) -> list[Snapshot]:
-    """The frames to draw: the first frame at or after t* (when jammed) and the last."""
-    found = dict(zip(res.crack_frames, res.crack_results))
-    if res.alpha_frame is not None and res.alpha_result is not None:
-        found[res.alpha_frame] = res.alpha_result
+    """The frames to draw: the first frame at or after t* (when jammed) and the last, with
+    their cracks where the analysis measured them (detected again from ``traj`` for an
+    analysis read from its JSON, which keeps the numbers but not the outlines)."""
     last = res.n_frames - 1
     picks = []
     if res.jamming.jammed and res.jamming.frame_star is not None:
-        picks.append((res.jamming.frame_star, "at t*"))
+        # t* falls between frames: the frame drawn is the first one at or after it.
+        picks.append((res.jamming.frame_star, T_STAR_LABEL))
     if not picks or picks[0][0] != last:
         picks.append((last, "last frame"))
+    found = dict(zip(res.crack_frames, res.crack_results))
+    if res.alpha_frame is not None and res.alpha_result is not None:
+        found[res.alpha_frame] = res.alpha_result
+    if res.stored is not None:
+        measured = (set(res.crack_frames) | {res.alpha_frame}) & {k for k, _ in picks}
+        detector = crack_detector(res.settings)
+        found = {k: cracks_at(detector, traj, k, res.edges) for k in measured}
     front = res.front_radius
     out = []
     for k, label in picks:
@@ -186,17 +205,40 @@ def _plain_log_ticks(axis) -> None:
                                                 minor_thresholds=(1.5, 0.6)))
 
 
+def band_formed(res: Results) -> np.ndarray:
+    """(F,) bool: frames where the highest phi_theta is the band's and not something else.
+    Before the band forms, the highest phi_theta is either on the inner limit of the
+    radial window it is searched in (max(min_radius, R_s / 2), 3 d at first) or a
+    fluctuation of the undisturbed raft beyond the front; the R_L measured outward from it
+    is then a flat line (3.5 d, 8.6 d on two raftbox runs), not a band's edge. Once formed,
+    the band's peak lies at or inside the front R_s (0.4 d beyond it at most on raftbox
+    runs, against 2 to 7 d for the early fluctuations): a peak more than
+    :data:`PEAK_BEYOND_FRONT` outside R_s is not the band."""
+    s = res.settings
+    floor = np.full(res.n_frames, float(s.min_radius))
+    r_peak = np.asarray(res.edges.r_peak, dtype=float)
+    ahead = np.zeros(res.n_frames, dtype=bool)
+    if res.front_radius is not None:
+        front = np.asarray(res.front_radius, dtype=float)
+        floor = np.maximum(floor, 0.5 * front)
+        ahead = r_peak > front + PEAK_BEYOND_FRONT
+    # The first bin whose centre is at or beyond the floor holds a pinned peak.
+    return (r_peak >= floor + s.dr) & ~ahead
+
+
 def draw_fronts(ax, res: Results) -> None:
-    """R_L, R_T, W, R_s against t on log-log axes, with the power-law fits."""
+    """R_L, R_T, W, R_s against t on log-log axes, with the power-law fits; R_L and W only
+    once the band has formed (:func:`band_formed`)."""
     ls, ts = _scales(res)
     t = ts(res.time)
     series = {"R_L": res.edges.R_L, "R_T": res.edges.R_T, "W": res.edges.W}
     if res.front_radius is not None:
         series["R_s"] = res.front_radius
     names = {"R_L": "$R_L$", "R_T": "$R_T$", "W": "$W$", "R_s": "$R_s$"}
+    formed = band_formed(res)
     fitted = False
     for key, y in series.items():
-        ok = np.isfinite(y) & (y > 0)
+        ok = np.isfinite(y) & (y > 0) & (formed if key in ("R_L", "W") else True)
         if not ok.any():
             continue
         style = dict(ls=":", lw=1.2) if key == "R_s" else dict(ls="-", marker="o", ms=1.6,
@@ -288,7 +330,10 @@ def draw_snapshot(ax, snap: Snapshot, res: Results, cover: np.ndarray | None = N
     ax.set_aspect("equal")
     ax.set_xlabel(ls.label("$x$"))
     ax.set_ylabel(ls.label("$y$"))
-    ax.set_title(f"{snap.label}: t = {ts(snap.time):.4g} {ts.unit}\n{alpha_text(cr)}",
+    label = snap.label
+    if label == T_STAR_LABEL and res.jamming.t_star is not None:
+        label += f" = {ts(res.jamming.t_star):.4g} {ts.unit}"
+    ax.set_title(f"{label}: t = {ts(snap.time):.4g} {ts.unit}\n{alpha_text(cr)}",
                  fontsize=7)
     return cover, view
 
@@ -311,7 +356,7 @@ def snapshot_caption(snaps: list[Snapshot]) -> str:
 def draw_alpha(ax, res: Results) -> None:
     """Histogram of the primary cracks' half-opening angles with their mean and standard
     deviation, the signed face angles beside as an outline."""
-    st = res.alpha_stats()
+    st = res.to_dict()["alpha"]
     a, faces = res.crack_alphas, res.alphas
     edges = np.asarray(st["histogram"]["edges_deg"])
     if a.size:
@@ -345,56 +390,10 @@ def draw_alpha(ax, res: Results) -> None:
 
 
 def key_numbers(res: Results) -> list[tuple[str, str]]:
-    """(name, value) rows of the summary page."""
+    """(name, value) rows of the summary page: every measure's, in pipeline order."""
     d = res.to_dict()
-    j, th, c, a = d["jamming"], d["theory"], d["cracks"], d["alpha"]
     ls, ts = _scales(res)
-
-    def f(x, fmt=".4g"):
-        return "-" if x is None else f"{x:{fmt}}"
-
-    def both(x, sc: Scale, nat: str):
-        if x is None:
-            return "-"
-        return f"{x:.4g} {nat}" + ("" if sc.natural else f" = {sc(x):.4g} {sc.unit}")
-
-    rows = [("particles", f"{res.n_particles}")] if res.n_particles else []
-    rows += [("frames", f"{res.n_frames}" + (f" ({res.frames_skipped} skipped)"
-                                             if res.frames_skipped else "")),
-            ("\u03c6_0", f"{res.phi_0:.3f}")]
-    if j["jammed"]:
-        rows += [("t*", both(j["t_star"], ts, "\u03c4") + (" (upper bound)"
-                                                             if j["t_star_upper_bound"] else "")),
-                 ("\u03c6*", f(j["phi_star"], ".4f")),
-                 ("R* = R_T(t*)", both(j["R_star"], ls, "d")),
-                 ("W* = W(t*)", both(j["W_star"], ls, "d"))]
-        for k, v in d["exponents"].items():
-            if k == "R_s" and res.front_radius is None:
-                continue                      # no front in the file (camera frames)
-            rows.append((f"exponent {k}", "-" if not v else
-                         f"{v['exponent']:.3f} \u00b1 {v['stderr']:.3f}"))
-        rows += [("N (median of N(t) from t*)", f(c["N"], "d")
-                  + f"  (N* at t*: {f(c['N_star'], 'd')}, final: {f(c['N_final'], 'd')}, "
-                  f"born after t*: {f(c['born_after_star'], 'd')})"),
-                 ("\u03b1, half-opening", f"{f(a['mean_deg'], '.1f')} \u00b1 "
-                  f"{f(a['std_deg'], '.1f')}\u00b0 ({a['n_cracks_measured']} cracks)"),
-                 ("\u03b1, faces", f"{f(a['faces_mean_deg'], '.1f')} \u00b1 "
-                  f"{f(a['faces_std_deg'], '.1f')}\u00b0 ({a['n_faces']} faces)"),
-                 ("2\u03c0 R*/W*", f(th["N_strain"], ".3g") + "  (N / (2\u03c0 R*/W*) = "
-                  f"{f(th['N_over_N_strain'], '.3f')})")]
-        if th["N_mass"] is not None:
-            rows.append(("4\u03c0 \u03c6_RCP/\u03c6_init", f(th["N_mass"], ".3g")
-                         + f"  (C2 = {f(th['C2'], '.3f')})"))
-        if th["phi_init"] and j["phi_star"] is not None:
-            n_mass_star = 4.0 * math.pi * j["phi_star"] / th["phi_init"]
-            ratio = f"{c['N'] / n_mass_star:.3f}" if c["N"] is not None else "-"
-            rows.append(("4\u03c0 \u03c6*/\u03c6_init", f"{n_mass_star:.3g}  "
-                         f"(N / (4\u03c0 \u03c6*/\u03c6_init) = {ratio})"))
-    else:
-        rows.append(("jamming", "not reached: " + (j["reason"] or "")))
-        if th["N_mass"] is not None:
-            rows.append(("4\u03c0 \u03c6_RCP/\u03c6_init", f(th["N_mass"], ".3g")))
-    return rows
+    return [row for m in measures() if m.key_numbers for row in m.key_numbers(d, ls, ts)]
 
 
 def _key_lines(res: Results) -> tuple[list[str], list[str]]:
@@ -443,7 +442,7 @@ def _title(res: Results) -> str:
 
 
 def _summary(res: Results, snaps: list[Snapshot],
-             rasters: dict[int, tuple[np.ndarray, View]], outdir: str, fmt: str) -> str:
+             rasters: dict[int, tuple[np.ndarray, View]]) -> Figure:
     """The summary page: the panels that have something to show, two to a row (profiles
     and fronts; the snapshots; alpha when measured; the key numbers), and the snapshots'
     caption when they are drawn."""
@@ -478,50 +477,59 @@ def _summary(res: Results, snaps: list[Snapshot],
             draw_key_numbers(ax, res)
     if caption:
         fig.text(0.01, 0.002, caption, fontsize=6, wrap=True, va="bottom")
-    return _save(fig, outdir, "summary", fmt)
+    return fig
 
 
-def plot_run(res: Results, traj: Trajectory, outdir: str, fmt: str = "png",
-             figures: tuple[str, ...] = ALL_FIGURES) -> dict[str, str]:
-    """Write the figures of ``res`` (analysis of ``traj``) as ``outdir/NAME.fmt``; returns
-    {name: path}. For a ``raftan image`` result (no positions) there is no snapshots figure
-    and the summary has no snapshot panels; the stress figure is drawn for run.stress files
-    only. ``fmt``: png (300 dpi), pdf or svg (vector, snapshots embedded as images)."""
-    if fmt not in FORMATS:
-        raise ValueError(f"format must be one of {FORMATS} (got {fmt!r})")
-    out: dict[str, str] = {}
-    if not traj.has_positions:
-        # Image results (raftan.imaging.pipeline) hold maps, not disks: no snapshot panels.
+def run_figures(res: Results, traj: Trajectory | None = None,
+                figures: tuple[str, ...] = FIGURES) -> dict[str, Figure]:
+    """The figures of ``res`` (analysis of ``traj``) as matplotlib Figures, by name (those of
+    :data:`FIGURES` asked for, in that order): in a notebook ``display(fig)`` shows one,
+    ``fig.savefig(path)`` writes it. The snapshots need the disks: without ``traj``, or for
+    a ``raftan image`` result (no positions), there is no snapshots figure and the summary
+    has no snapshot panels. Axes are in d and tau (metres and seconds when the file has
+    units)."""
+    unknown = [f for f in figures if f not in FIGURES]
+    if unknown:
+        raise ValueError(f"figures must be among {FIGURES} (got {unknown})")
+    drawn = traj is not None and traj.has_positions
+    if not drawn:
         figures = tuple(f for f in figures if f != "snapshots")
-    snaps = (snapshots_of(res, traj) if traj.has_positions
-             and {"snapshots", "summary"} & set(figures) else [])
+    snaps = snapshots_of(res, traj) if drawn and {"snapshots", "summary"} & set(figures) else []
     rasters: dict[int, tuple[np.ndarray, View]] = {}
+    out: dict[str, Figure] = {}
     with matplotlib.rc_context(STYLE):
         if "profiles" in figures:
             fig = Figure(figsize=(COLUMN_IN, 2.5), layout="constrained")
             draw_profiles(fig, fig.add_subplot(), res)
-            out["profiles"] = _save(fig, outdir, "profiles", fmt)
+            out["profiles"] = fig
         if "fronts" in figures:
             fig = Figure(figsize=(COLUMN_IN, 2.6), layout="constrained")
             draw_fronts(fig.add_subplot(), res)
-            out["fronts"] = _save(fig, outdir, "fronts", fmt)
+            out["fronts"] = fig
         if "snapshots" in figures:
             fig = Figure(figsize=(PAGE_IN, PAGE_IN / len(snaps) + 0.5), layout="constrained")
             axes = fig.subplots(1, len(snaps), squeeze=False)[0]
-            for ax, s in zip(axes, snaps):
-                rasters[s.frame] = draw_snapshot(ax, s, res)
+            for ax, sn in zip(axes, snaps):
+                rasters[sn.frame] = draw_snapshot(ax, sn, res)
             fig.get_layout_engine().set(rect=(0, 0.06, 1, 0.94))
             fig.text(0.01, 0.0, snapshot_caption(snaps), fontsize=6.5, wrap=True, va="bottom")
-            out["snapshots"] = _save(fig, outdir, "snapshots", fmt)
+            out["snapshots"] = fig
         if "alpha" in figures:
             fig = Figure(figsize=(COLUMN_IN, 2.3), layout="constrained")
             draw_alpha(fig.add_subplot(), res)
-            out["alpha"] = _save(fig, outdir, "alpha", fmt)
+            out["alpha"] = fig
         if "summary" in figures:
-            out["summary"] = _summary(res, snaps[:2], rasters, outdir, fmt)
-        if "stress" in figures and res.band_stress is not None:    # run.stress files
-            from .stress_plots import draw_stress
-            fig = Figure(figsize=(PAGE_IN, 2.6), layout="constrained")
-            draw_stress(fig, res, traj)
-            out["stress"] = _save(fig, outdir, "stress", fmt)
+            out["summary"] = _summary(res, snaps[:2], rasters)
     return out
+
+
+def plot_run(res: Results, traj: Trajectory, outdir: str, fmt: str = "png",
+             figures: tuple[str, ...] = FIGURES) -> dict[str, str]:
+    """Write the figures of ``res`` (analysis of ``traj``; :func:`run_figures`) as
+    ``outdir/NAME.fmt``; returns {name: path}. ``fmt``: png (300 dpi), pdf or svg (vector,
+    snapshots embedded as images)."""
+    if fmt not in FORMATS:
+        raise ValueError(f"format must be one of {FORMATS} (got {fmt!r})")
+    with matplotlib.rc_context(STYLE):
+        return {name: _save(fig, outdir, name, fmt)
+                for name, fig in run_figures(res, traj, figures).items()}

@@ -103,8 +103,8 @@ def test_analyze_table_and_json(crack_run, tmp_path):
 
 def test_plot_key_numbers_say_what_they_are(crack_run):
     """The summary page's key numbers: alpha is the cracks' half-opening angle, the faces
-    beside; each theory row says what N is divided by (not "N / it"); the mass-conservation
-    estimate with the run's own phi* beside the one with phi_RCP."""
+    beside; each theory row gives the prediction, then N as a fraction of it (not "N / it");
+    the mass-conservation estimate with the run's own phi* beside the one with phi_RCP."""
     from raftan import plots
     from raftan.analysis import Analysis
     from raftan.io import open_trajectory
@@ -117,8 +117,8 @@ def test_plot_key_numbers_say_what_they_are(crack_run):
     assert rows["\u03b1, faces"].endswith(f"\u00b0 ({2 * n} faces)")
     assert not any("/ it" in v for v in rows.values())
     mass_star = 4 * np.pi * doc["jamming"]["phi_star"] / 0.5
-    assert rows["4\u03c0 \u03c6*/\u03c6_init"] == (
-        f"{mass_star:.3g}  (N / (4\u03c0 \u03c6*/\u03c6_init) = {n / mass_star:.3f})")
+    assert rows["N_mass* = 4\u03c0 \u03c6*/\u03c6_0"] == (
+        f"{mass_star:.3g}  (N / N_mass* = {n / mass_star:.3f})")
 
 
 def test_every_documented_key_is_in_the_json(ramp_run):
@@ -177,6 +177,57 @@ def test_info(power_run):
     doc = json.loads(r.stdout)
     assert doc["frames"]["complete"] == 12
     assert doc["sections"]["system"]["radius"] == 140.0
+
+
+def test_info_of_a_raftbox_run_without_units(small_unjammed):
+    """raftbox writes d = dgamma = 0 for units not given and times to 17 digits: info says
+    "not given" instead of zeros, and prints numbers to at most 6 significant digits, times
+    with their unit."""
+    r = run("info", small_unjammed)
+    assert r.exit_code == 0, r.output
+    units = next(ln for ln in r.output.splitlines() if ln.strip().startswith("[units]"))
+    assert "d=0" not in units and "dgamma=0" not in units and "not given" in units
+    t_end = re.search(r"t_end=(\S+) tau", r.output)
+    assert t_end, r.output
+    with h5py.File(small_unjammed) as f:
+        stored = float(f["parameters"].attrs["t_end"])
+    assert len(str(stored).replace(".", "").lstrip("0")) > 6  # the file's own 17 digits
+    assert float(t_end.group(1)) == pytest.approx(stored, rel=1e-5)
+    # No number anywhere with more than 6 significant digits (integers such as the step
+    # count aside).
+    for number in re.findall(r"(?<![\w.])\d+\.\d+", r.output):
+        assert len(number.replace(".", "").lstrip("0")) <= 6, number
+
+
+RAFTBOX = os.path.join(os.path.dirname(__file__), "..", "..", "raftbox")
+QUICK = os.path.join(os.path.dirname(__file__), "..", "..", "params", "quick.ini")
+
+
+@pytest.mark.skipif(not os.access(RAFTBOX, os.X_OK), reason="./raftbox is not built (make)")
+def test_band_reaching_the_wall_is_flagged(tmp_path, ramp_run):
+    """A run carried on until the front reaches the wall (R_sys = 30 d, 1 s of CPU): its
+    band's leading edge ends within a disk or two of the wall, and analyze says so on
+    stderr, in the table and in the JSON; a band far from its wall is not flagged."""
+    import subprocess
+
+    out = tmp_path / "wall.h5"
+    subprocess.run([RAFTBOX, QUICK, "-o", str(out), "--quiet", "--threads", "1",
+                    "--set", "system.radius=30", "--set", "run.stop_front_fraction=1"],
+                   check=True, timeout=120)
+    r = run("analyze", out, "--json", tmp_path / "wall.json")
+    assert r.exit_code == 0, r.output
+    doc = json.loads((tmp_path / "wall.json").read_text())
+    R_L = np.array([x for x in doc["series"]["R_L"] if x is not None])
+    assert R_L.max() > 30 - 2.0           # the premise: the band's edge is at the wall
+    assert doc["wall"]["reached"] is True
+    assert doc["wall"]["R_L_max"] == pytest.approx(R_L.max())
+    assert any("reaches the wall" in w for w in doc["warnings"])
+    assert "raftan: warning:" in r.stderr and "reaches the wall" in r.stderr
+    assert "band at the wall" in r.stdout
+    far = run("analyze", ramp_run.path, "--json", tmp_path / "far.json")
+    assert far.exit_code == 0
+    assert json.loads((tmp_path / "far.json").read_text())["wall"]["reached"] is False
+    assert "wall" not in far.stderr
 
 
 def test_compare_identical_and_different(ramp_run, power_run, crack_run, tmp_path):

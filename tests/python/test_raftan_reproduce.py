@@ -17,12 +17,14 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
+from raftan import __version__
+from raftan.build_info import raftan_build
 from raftan.reproduce.claims import (FAILS, HOLDS, UNDECIDED, UNMEASURED, VERDICTS, CLAIMS,
                                      Estimate, evaluate, interval_verdict, monotone_decrease)
 from raftan.reproduce.document import Report, html_page, markdown
 from raftan.reproduce.figures import alpha_figure
 from raftan.reproduce.runs import Run, groups_of
-from raftan.reproduce.settings import ReportSettings
+from raftan.sweep.report_settings import ReportSettings
 from raftan.cli import main
 from raftan.sweep.file import REPORT_FIELDS, RaftboxKeys, SweepError, load_sweep
 
@@ -261,7 +263,7 @@ def test_mass_row_with_the_measured_phi_star():
     got = verdicts(runs)
     assert got["N_mass_star"] == HOLDS
     claim = next(c for c in evaluate(groups_of(runs, GRID)) if c.key == "N_mass_star")
-    assert all(k.measured.startswith("C2* = 1.000 ± 0.000") for k in claim.checks)
+    assert all(k.measured.startswith("C2* = 1 ± 0,") for k in claim.checks)
     for r in runs:
         r.row["N"] = r.doc["cracks"]["N"] = r.doc["cracks"]["N"] / 5
     got = verdicts(runs)
@@ -351,8 +353,10 @@ def test_tiny_study_end_to_end(tmp_path):
     assert len((out / "results.csv").read_text().splitlines()) == 5
     trajectory = next(out.rglob("*.h5"))
     with h5py.File(trajectory, "r") as f:
-        version, build = (f["parameters"].attrs[k] for k in ("raftbox_version", "raftbox_build"))
-    assert f"runs by raftbox {version} (build {build})" in md
+        version, build, kind = (f["parameters"].attrs[k] for k in
+                                ("raftbox_version", "raftbox_build", "raftbox_build_kind"))
+    assert f"runs by raftbox {version} (build {build}, {kind})" in md
+    assert f"raftan {__version__} (build {', '.join(raftan_build())}) on " in md
     # An existing report needs --force, checked before anything runs.
     before = (out / "report.md").stat().st_mtime_ns
     again = CliRunner().invoke(main, ["reproduce", study, "-o", str(out), "--no-run"])
@@ -374,3 +378,16 @@ def test_force_replaces_a_report(tmp_path):
     md = (tmp_path / "report.md").read_text()
     assert md.count(f"**{UNMEASURED}**") == len(CLAIMS)
     assert "4 missing" in md and not (tmp_path / "report-figures" / "alpha.png").exists()
+
+
+def test_values_carry_the_digits_their_error_allows():
+    """The error to one significant digit (two from 1 to 2), the mean to its place: the
+    README's 0.761 ± 0.00223 was noise past the third decimal."""
+    from raftan.reproduce.claims import with_error
+    assert with_error(0.76112, 0.00223) == "0.761 ± 0.002"
+    assert with_error(18.812, 1.391, "°") == "18.8 ± 1.4°"
+    assert with_error(20.25, 2.1) == "20 ± 2"
+    assert with_error(1234.0, 23.0) == "1230 ± 20"
+    assert with_error(8.0, 0.0) == "8 ± 0" and with_error(1.0, 1e-17) == "1 ± 0"
+    assert with_error(0.727, None) == "0.727"
+

@@ -14,7 +14,7 @@ A sweep file is TOML::
     [analysis]                         # optional: raftan.analysis.Settings fields
     crack_stride = 2
     [reproduce]                        # optional: raftan reproduce's report settings
-    phi_init_shown = 0.4               # (raftan.reproduce.settings.ReportSettings)
+    phi_init_shown = 0.4               # (raftan.sweep.report_settings.ReportSettings)
     [centre]                           # optional: grid values every variant starts from
     surfactant.dgamma = 3
     system.phi_init = 0.3
@@ -54,7 +54,9 @@ from typing import Any
 from urllib.parse import quote
 
 from ..analysis import Settings
-from ..reproduce.settings import ReportSettings
+from ..build_info import locate_raftbox, raftbox_candidates
+from ..measures.registry import settings_table
+from .report_settings import ReportSettings
 
 __all__ = ["SweepError", "KeySpec", "RaftboxKeys", "Point", "Sweep", "find_raftbox",
            "load_sweep", "value_text"]
@@ -63,7 +65,7 @@ TOP_LEVEL = ("base", "description", "grid", "set", "analysis", "reproduce", "cen
              "variants")
 # The sweep names every trajectory itself (DIR/points/NAME/run.h5).
 RESERVED = ("run.output",)
-ANALYSIS_FIELDS = tuple(f.name for f in dataclasses.fields(Settings) if f.name != "progress")
+ANALYSIS_FIELDS = tuple(settings_table())
 REPORT_FIELDS = tuple(f.name for f in dataclasses.fields(ReportSettings))
 
 
@@ -219,21 +221,20 @@ class RaftboxKeys:
 
 
 def find_raftbox(option: str | None) -> str:
-    """The raftbox executable: ``option`` when given, else ``raftbox`` at the root of the
-    repository this package sits in (an editable install), else ``raftbox`` on PATH."""
+    """The raftbox executable: ``option`` (--raftbox) when given, else the first executable of
+    :func:`~raftan.build_info.raftbox_candidates` (this environment's, the checkout's, PATH's;
+    docs/install.md#which-raftbox-raftan-runs)."""
     if option:
         path = shutil.which(option) if os.sep not in option else option
         if not path or not os.path.isfile(path) or not os.access(path, os.X_OK):
             raise SweepError(f"--raftbox {option}: not an executable file")
         return os.path.abspath(path)
-    beside = Path(__file__).resolve().parents[3] / "raftbox"
-    if beside.is_file() and os.access(beside, os.X_OK):
-        return str(beside)
-    on_path = shutil.which("raftbox")
-    if on_path:
-        return os.path.abspath(on_path)
-    raise SweepError(f"raftbox not found (not at {beside} nor on PATH; build it with make "
-                     f"or give --raftbox PATH)")
+    found = locate_raftbox()
+    if found is not None:
+        return os.path.abspath(found[1])
+    looked = ", ".join(str(path) for _, path in raftbox_candidates() if path is not None)
+    raise SweepError(f"raftbox not found (not at {looked} nor on PATH; pip install the raftbox "
+                     f"wheel, build it with make, or give --raftbox PATH)")
 
 
 def value_text(value: Any) -> str:
@@ -405,6 +406,26 @@ def _table_values(path: str, table: str, given: dict[str, Any], defaults: Any,
     return values
 
 
+def _read_grid(doc: dict[str, Any], path: str, keys: RaftboxKeys
+               ) -> list[tuple[str, list[str]]]:
+    """[grid] of a sweep file: each key with its values as raftbox text, checked (a
+    value given twice is refused)."""
+    grid: list[tuple[str, list[str]]] = []
+    where = f"{path}: grid"
+    for name, values in _flatten(doc.get("grid", {})):
+        if not isinstance(values, list):
+            values = [values]
+        if not values:
+            raise SweepError(f"{where}: {name}: empty list of values")
+        texts = [_checked(keys, where, name, v) for v in values]
+        spec = keys.specs[name]
+        for i, t in enumerate(texts):
+            if any(spec.same(t, u) for u in texts[:i]):
+                raise SweepError(f"{where}: {name}: value {t} given twice")
+        grid.append((name, texts))
+    return grid
+
+
 def load_sweep(path: str | os.PathLike, keys: RaftboxKeys) -> Sweep:
     """Read and validate a sweep file; raises :class:`SweepError` on any problem."""
     path = os.fspath(path)
@@ -432,19 +453,7 @@ def load_sweep(path: str | os.PathLike, keys: RaftboxKeys) -> Sweep:
         if table in doc and not isinstance(doc[table], dict):
             raise SweepError(f"{path}: {table}: not a table (expected [{table}])")
 
-    grid: list[tuple[str, list[str]]] = []
-    for name, values in _flatten(doc.get("grid", {})):
-        where = f"{path}: grid"
-        if not isinstance(values, list):
-            values = [values]
-        if not values:
-            raise SweepError(f"{where}: {name}: empty list of values")
-        texts = [_checked(keys, where, name, v) for v in values]
-        spec = keys.specs[name]
-        for i, t in enumerate(texts):
-            if any(spec.same(t, u) for u in texts[:i]):
-                raise SweepError(f"{where}: {name}: value {t} given twice")
-        grid.append((name, texts))
+    grid = _read_grid(doc, path, keys)
     if not grid:
         raise SweepError(f"{path}: grid: empty (expected [grid] with at least one "
                          f"section.key = [values])")
