@@ -11,7 +11,7 @@ Conventions (lengths in d, forces in k, so a 2-D stress is in k/d, the unit of d
   sigma_tt(r) and P(r) take for A the annulus [r_k, r_k + dr) (:func:`radial_stress`): like
   phi_theta, but each disk's virial counted where its centre is (a smearing of about d).
   A disk's own pressure p_i = tr W_i / (2 A_i) takes its Voronoi cell A_i
-  (:func:`raftan.export.voronoi_packing`, the wall closing the cells next to it).
+  (:func:`raftan.voronoi.voronoi_packing`, the wall closing the cells next to it).
 - The drag on disk i is F_i = -c (v_i - u(x_i)) (model.md), u = U e_r inside the front R_s,
   U = (3/4) R_s / t, and 0 outside; c(t) is the file's drag coefficient, 0 outside R_s with
   ``surfactant.drag_region = front``.
@@ -35,6 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .voronoi import voronoi_packing
 
 __all__ = ["polar_components", "disk_pressure", "drag_forces", "radial_stress", "RadialStress",
            "band_balance", "BandBalance", "hoop_near", "virial_sum", "BandStress", "band_stress",
@@ -60,7 +61,6 @@ def disk_pressure(positions: np.ndarray, diameters: np.ndarray, W: np.ndarray,
                   wall_radius: float | None) -> np.ndarray:
     """Each disk's pressure p_i = tr W_i / (2 A_i), A_i its Voronoi cell (d^2), in k/d,
     float64 (N,); NaN where the cell is unbounded. Compression positive."""
-    from .export import voronoi_packing     # export imports analysis, which imports this
     local_phi = voronoi_packing(positions, diameters, wall_radius)
     cell = np.pi * (0.5 * np.asarray(diameters, float)) ** 2 / local_phi
     return (W[:, 0] + W[:, 1]) / (2.0 * cell)
