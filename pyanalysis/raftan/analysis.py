@@ -33,11 +33,15 @@ class Analysis:
         self.settings = settings or Settings()
 
     def compute(self, traj: Trajectory) -> Results:
-        """Run every registered measure, in order, on the complete frames of ``traj``."""
+        """Run every registered measure, in order, on the complete frames of ``traj``: those
+        that apply to it (:attr:`~raftan.measures.registry.Measure.applies`; the others are
+        named in ``Results.not_applied``)."""
         res = self._start(traj)
+        res.not_applied = tuple(m.name for m in measures()
+                                if m.applies is not None and not m.applies(traj))
         ctx = Context(traj, self.settings, res)
         for m in measures():
-            if m.compute is not None:
+            if m.compute is not None and m.name not in res.not_applied:
                 m.compute(ctx)
         return res
 
@@ -46,7 +50,7 @@ class Analysis:
         what its JSON does not keep (the profile of every frame) for the figures."""
         ctx = Context(traj, self.settings, res)
         for m in measures():
-            if m.name in names and m.compute is not None:
+            if m.name in names and m.compute is not None and m.name not in res.not_applied:
                 m.compute(ctx)
 
     def _start(self, traj: Trajectory) -> Results:
@@ -117,7 +121,8 @@ def profiles_path(path: str) -> str:
 def save_profiles(results: Results, path: str) -> None:
     """Write phi_theta(r, t) and the band-edge series to ``path``: an ``.npz`` file, or HDF5
     for ``.h5``/``.hdf5``. Arrays: r (K,) d, r_edges (K+1,) d, time (F,) tau, phi (F, K),
-    R_T, R_L, W, phi_peak (F,)."""
+    R_T, R_L, W, phi_peak (F,); with run.stress also stress_r (K',) d and sigma_rr, sigma_tt,
+    pressure (F, K') in k/d (raftan.stress)."""
     dr = results.settings.dr
     arrays = {
         "r": results.r,
@@ -130,6 +135,11 @@ def save_profiles(results: Results, path: str) -> None:
         "W": results.edges.W,
         "phi_peak": results.edges.peak,
     }
+    stress = results.stress
+    if stress is not None and stress.band is not None:   # run.stress: on their own grid, k/d
+        bs = stress.band
+        arrays.update({"stress_r": bs.r, "sigma_rr": bs.sigma_rr, "sigma_tt": bs.sigma_tt,
+                       "pressure": bs.pressure})
     path = profiles_path(path)
     if path.lower().endswith((".h5", ".hdf5")):
         import h5py

@@ -1,9 +1,11 @@
 """Figures of one analysed run (matplotlib, no pyplot). matplotlib is imported by this
-module and the other figure modules only: the studies' (:mod:`raftan.sweep.plots`,
+module and the other figure modules only: the band's stress figure's
+(:mod:`raftan.stress_plots`), the studies' (:mod:`raftan.sweep.plots`,
 :mod:`raftan.fidelity.plots`, :mod:`raftan.reproduce.figures`, the report's
-:mod:`raftan.reproduce.document`) and the crack estimators' and labels'
+:mod:`raftan.reproduce.document`), the crack estimators' and labels'
 (:mod:`raftan.cracks.estimator_plots`, :mod:`raftan.cracks.labels`, there inside its drawing
-functions only).
+functions only) and the mechanics study's (:mod:`raftan.eos_plots`, :mod:`raftan.mechanics`,
+inside its drawing functions).
 
 :func:`run_figures` draws, from an :class:`raftan.analysis.Results` and its trajectory, and
 :func:`plot_run` writes (``raftan plot``):
@@ -19,7 +21,10 @@ functions only).
 ``alpha``     the histogram of the primary cracks' half-opening angles alpha with their mean
               and standard deviation, the signed face angles beside;
 ``summary``   one A4 page with all of these and the key numbers (t*, R*, W*, phi*, N,
-              alpha, exponents, theory comparison).
+              alpha, exponents, theory comparison);
+``stress``    for a ``run.stress`` file only (:mod:`raftan.stress_plots`): the band's
+              pressure profiles, its force balance and hoop stress against t, the disks
+              coloured by their pressure at t*.
 
 Sizes are those of a journal: 3.4 in (one column) wide, 7 in for the snapshot pair, 8 pt
 text; colours are the Okabe-Ito palette and cividis, both readable with colour-vision
@@ -48,6 +53,7 @@ from .io import Trajectory
 from .measures import Results, measures
 from .raster import View, coverage
 from .scales import Scale, length_scale, time_scale
+from .stress_plots import draw_stress
 
 __all__ = ["OKABE_ITO", "Snapshot", "snapshots_of", "run_figures", "plot_run", "FORMATS",
            "FIGURES", "ALL_FIGURES"]
@@ -481,19 +487,21 @@ def _summary(res: Results, snaps: list[Snapshot],
 
 
 def run_figures(res: Results, traj: Trajectory | None = None,
-                figures: tuple[str, ...] = FIGURES) -> dict[str, Figure]:
+                figures: tuple[str, ...] = ALL_FIGURES) -> dict[str, Figure]:
     """The figures of ``res`` (analysis of ``traj``) as matplotlib Figures, by name (those of
-    :data:`FIGURES` asked for, in that order): in a notebook ``display(fig)`` shows one,
+    :data:`ALL_FIGURES` asked for, in that order): in a notebook ``display(fig)`` shows one,
     ``fig.savefig(path)`` writes it. The snapshots need the disks: without ``traj``, or for
     a ``raftan image`` result (no positions), there is no snapshots figure and the summary
-    has no snapshot panels. Axes are in d and tau (metres and seconds when the file has
-    units)."""
-    unknown = [f for f in figures if f not in FIGURES]
+    has no snapshot panels. The stress figure is drawn for a ``run.stress`` file with its
+    ``traj`` only. Axes are in d and tau (metres and seconds when the file has units)."""
+    unknown = [f for f in figures if f not in ALL_FIGURES]
     if unknown:
-        raise ValueError(f"figures must be among {FIGURES} (got {unknown})")
+        raise ValueError(f"figures must be among {ALL_FIGURES} (got {unknown})")
     drawn = traj is not None and traj.has_positions
     if not drawn:
         figures = tuple(f for f in figures if f != "snapshots")
+    if not drawn or res.stress is None:
+        figures = tuple(f for f in figures if f != "stress")
     snaps = snapshots_of(res, traj) if drawn and {"snapshots", "summary"} & set(figures) else []
     rasters: dict[int, tuple[np.ndarray, View]] = {}
     out: dict[str, Figure] = {}
@@ -520,14 +528,18 @@ def run_figures(res: Results, traj: Trajectory | None = None,
             out["alpha"] = fig
         if "summary" in figures:
             out["summary"] = _summary(res, snaps[:2], rasters)
+        if "stress" in figures:
+            fig = Figure(figsize=(PAGE_IN, 2.6), layout="constrained")
+            draw_stress(fig, res, traj)
+            out["stress"] = fig
     return out
 
 
 def plot_run(res: Results, traj: Trajectory, outdir: str, fmt: str = "png",
-             figures: tuple[str, ...] = FIGURES) -> dict[str, str]:
+             figures: tuple[str, ...] = ALL_FIGURES) -> dict[str, str]:
     """Write the figures of ``res`` (analysis of ``traj``; :func:`run_figures`) as
-    ``outdir/NAME.fmt``; returns {name: path}. ``fmt``: png (300 dpi), pdf or svg (vector,
-    snapshots embedded as images)."""
+    ``outdir/NAME.fmt``; returns {name: path}; the stress figure for a ``run.stress`` file
+    only. ``fmt``: png (300 dpi), pdf or svg (vector, snapshots embedded as images)."""
     if fmt not in FORMATS:
         raise ValueError(f"format must be one of {FORMATS} (got {fmt!r})")
     with matplotlib.rc_context(STYLE):

@@ -39,7 +39,8 @@ from .voronoi import voronoi_packing
 
 __all__ = ["polar_components", "disk_pressure", "drag_forces", "radial_stress", "RadialStress",
            "band_balance", "BandBalance", "hoop_near", "virial_sum", "BandStress", "band_stress",
-           "crack_birth_hoop", "stress_summary", "SERIES_KEYS"]
+           "crack_birth_hoop", "stress_summary", "SERIES_KEYS", "STRESS_DR", "profile_bins",
+           "frame_pressure"]
 
 
 def polar_components(positions: np.ndarray, W: np.ndarray) -> tuple[np.ndarray, np.ndarray,
@@ -203,6 +204,8 @@ def virial_sum(positions: np.ndarray, W: np.ndarray, forces: np.ndarray) -> tupl
 
 
 # ------------------------------------------------------------------ the band over a run
+# The width of the annuli of the band's stress profiles (d; raftan analyze's, the JSON's dr).
+STRESS_DR = 1.0
 # The ring at the trailing edge whose hoop stress is reported: [R_T, R_T + TRAILING_RING) (d).
 TRAILING_RING = 2.0
 # The band's balance is taken across [R_T - BALANCE_MARGIN, R_L + BALANCE_MARGIN] (d): the
@@ -232,12 +235,25 @@ SERIES_KEYS = ("P_peak", "r_peak", "contact_pressure", "drag", "push", "hoop", "
                "residual", "sigma_tt_trailing")
 
 
-def band_stress(traj, R_T: np.ndarray, R_L: np.ndarray, dr: float = 1.0) -> BandStress:
+def profile_bins(traj, R_L: np.ndarray, dr: float = STRESS_DR) -> int:
+    """How many annuli ``dr`` wide (d) :func:`band_stress`'s profiles have: out to the wall,
+    or without one to 10 d beyond the largest leading edge ``R_L`` (F,) d."""
+    R_sys = traj.system_radius or float(np.nanmax(R_L) + 10)
+    return int(np.ceil(R_sys / dr))
+
+
+def frame_pressure(traj, frame: int, dr: float, n_bins: int) -> np.ndarray:
+    """P(r) (k/d) of one frame on :func:`band_stress`'s annuli, (``n_bins``,): the same
+    values as its ``pressure[frame]``."""
+    W = traj.virial(frame, "contact") + traj.virial(frame, "attraction")
+    return radial_stress(traj.positions(frame), W, dr, n_bins).pressure
+
+
+def band_stress(traj, R_T: np.ndarray, R_L: np.ndarray, dr: float = STRESS_DR) -> BandStress:
     """:class:`BandStress` of every complete frame of ``traj`` (a trajectory with
     ``has_stress``), the band between ``R_T`` and ``R_L`` (F,) in d."""
     F = traj.n_frames
-    R_sys = traj.system_radius or float(np.nanmax(R_L) + 10)
-    K = int(np.ceil(R_sys / dr))
+    K = profile_bins(traj, R_L, dr)
     prof = {k: np.full((F, K), np.nan) for k in ("sigma_rr", "sigma_tt", "pressure")}
     series = {k: np.full(F, np.nan) for k in SERIES_KEYS}
     front = traj.observables.get("front_radius")

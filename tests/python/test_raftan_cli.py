@@ -121,14 +121,30 @@ def test_plot_key_numbers_say_what_they_are(crack_run):
         f"{mass_star:.3g}  (N / N_mass* = {n / mass_star:.3f})")
 
 
+def conditional_blocks():
+    """The JSON blocks of the measures that apply to some files only (the band's stress:
+    run.stress files, whose keys tests/python/test_stress.py looks up), absent from the
+    others'."""
+    from raftan.measures import measures
+    return {b.key for m in measures() if m.applies is not None for b in m.blocks}
+
+
+def unconditional_json_keys():
+    """The documented keys of every analysis JSON: all but the conditional blocks'."""
+    left_out = conditional_blocks()
+    return [k for k in documented_json_keys() if k.split(".")[0] not in left_out]
+
+
 def test_every_documented_key_is_in_the_json(ramp_run):
     keys = documented_json_keys()
     assert len(keys) > 30
     r = run("analyze", ramp_run.path, "--json", "-")
     assert r.exit_code == 0, r.output
     doc = json.loads(r.stdout)
-    for k in keys:
+    assert conditional_blocks() == {"stress"}
+    for k in unconditional_json_keys():
         lookup(doc, k)
+    assert not conditional_blocks() & set(doc)
     assert undocumented_json_keys(doc, keys) == []
 
 

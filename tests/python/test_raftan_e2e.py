@@ -15,7 +15,7 @@ from raftan.cli import main
 from raftan.fronts import find_jamming
 
 from raftan_fixtures import repo_root
-from test_raftan_cli import documented_json_keys, lookup
+from test_raftan_cli import lookup, unconditional_json_keys
 
 RAFTBOX = os.path.join(repo_root(), "raftbox")
 QUICK = os.path.join(repo_root(), "params", "quick.ini")
@@ -92,7 +92,7 @@ def test_exponents_near_three_quarters(quick_doc):
 
 
 def test_json_has_every_documented_key(quick_doc):
-    for k in documented_json_keys():
+    for k in unconditional_json_keys():     # quick.ini has no run.stress: no stress block
         lookup(quick_doc, k)
 
 

@@ -120,6 +120,32 @@ def test_a_taken_name_is_refused():
         register(Measure("other", settings=(Setting("dr", 1.0, "again"),)))
 
 
+def test_a_measure_for_some_files_only_has_no_settings():
+    # Its settings would be in every file's JSON settings, also where it does not apply.
+    with pytest.raises(ValueError, match="for some trajectories only"):
+        register(Measure("other", applies=lambda traj: False,
+                         settings=(Setting("other_dr", 1.0, "a width"),)))
+
+
+def test_a_measure_that_does_not_apply_leaves_the_json_as_it_was(ramp_run):
+    """A measure that applies to no file: not run, its output None, its block absent; the
+    JSON is the one without it (the band's stress on a file without run.stress)."""
+    with open_trajectory(ramp_run.path) as traj:
+        before = Analysis().compute(traj).to_dict()
+    never = register(Measure("never", compute=lambda ctx: pytest.fail("ran"),
+                             applies=lambda traj: False,
+                             blocks=(Block("never", lambda r: 1, "- `never`"),)))
+    try:
+        with open_trajectory(ramp_run.path) as traj:
+            res = Analysis().compute(traj)
+        assert res.stage("never") is None and "never" in res.not_applied
+        assert res.to_dict() == before and list(res.to_dict()) == list(before)
+        back = Results.from_json(json.loads(json.dumps(res.to_dict())))
+        assert back.stage("never") is None
+    finally:
+        unregister(never.name)
+
+
 def test_from_json_reads_back_the_same_results(power_run, tmp_path):
     """Results.from_json gives the document back unchanged, and the values the summary,
     the key numbers and the comparison read agree with the computed Results."""

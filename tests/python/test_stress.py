@@ -195,21 +195,81 @@ def test_engines_agree_on_the_band_stress(tmp_path_factory):
         assert means["box2d"][key] == pytest.approx(means["reference"][key], rel=0.30), means
 
 
-def test_analyze_and_plot_report_the_band_stress(tmp_path_factory, small_jammed):
-    # A run.stress file gets the JSON section and the stress figure; a file without gets none.
-    path = _run(tmp_path_factory, "analyze", "system.radius=40", "run.stop_front_fraction=0.9",
+@pytest.fixture(scope="module")
+def stress_run(tmp_path_factory) -> Path:
+    return _run(tmp_path_factory, "analyze", "system.radius=40", "run.stop_front_fraction=0.9",
                 "run.frames=30")
-    with open_trajectory(path) as t:
+
+
+def test_analyze_and_plot_report_the_band_stress(tmp_path_factory, stress_run, small_jammed):
+    # A run.stress file gets the JSON section and the stress figure; a file without gets
+    # neither, and its JSON is what it was before the stress measure (no `stress` key).
+    from raftan.plots import plot_run
+    from test_raftan_cli import documented_json_keys, lookup, undocumented_json_keys
+    with open_trajectory(stress_run) as t:
         res = Analysis().compute(t)
-        doc = res.to_dict()["stress"]
+        full = res.to_dict()
+        doc = full["stress"]
         assert doc is not None and doc["dgamma"] == 3
         assert set(doc["series"]) >= {"P_peak", "push", "drag", "hoop", "residual",
                                       "sigma_tt_trailing"}
         assert len(doc["series"]["push"]) == t.n_frames
         assert doc["at_t_star"] is not None and doc["late"]["push"] > 0
-        assert res.band_stress.pressure.shape[0] == t.n_frames
-        from raftan.plots import plot_run
+        assert res.stress.band.pressure.shape[0] == t.n_frames
+        assert list(full)[-1] == "stress"             # after profile, as it always was
+        keys = documented_json_keys()
+        for k in keys:
+            lookup(full, k)
+        assert undocumented_json_keys(full, keys) == []
         out = plot_run(res, t, str(tmp_path_factory.mktemp("plot")), figures=("stress",))
         assert Path(out["stress"]).stat().st_size > 10_000
     with open_trajectory(small_jammed) as t:
-        assert Analysis().compute(t).to_dict()["stress"] is None
+        res = Analysis().compute(t)
+        assert res.stress is None and res.not_applied == ("stress",)
+        assert "stress" not in res.to_dict()
+        out = plot_run(res, t, str(tmp_path_factory.mktemp("plain")))
+        assert "stress" not in out
+
+
+def test_the_stress_reads_back_from_the_json(tmp_path, stress_run, small_jammed):
+    # Results.from_json restores the section and the series (not the profiles); raftan plot
+    # of the JSON draws the stress figure of the trajectory, byte for byte (the profiles of
+    # the frames drawn and the disks taken from the file). A JSON without the block reads
+    # back without stress.
+    import json
+
+    from click.testing import CliRunner
+
+    from raftan.cli import main
+    from raftan.measures import Results
+    runner = CliRunner()
+    js = tmp_path / "a.json"
+    assert runner.invoke(main, ["analyze", str(stress_run), "--json", str(js)]).exit_code == 0
+    doc = json.loads(js.read_text())
+    back = Results.from_json(doc)
+    assert back.to_dict() == doc and back.stress.section == doc["stress"]
+    assert back.stress.band is None and back.stress.dr == 1.0
+    with open_trajectory(stress_run) as t:
+        res = Analysis().compute(t)
+    for k, v in res.stress.series.items():
+        np.testing.assert_array_equal(back.stress.series[k], v)
+    for src, out in ((str(stress_run), "h5"), (str(js), "json")):
+        r = runner.invoke(main, ["plot", src, "-o", str(tmp_path / out), "-q"])
+        assert r.exit_code == 0, r.output
+    assert (tmp_path / "h5" / "stress.png").read_bytes() == (
+        tmp_path / "json" / "stress.png").read_bytes()
+    plain = tmp_path / "plain.json"
+    assert runner.invoke(main, ["analyze", str(small_jammed), "--json", str(plain)]).exit_code == 0
+    assert Results.from_json(json.loads(plain.read_text())).stress is None
+
+
+def test_save_holds_the_stress_profiles(tmp_path, stress_run):
+    from click.testing import CliRunner
+
+    from raftan.cli import main
+    r = CliRunner().invoke(main, ["analyze", str(stress_run), "--save", str(tmp_path / "p.npz"),
+                                  "-q"])
+    assert r.exit_code == 0, r.output
+    z = np.load(tmp_path / "p.npz")
+    assert {"stress_r", "sigma_rr", "sigma_tt", "pressure"} <= set(z.files)
+    assert z["pressure"].shape == (z["time"].size, z["stress_r"].size)

@@ -41,6 +41,7 @@ class ImageRecord:
     """
 
     has_positions = False
+    has_stress = False        # camera frames: no virials (raftan.stress)
 
     def __init__(self, path: str, f: h5py.File) -> None:
         self.path = path

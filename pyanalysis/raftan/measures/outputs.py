@@ -1,8 +1,8 @@
 """What the built-in measures put into ``Results.detail``: one small object per stage.
 
 Read back from an analysis JSON (``Results.from_json``), the fields the JSON does not keep
-are None: the profile of every frame but the last, and the detected cracks themselves
-(outlines, faces, tracks).
+are None: the profile of every frame but the last, the detected cracks themselves
+(outlines, faces, tracks), and the band's stress profiles.
 """
 
 from __future__ import annotations
@@ -14,8 +14,9 @@ import numpy as np
 
 from ..cracks.detector import CrackResult, Track
 from ..fronts import Jamming, Saturation
+from ..stress import BandStress
 
-__all__ = ["Profiles", "JammingOut", "Cracks", "CrackWindow", "Alpha"]
+__all__ = ["Profiles", "JammingOut", "Cracks", "CrackWindow", "Alpha", "Stress"]
 
 
 @dataclass
@@ -89,3 +90,28 @@ class Alpha:
     result: CrackResult | None
     crack_alphas: np.ndarray
     alphas: np.ndarray
+
+
+@dataclass
+class Stress:
+    """The band's stress of a ``run.stress`` file (k/d; :mod:`raftan.stress`): ``band``, its
+    profiles sigma_rr, sigma_tt and P (F, K) and per-frame series (None when read from a
+    JSON, which keeps the series but not the profiles), and ``section``, the JSON block
+    ``stress`` (:func:`raftan.stress.stress_summary`)."""
+
+    band: BandStress | None
+    section: dict[str, Any]
+
+    @property
+    def dr(self) -> float:
+        """The annuli's width, d."""
+        return float(self.section["dr"])
+
+    @property
+    def series(self) -> dict[str, np.ndarray]:
+        """The band's series (F,) by name (:data:`raftan.stress.SERIES_KEYS`), NaN where a
+        frame has no band."""
+        if self.band is not None:
+            return self.band.series
+        return {k: np.array([np.nan if x is None else x for x in v], dtype=float)
+                for k, v in (self.section.get("series") or {}).items()}

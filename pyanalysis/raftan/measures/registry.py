@@ -88,7 +88,11 @@ class Measure:
     stores its output as ``context.results.detail[name]``; ``restore(results)`` rebuilds
     that output from the JSON blocks of a stored analysis (None: it cannot be); ``summary``
     and ``key_numbers`` give its rows of the summary table and of the plot's key numbers
-    (``key_numbers(results, length_scale, time_scale)``)."""
+    (``key_numbers(results, length_scale, time_scale)``). ``applies(trajectory)``, when
+    given, limits the measure to the trajectories it is True for (the band's stress to the
+    files with ``run.stress``): on the others it does not run, its output is None and its
+    blocks are left out of the JSON, which is then what it would be without the measure.
+    Such a measure has no settings: they would be in every file's ``settings``."""
 
     name: str
     compute: Callable[[Any], None] | None = None
@@ -98,6 +102,7 @@ class Measure:
     key_numbers: Callable[[Any, Any, Any], list[tuple[str, str]]] | None = None
     columns: tuple[Column, ...] = ()
     restore: Callable[[Any], Any] | None = None
+    applies: Callable[[Any], bool] | None = None
 
 
 _REGISTRY: list[Measure] = []
@@ -106,7 +111,10 @@ _REGISTRY: list[Measure] = []
 def register(m: Measure) -> Measure:
     """Append ``m`` to the pipeline (it runs after, and sees the output of, every measure
     registered before it); ValueError when its name, a setting, a block or a column is
-    already taken."""
+    already taken, or when it applies to some trajectories only and has settings."""
+    if m.applies is not None and m.settings:
+        raise ValueError(f"measure {m.name}: a measure for some trajectories only (applies) "
+                         "has no settings")
     taken = {
         "measure": {x.name for x in _REGISTRY},
         "setting": {s.name for x in _REGISTRY for s in x.settings},
@@ -155,9 +163,12 @@ def _placed(items: list[Any], key: Callable[[Any], str]) -> list[Any]:
     return out
 
 
-def block_order() -> list[Block]:
-    """Every block in the order of the JSON document."""
-    return _placed([b for m in _REGISTRY for b in m.blocks], lambda b: b.key)
+def block_order(leave_out: tuple[str, ...] = ()) -> list[Block]:
+    """Every block in the order of the JSON document, but those of the measures named in
+    ``leave_out`` (measures that did not apply: :attr:`Measure.applies`; no other block may
+    be placed after theirs)."""
+    return _placed([b for m in _REGISTRY if m.name not in leave_out for b in m.blocks],
+                   lambda b: b.key)
 
 
 def columns(sweep_only: bool = False) -> list[Column]:

@@ -16,8 +16,8 @@ import numpy as np
 
 from ..cracks.detector import CrackResult, Track
 from ..fronts import BandEdges, Jamming, PowerLaw, Saturation
-from .outputs import Alpha, Cracks, CrackWindow, Profiles
-from .registry import block_order, columns, measure, path_value
+from .outputs import Alpha, Cracks, CrackWindow, Profiles, Stress
+from .registry import block_order, columns, measure, measures, path_value
 from .settings import Settings, settings_of
 
 __all__ = ["Results", "clean"]
@@ -45,7 +45,10 @@ def _array(values: list[Any] | None) -> np.ndarray | None:
 @dataclass
 class Results:
     """One trajectory's analysis. ``stored`` is the JSON document it was read from (None
-    when computed); ``detail`` holds each measure's output by measure name."""
+    when computed); ``detail`` holds each measure's output by measure name;
+    ``not_applied`` names the measures that do not apply to the trajectory
+    (:attr:`~raftan.measures.registry.Measure.applies`: the band's stress of a file without
+    ``run.stress``), whose output is None and whose blocks the JSON leaves out."""
 
     path: str
     settings: Settings
@@ -65,13 +68,14 @@ class Results:
     saved_to: str | None = None
     detail: dict[str, Any] = field(default_factory=dict)
     stored: dict[str, Any] | None = None
+    not_applied: tuple[str, ...] = ()
 
     # ------------------------------------------------------------------ the JSON
     def to_dict(self) -> dict[str, Any]:
         """The JSON document (NaN -> null): every measure's blocks, in document order."""
         if self.stored is not None:
             return self.stored
-        return clean({b.key: b.make(self) for b in block_order()})
+        return clean({b.key: b.make(self) for b in block_order(self.not_applied)})
 
     @classmethod
     def from_json(cls, doc: dict[str, Any]) -> "Results":
@@ -88,7 +92,9 @@ class Results:
                    units=doc.get("units") or {}, phi_rcp=params.get("phi_rcp"),
                    phi_init=params.get("phi_init"), messages=doc.get("messages", []),
                    warnings=doc.get("warnings", []), run=doc.get("run") or {},
-                   saved_to=path_value(doc, "profile.saved_to"), stored=doc)
+                   saved_to=path_value(doc, "profile.saved_to"), stored=doc,
+                   not_applied=tuple(m.name for m in measures() if m.applies is not None
+                                     and not any(b.key in doc for b in m.blocks)))
 
     def value(self, path: str) -> Any:
         """The value at dotted ``path`` of the JSON document (None where absent)."""
@@ -102,7 +108,10 @@ class Results:
 
     def stage(self, name: str) -> Any:
         """The output of measure ``name``: computed, or restored from a stored JSON;
-        LookupError when the JSON does not hold it."""
+        LookupError when the JSON does not hold it; None for a measure that does not apply
+        to the trajectory."""
+        if name in self.not_applied:
+            return None
         if name not in self.detail:
             restore = measure(name).restore if self.stored is not None else None
             if restore is None:
@@ -228,4 +237,9 @@ class Results:
     def phi_final(self) -> np.ndarray:
         """phi_theta of the last frame, (K,)."""
         return self.profiles.phi_final
+
+    @property
+    def stress(self) -> Stress | None:
+        """The band's stress (a ``run.stress`` file; None for a file without)."""
+        return self.stage("stress")
 
