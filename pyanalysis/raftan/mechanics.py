@@ -72,17 +72,8 @@ def _fmt(values: list) -> str:
     return f"{v.mean():.3g} ± {v.std(ddof=1):.2g}"
 
 
-def write_outputs(rows: list[dict], outdir: str, note: str = "") -> dict[str, str]:
-    """The csv, the markdown table and the figure of ``rows`` into ``outdir``."""
-    os.makedirs(outdir, exist_ok=True)
-    names = [c[0] for c in COLUMNS] + ["file"]
-    out = {"csv": os.path.join(outdir, "pressure_vs_dgamma.csv"),
-           "md": os.path.join(outdir, "pressure_vs_dgamma.md"),
-           "png": os.path.join(outdir, "pressure_vs_dgamma.png")}
-    with open(out["csv"], "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=names)
-        w.writeheader()
-        w.writerows(rows)
+def _pressure_table(rows: list[dict], note: str) -> str:
+    """The markdown table of ``rows``: mean +- std over the seeds of each dgamma."""
     groups: dict[float, list[dict]] = defaultdict(list)
     for r in rows:
         groups[r["dgamma"]].append(r)
@@ -100,12 +91,17 @@ def write_outputs(rows: list[dict], outdir: str, note: str = "") -> dict[str, st
             else:
                 cells.append(_fmt([r[k] for r in g]))
         lines.append(f"| {dg:g} | {len(g)} | " + " | ".join(cells) + " |")
-    with open(out["md"], "w") as fh:
-        fh.write("\n".join(lines).strip() + "\n")
+    return "\n".join(lines).strip() + "\n"
 
-    import matplotlib
-    matplotlib.use("Agg")
+
+def _column(rows: list[dict], key: str) -> np.ndarray:
+    return np.array([np.nan if r[key] is None else r[key] for r in rows], float)
+
+
+def _pressure_figure(rows: list[dict], path: str) -> None:
+    """The band's push and pressures against dgamma (log-log), and its hoop terms."""
     from matplotlib.figure import Figure
+    from matplotlib.ticker import FixedLocator, NullFormatter, NullLocator
     fig = Figure(figsize=(6.8, 2.8), layout="constrained")
     ax, ax2 = fig.subplots(1, 2)
     dg = np.array([r["dgamma"] for r in rows], float)
@@ -113,8 +109,7 @@ def write_outputs(rows: list[dict], outdir: str, note: str = "") -> dict[str, st
                                        ("P_peak", "peak band pressure", "#000000", "s"),
                                        ("contact_pressure", "contacts' pressure at peak",
                                         "#0072B2", "^")):
-        y = np.array([np.nan if r[key] is None else r[key] for r in rows], float)
-        ax.scatter(dg, y, label=label, color=colour, marker=marker, s=14)
+        ax.scatter(dg, _column(rows, key), label=label, color=colour, marker=marker, s=14)
     grid = np.geomspace(dg.min() / 1.3, dg.max() * 1.3, 10)
     ax.plot(grid, grid, color="0.5", ls="--", lw=0.8, label="= dgamma")
     ax.set_xscale("log")
@@ -125,21 +120,35 @@ def write_outputs(rows: list[dict], outdir: str, note: str = "") -> dict[str, st
     for key, label, colour in (("hoop", "hoop term H", "#009E73"),
                                ("residual", "residual jump + D + H", "#CC79A7"),
                                ("sigma_tt_trailing", "hoop stress at R_T", "#D55E00")):
-        y = np.array([np.nan if r[key] is None else r[key] for r in rows], float)
-        ax2.scatter(dg, y, label=label, color=colour, s=14)
+        ax2.scatter(dg, _column(rows, key), label=label, color=colour, s=14)
     ax2.axhline(0, color="0.6", lw=0.5)
     ax2.set_xscale("log")
     ax2.set_xlabel("dgamma (k/d)")
     ax2.set_ylabel("k/d")
     ax2.legend(fontsize=6)
-    from matplotlib.ticker import FixedLocator, NullFormatter, NullLocator
     ticks = sorted(set(dg.tolist()))
     for a in (ax, ax2):
         a.xaxis.set_major_locator(FixedLocator(ticks))
         a.xaxis.set_minor_locator(NullLocator())
         a.xaxis.set_minor_formatter(NullFormatter())
         a.set_xticklabels([f"{t:g}" for t in ticks])
-    fig.savefig(out["png"], dpi=200)
+    fig.savefig(path, dpi=200)
+
+
+def write_outputs(rows: list[dict], outdir: str, note: str = "") -> dict[str, str]:
+    """The csv, the markdown table and the figure of ``rows`` into ``outdir``."""
+    os.makedirs(outdir, exist_ok=True)
+    names = [c[0] for c in COLUMNS] + ["file"]
+    out = {"csv": os.path.join(outdir, "pressure_vs_dgamma.csv"),
+           "md": os.path.join(outdir, "pressure_vs_dgamma.md"),
+           "png": os.path.join(outdir, "pressure_vs_dgamma.png")}
+    with open(out["csv"], "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=names)
+        w.writeheader()
+        w.writerows(rows)
+    with open(out["md"], "w") as fh:
+        fh.write(_pressure_table(rows, note))
+    _pressure_figure(rows, out["png"])
     return out
 
 
@@ -192,20 +201,19 @@ def predict(rows: list[dict], eos_runs: list[dict], key: str = "P_peak") -> list
     return out
 
 
-def write_prediction(rows: list[dict], eos_attr: list[dict], eos_plain: list[dict],
-                     outdir: str, note: str = "") -> dict[str, str]:
-    """prediction.csv, prediction.md and prediction.png into ``outdir``: phi* of each shock run
-    against phi(P) of the cohesive equation of state (``eos_attr``) at the band's peak
-    pressure and at its push; the jamming packing without attraction (``eos_plain``) and with
-    it, for reference."""
+def _jamming_phi(runs: list[dict]) -> tuple[float, float]:
+    """(mean, std) over ``runs`` (raftan eos JSON objects) of phi where the wall's pressure
+    reaches 5 k/d (phi_J)."""
     from .eos import phi_at_pressure
-    os.makedirs(outdir, exist_ok=True)
-    peak = predict(rows, eos_attr, "P_peak")
-    push = predict(rows, eos_attr, "push")
-    out = {"csv": os.path.join(outdir, "prediction.csv"),
-           "md": os.path.join(outdir, "prediction.md"),
-           "png": os.path.join(outdir, "prediction.png")}
-    with open(out["csv"], "w", newline="") as fh:
+    v = [phi_at_pressure(np.asarray(d["series"]["phi"]), np.asarray(d["series"]["P_wall"]),
+                         5.0) for d in runs]
+    v = [x for x in v if np.isfinite(x)]
+    return (float(np.mean(v)), float(np.std(v, ddof=1)) if len(v) > 1 else 0.0) if v \
+        else (float("nan"), float("nan"))
+
+
+def _prediction_csv(path: str, peak: list[dict], push: list[dict]) -> None:
+    with open(path, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["dgamma", "seed", "phi_star", "P_peak", "phi_pred_peak", "phi_pred_peak_std",
                     "push", "phi_pred_push", "phi_pred_push_std"])
@@ -213,21 +221,13 @@ def write_prediction(rows: list[dict], eos_attr: list[dict], eos_plain: list[dic
             w.writerow([a["dgamma"], a["seed"], a["phi_star"], a["pressure"], a["phi_pred"],
                         a["phi_pred_std"], b["pressure"], b["phi_pred"], b["phi_pred_std"]])
 
-    def jam(runs):
-        v = [phi_at_pressure(np.asarray(d["series"]["phi"]), np.asarray(d["series"]["P_wall"]),
-                             5.0) for d in runs]
-        v = [x for x in v if np.isfinite(x)]
-        return (float(np.mean(v)), float(np.std(v, ddof=1)) if len(v) > 1 else 0.0) if v \
-            else (float("nan"), float("nan"))
 
-    jA, jA_s = jam(eos_attr)
-    j0, j0_s = jam(eos_plain)
+def _prediction_table(rows: list[dict], peak: list[dict], push: list[dict], head: str) -> str:
+    """The markdown table: per dgamma, phi* against phi_EOS at the peak pressure and push."""
     groups: dict[float, list[int]] = defaultdict(list)
     for k, r in enumerate(rows):
         groups[r["dgamma"]].append(k)
-    lines = [note, "",
-             f"phi_J (P > 5 k/d): with attraction {jA:.4f} ± {jA_s:.4f} ({len(eos_attr)} runs), "
-             f"without {j0:.4f} ± {j0_s:.4f} ({len(eos_plain)} runs).", "",
+    lines = [head, "",
              "| dgamma (k/d) | runs | phi* (shock) | P_peak (k/d) | phi_EOS(P_peak) | "
              "push (k/d) | phi_EOS(push) | phi* - phi_EOS(P_peak) |",
              "|---|---|---|---|---|---|---|---|"]
@@ -239,15 +239,12 @@ def write_prediction(rows: list[dict], eos_attr: list[dict], eos_plain: list[dic
                      f"{f(peak[k]['pressure'] for k in ks)} | {f(peak[k]['phi_pred'] for k in ks)} | "
                      f"{f(push[k]['pressure'] for k in ks)} | {f(push[k]['phi_pred'] for k in ks)} | "
                      f"{f(diff)} |")
-    with open(out["md"], "w") as fh:
-        fh.write("\n".join(lines).strip() + "\n")
+    return "\n".join(lines).strip() + "\n"
 
-    import matplotlib
-    matplotlib.use("Agg")
-    from matplotlib.figure import Figure
-    fig = Figure(figsize=(6.8, 3.0), layout="constrained")
-    ax, ax2 = fig.subplots(1, 2)
-    star = np.array([r["phi_star"] for r in rows], float)
+
+def _prediction_panel(ax, star: np.ndarray, peak: list[dict], push: list[dict],
+                      jA: float, j0: float) -> None:
+    """phi_EOS at the band's pressures against phi*, the jamming packings marked."""
     for pred, label, colour, marker in ((peak, "at the peak pressure", "#000000", "s"),
                                         (push, "at the push", "#E69F00", "o")):
         y = np.array([p["phi_pred"] for p in pred], float)
@@ -262,24 +259,56 @@ def write_prediction(rows: list[dict], eos_attr: list[dict], eos_plain: list[dic
     ax.set_xlabel("phi* of the shock-driven band")
     ax.set_ylabel("phi_EOS at the band's pressure")
     ax.legend(fontsize=5.5, loc="lower right")
+
+
+def _eos_panel(ax, rows: list[dict], star: np.ndarray, peak: list[dict],
+               eos_attr: list[dict], eos_plain: list[dict]) -> None:
+    """P(phi) of the equation-of-state runs, the shock bands' (phi*, P_peak) on them."""
     for d in eos_attr:
-        ax2.plot(d["series"]["phi"], np.maximum(d["series"]["P_wall"], 1e-4), color="#0072B2",
-                 lw=0.7)
+        ax.plot(d["series"]["phi"], np.maximum(d["series"]["P_wall"], 1e-4), color="#0072B2",
+                lw=0.7)
     for d in eos_plain:
-        ax2.plot(d["series"]["phi"], np.maximum(d["series"]["P_wall"], 1e-4), color="#D55E00",
-                 lw=0.7)
+        ax.plot(d["series"]["phi"], np.maximum(d["series"]["P_wall"], 1e-4), color="#D55E00",
+                lw=0.7)
     dg = np.array([r["dgamma"] for r in rows], float)
-    ax2.scatter(star, [p["pressure"] for p in peak], c="k", s=10, marker="s", zorder=3,
-                label="shock bands: (phi*, P_peak)")
-    ax2.set_yscale("log")
-    ax2.set_ylim(1e-3, 50)
-    ax2.set_xlabel("phi")
-    ax2.set_ylabel("P (k/d)")
-    ax2.plot([], [], color="#0072B2", label="EOS, attraction 1 k")
-    ax2.plot([], [], color="#D55E00", label="EOS, no attraction")
-    ax2.legend(fontsize=5.5, loc="upper left")
+    ax.scatter(star, [p["pressure"] for p in peak], c="k", s=10, marker="s", zorder=3,
+               label="shock bands: (phi*, P_peak)")
+    ax.set_yscale("log")
+    ax.set_ylim(1e-3, 50)
+    ax.set_xlabel("phi")
+    ax.set_ylabel("P (k/d)")
+    ax.plot([], [], color="#0072B2", label="EOS, attraction 1 k")
+    ax.plot([], [], color="#D55E00", label="EOS, no attraction")
+    ax.legend(fontsize=5.5, loc="upper left")
     for x, y, g in zip(star, [p["pressure"] for p in peak], dg):
-        ax2.annotate(f"{g:g}", (x, y), fontsize=5, xytext=(2, 2), textcoords="offset points")
+        ax.annotate(f"{g:g}", (x, y), fontsize=5, xytext=(2, 2), textcoords="offset points")
+
+
+def write_prediction(rows: list[dict], eos_attr: list[dict], eos_plain: list[dict],
+                     outdir: str, note: str = "") -> dict[str, str]:
+    """prediction.csv, prediction.md and prediction.png into ``outdir``: phi* of each shock run
+    against phi(P) of the cohesive equation of state (``eos_attr``) at the band's peak
+    pressure and at its push; the jamming packing without attraction (``eos_plain``) and with
+    it, for reference."""
+    from matplotlib.figure import Figure
+    os.makedirs(outdir, exist_ok=True)
+    peak = predict(rows, eos_attr, "P_peak")
+    push = predict(rows, eos_attr, "push")
+    out = {"csv": os.path.join(outdir, "prediction.csv"),
+           "md": os.path.join(outdir, "prediction.md"),
+           "png": os.path.join(outdir, "prediction.png")}
+    _prediction_csv(out["csv"], peak, push)
+    jA, jA_s = _jamming_phi(eos_attr)
+    j0, j0_s = _jamming_phi(eos_plain)
+    head = (f"{note}\n\nphi_J (P > 5 k/d): with attraction {jA:.4f} ± {jA_s:.4f} "
+            f"({len(eos_attr)} runs), without {j0:.4f} ± {j0_s:.4f} ({len(eos_plain)} runs).")
+    with open(out["md"], "w") as fh:
+        fh.write(_prediction_table(rows, peak, push, head))
+    fig = Figure(figsize=(6.8, 3.0), layout="constrained")
+    ax, ax2 = fig.subplots(1, 2)
+    star = np.array([r["phi_star"] for r in rows], float)
+    _prediction_panel(ax, star, peak, push, jA, j0)
+    _eos_panel(ax2, rows, star, peak, eos_attr, eos_plain)
     fig.savefig(out["png"], dpi=200)
     return out
 
