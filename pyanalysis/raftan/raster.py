@@ -38,7 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-__all__ = ["View", "coverage", "camera", "quantize", "Camera", "corner_area"]
+__all__ = ["View", "coverage", "coverage_mean", "camera", "quantize", "Camera", "corner_area"]
 
 # Corner evaluations per chunk: bounds the temporaries to a few hundred MB at any resolution.
 _CHUNK_CORNERS = 1 << 22
@@ -137,6 +137,27 @@ def coverage(positions: np.ndarray, diameters: np.ndarray | float, view: View) -
     positions : (N, 2) centres, d; diameters : (N,) or a scalar, d. Exact areas (see the
     module docstring); disks partly outside the view contribute their inside part.
     """
+    cover, _ = _cover(positions, diameters, view, None)
+    np.minimum(cover, 1.0, out=cover)
+    return cover.astype(np.float32)
+
+
+def coverage_mean(positions: np.ndarray, diameters: np.ndarray | float, view: View,
+                  values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`coverage` (float32, in [0, 1]) and each pixel's area-weighted mean of the
+    ``values`` (N,) of the disks that cover it (float64; NaN where no disk does, and where
+    a covering disk's value is NaN)."""
+    cover, weighted = _cover(positions, diameters, view, np.asarray(values, dtype=np.float64))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = np.where(cover > 0, weighted / cover, np.nan)
+    np.minimum(cover, 1.0, out=cover)
+    return cover.astype(np.float32), mean
+
+
+def _cover(positions: np.ndarray, diameters: np.ndarray | float, view: View,
+           values: np.ndarray | None) -> tuple[np.ndarray, np.ndarray | None]:
+    """Each pixel's covered area (float64 (H, W), not clipped: overlaps add) and, with
+    ``values``, the covered area weighted by the covering disk's value."""
     pos = np.asarray(positions, dtype=np.float64).reshape(-1, 2)
     rad = np.broadcast_to(0.5 * np.asarray(diameters, dtype=np.float64), (len(pos),))
     W, H, p = view.width, view.height, view.pixel
@@ -146,9 +167,11 @@ def coverage(positions: np.ndarray, diameters: np.ndarray | float, view: View) -
     ra = rad / p
     sel = (u + ra > 0) & (u - ra < W) & (v + ra > 0) & (v - ra < H) & (ra > 0)
     u, v, ra = u[sel], v[sel], ra[sel]
+    val = values[sel] if values is not None else None
     out = np.zeros(H * W, dtype=np.float64)
+    wout = np.zeros(H * W, dtype=np.float64) if values is not None else None
     if u.size == 0:
-        return out.reshape(H, W).astype(np.float32)
+        return out.reshape(H, W), None if wout is None else wout.reshape(H, W)
     s = int(math.ceil(2.0 * ra.max())) + 1              # pixels a stencil spans
     offs = np.arange(s + 1, dtype=np.float64)
     chunk = max(256, _CHUNK_CORNERS // (s + 1) ** 2)
@@ -166,8 +189,10 @@ def coverage(positions: np.ndarray, diameters: np.ndarray | float, view: View) -
         ok = (ii >= 0) & (ii < H) & (jj >= 0) & (jj < W) & (area > 0)
         flat = (ii * W + jj)[ok]
         out += np.bincount(flat, weights=area[ok], minlength=H * W)
-    np.minimum(out, 1.0, out=out)
-    return out.reshape(H, W).astype(np.float32)
+        if wout is not None:
+            wv = np.broadcast_to(val[sl, None, None], area.shape)[ok]
+            wout += np.bincount(flat, weights=area[ok] * wv, minlength=H * W)
+    return out.reshape(H, W), None if wout is None else wout.reshape(H, W)
 
 
 def camera(cover: np.ndarray, *, contrast: float = 1.0, background: float = 1.0,

@@ -44,16 +44,18 @@ from tqdm import tqdm
 from .errors import RaftanError
 from .io import Trajectory
 from .jsonfile import write_json
-from .raster import Camera, View, coverage, quantize
+from .raster import Camera, View, coverage, coverage_mean, quantize
 from .scales import length_scale, time_scale
+from .stress import disk_pressure
 
 __all__ = ["RenderError", "RenderSettings", "FrameRenderer", "output_kind", "output_files",
-           "frame_file", "render", "default_bounds", "FFMPEG_PACKAGE"]
+           "frame_file", "render", "default_bounds", "FFMPEG_PACKAGE", "COLOURS"]
 
 FFMPEG_PACKAGE = "ffmpeg"
 DEFAULT_SIZE = 1080
 DEFAULT_GIF_SIZE = 640
 KINDS = ("mp4", "gif", "png", "tiff", "folder")
+COLOURS = ("grey", "pressure")
 # Okabe-Ito blue, distinguishable by colour-blind readers.
 FRONT_RGB = (0, 114, 178)
 
@@ -90,6 +92,14 @@ class RenderSettings:
     bits : 8 or 16 bits per grey pixel (16 only without overlay, for PNG and TIFF).
     overlay : draw R_s and the caption (default: on for mp4, gif, png; off otherwise).
     fps : frames per second of a movie.
+    colour : "grey" (the camera's grey levels) or "pressure": each disk coloured by its own
+        pressure p_i = tr W_i / (2 A_i), k/d (:func:`raftan.stress.disk_pressure`: its contact
+        and attraction virials over its Voronoi cell; compression red, tension blue, on a
+        white background), for files written with ``run.stress`` and RGB outputs (mp4, gif,
+        png).
+    pressure_range : the colour scale runs from -pressure_range to +pressure_range, k/d
+        (default: the 98th percentile of |p_i| at the run's last frame, the same for every
+        frame).
     """
 
     size: int | None = None
@@ -99,6 +109,8 @@ class RenderSettings:
     bits: int = 8
     overlay: bool | None = None
     fps: float = 20.0
+    colour: str = "grey"
+    pressure_range: float | None = None
 
 
 def default_bounds(traj: Trajectory) -> tuple[float, float, float, float]:
@@ -125,6 +137,15 @@ class FrameRenderer:
         if s.bits == 16 and (self.overlay or kind in ("mp4", "gif")):
             raise RenderError("16-bit images need greyscale output without overlay "
                               "(.png, .tif or a folder, with --no-overlay)")
+        if s.colour not in COLOURS:
+            raise RenderError(f"unknown {{colour}} {s.colour!r} (expected one of "
+                              f"{', '.join(COLOURS)})", params=["colour"])
+        if s.colour == "pressure" and (kind not in ("mp4", "gif", "png") or s.bits == 16):
+            raise RenderError("{colour} pressure makes RGB images: render to .mp4, .gif or "
+                              ".png, 8 bits", params=["colour"])
+        if s.colour == "pressure" and not traj.has_stress:
+            raise RenderError(f"{traj.path}: no stress in this file for {{colour}} pressure "
+                              "(run raftbox with run.stress = true)", params=["colour"])
         bounds = s.bounds or default_bounds(traj)
         size = None if s.pixel else (s.size or (DEFAULT_GIF_SIZE if kind == "gif" else
                                                 DEFAULT_SIZE))
@@ -136,6 +157,7 @@ class FrameRenderer:
             raise RenderError(f"image of {self.view.width} x {self.view.height} pixels is too "
                               "large (at most 1e8 pixels): raise {pixel} or lower {size}",
                               params=["pixel", "size"])
+        self.pressure_range = self._pressure_range() if s.colour == "pressure" else None
         front = traj.observables.get("front_radius")
         self.front = front
         self.tscale = time_scale(traj.units, float(traj.time[-1]) if traj.n_frames else 1.0)
@@ -148,13 +170,49 @@ class FrameRenderer:
         cov = coverage(self.traj.positions(k), self.traj.diameter, self.view)
         return self.settings.camera.image(cov, k)
 
+    def pressure(self, k: int) -> np.ndarray:
+        """Each disk's pressure at frame ``k``, k/d (N,): NaN where its cell is unbounded."""
+        W = self.traj.virial(k, "contact") + self.traj.virial(k, "attraction")
+        return disk_pressure(self.traj.positions(k), self.traj.diameter, W,
+                             self.traj.system_radius)
+
+    def _pressure_range(self) -> float:
+        given = self.settings.pressure_range
+        if given is not None:
+            if not given > 0:
+                raise RenderError(f"{{pressure_range}} must be positive (got {given})",
+                                  params=["pressure_range"])
+            return float(given)
+        p = np.abs(self.pressure(self.traj.n_frames - 1))
+        p = p[np.isfinite(p)]
+        return float(np.percentile(p, 98)) if p.size and np.percentile(p, 98) > 0 else 1.0
+
+    def pressure_rgb(self, k: int) -> np.ndarray:
+        """Frame ``k`` with each disk coloured by its pressure: uint8 (height, width, 3); a
+        pixel is white where bare, the covering disks' area-weighted pressure on the
+        diverging scale (coolwarm: grey at 0) of +-pressure_range where covered, grey where that is undefined."""
+        from matplotlib import colormaps
+
+        cov, p = coverage_mean(self.traj.positions(k), self.traj.diameter, self.view,
+                               self.pressure(k))
+        x = 0.5 + 0.5 * np.clip(p / self.pressure_range, -1.0, 1.0)
+        rgb = colormaps["coolwarm"](np.nan_to_num(x, nan=0.5))[:, :, :3]
+        rgb[~np.isfinite(p)] = 0.5
+        out = 1.0 - cov[:, :, None] * (1.0 - rgb)
+        return np.round(255.0 * out).astype(np.uint8)
+
     def image(self, k: int) -> Image.Image:
-        """Frame ``k`` as a Pillow image: RGB with overlay, else greyscale ("L" or "I;16")."""
-        g = quantize(self.grey(k), self.settings.bits)
-        if not self.overlay:
-            return Image.fromarray(g)
-        im = Image.fromarray(np.repeat(g[:, :, None], 3, axis=2), "RGB")
-        self._draw_overlay(im, k)
+        """Frame ``k`` as a Pillow image: RGB with overlay or coloured by pressure, else
+        greyscale ("L" or "I;16")."""
+        if self.pressure_range is not None:
+            im = Image.fromarray(self.pressure_rgb(k), "RGB")
+        else:
+            g = quantize(self.grey(k), self.settings.bits)
+            if not self.overlay:
+                return Image.fromarray(g)
+            im = Image.fromarray(np.repeat(g[:, :, None], 3, axis=2), "RGB")
+        if self.overlay:
+            self._draw_overlay(im, k)
         return im
 
     def _draw_overlay(self, im: Image.Image, k: int) -> None:
@@ -171,6 +229,9 @@ class FrameRenderer:
         lines = [f"t = {self.tscale(t):.4g} {self.tscale.ascii}"]
         if R is not None:
             lines.append(f"R_s = {self.lscale(R):.4g} {self.lscale.ascii}")
+        if self.pressure_range is not None:
+            lines.append(f"p: red +{self.pressure_range:.3g}, blue -{self.pressure_range:.3g}"
+                         " k/d")
         text = "\n".join(lines)
         pad = max(2, round(v.height / 100))
         box = draw.multiline_textbbox((2 * pad, 2 * pad), text, font=self._font)

@@ -7,7 +7,7 @@ import pytest
 
 from raftan import synthetic as S
 from raftan.io import Units
-from raftan.raster import Camera, View, camera, coverage, quantize
+from raftan.raster import Camera, View, camera, coverage, coverage_mean, quantize
 from raftan.scales import length_scale, time_scale
 
 
@@ -58,6 +58,27 @@ def test_pixel_areas_match_brute_force():
     # The disk on the corner contributes only its part inside the view.
     only = coverage(centres[2:3], diam[2:3], view)
     assert only.sum() * view.pixel ** 2 == pytest.approx(math.pi * diam[2] ** 2 / 16, rel=0.02)
+
+
+def test_coverage_mean_is_each_pixels_area_weighted_value():
+    """Two disks apart carry their own values on every pixel they cover alone; where two
+    overlap a pixel the mean weights each by its covered area (here equal: mirror images
+    about the pixel's centre line); bare pixels are NaN, a NaN value stays NaN."""
+    view = View.fit(0, 0, 10, 10, pixel=0.5)
+    pos = np.array([[2.5, 2.5], [7.5, 7.5], [5.0, 1.75], [5.0, 2.75]])
+    cov, mean = coverage_mean(pos[:2], 2.0, view, np.array([1.5, -4.0]))
+    np.testing.assert_array_equal(cov, coverage(pos[:2], 2.0, view))
+    full = cov == 1.0
+    rows, cols = np.nonzero(full)
+    on_first = cols < 10
+    assert np.allclose(mean[rows[on_first], cols[on_first]], 1.5)
+    assert np.allclose(mean[rows[~on_first], cols[~on_first]], -4.0)
+    assert np.isnan(mean[cov == 0]).all()
+    _, pair = coverage_mean(pos[2:], 1.5, view, np.array([2.0, 6.0]))
+    row = int(view.to_pixel(np.array([[5.0, 2.25]]))[0, 1])    # the row centred between them
+    assert pair[row, 9] == pytest.approx(4.0) and pair[row, 10] == pytest.approx(4.0)
+    _, nan = coverage_mean(pos[:1], 2.0, view, np.array([np.nan]))
+    assert np.isnan(nan).all()
 
 
 def test_known_packing_fraction_is_the_mean_coverage():

@@ -213,3 +213,44 @@ def test_analyze_and_plot_report_the_band_stress(tmp_path_factory, small_jammed)
         assert Path(out["stress"]).stat().st_size > 10_000
     with open_trajectory(small_jammed) as t:
         assert Analysis().compute(t).to_dict()["stress"] is None
+
+
+def test_render_colours_each_disk_by_its_own_pressure(relaxed, tmp_path, small_jammed):
+    """raftan render --colour pressure: the pixel at each disk's centre (whole inside the disk,
+    apart from its neighbours) carries that disk's pressure on the coolwarm scale of
+    +-range, a bare pixel stays white; a file without stress, or a greyscale output, is a
+    one-line refusal (exit 2)."""
+    from click.testing import CliRunner
+    from matplotlib import colormaps
+    from PIL import Image
+
+    from raftan.cli import main
+    from raftan.raster import View
+    out = tmp_path / "p.png"
+    r = CliRunner().invoke(main, ["render", str(relaxed["box2d"]), "--frame", "0", "--colour",
+                                  "pressure", "--pressure-range", "0.004", "--no-overlay",
+                                  "--pixel-size", "0.1", "-o", str(out)])
+    assert r.exit_code == 0, r.output
+    rgb = np.asarray(Image.open(out).convert("RGB"), dtype=float)
+    with open_trajectory(relaxed["box2d"]) as t:
+        x = t.positions(0)
+        W = t.virial(0, "contact") + t.virial(0, "attraction")
+        p = S.disk_pressure(x, t.diameter, W, t.system_radius)
+        view = View.fit(-t.system_radius, -t.system_radius, t.system_radius, t.system_radius,
+                        pixel=0.1)
+    # At rest the contacts and the attraction nearly cancel (the virial theorem, above):
+    # pressures of a few 1e-3 k/d, a scale of 0.004 spreads them over the colours.
+    assert np.isfinite(p).sum() > 500 and (np.abs(p) > 0.001).mean() > 0.1
+    cols, rows = view.to_pixel(x).T
+    cols, rows = np.floor(cols).astype(int), np.floor(rows).astype(int)
+    ok = np.isfinite(p) & (rows >= 0) & (rows < view.height) & (cols >= 0) & (cols < view.width)
+    want = 255 * colormaps["coolwarm"](0.5 + 0.5 * np.clip(p[ok] / 0.004, -1, 1))[:, :3]
+    got = rgb[rows[ok], cols[ok]]
+    assert np.abs(got - want).max() <= 1.0
+    assert (rgb[2, 2] == 255).all()                   # a corner of the dish: no disk
+    for args in (["--colour", "pressure", "-o", str(tmp_path / "f.tif")],
+                 ["--colour", "pressure", "--frame", "0", "-o", str(tmp_path / "g.png")]):
+        src = relaxed["box2d"] if args[-1].endswith(".tif") else small_jammed
+        r = CliRunner().invoke(main, ["render", str(src), *args])
+        assert r.exit_code == 2 and len(r.output.strip().splitlines()) == 1, r.output
+        assert "--colour" in r.output

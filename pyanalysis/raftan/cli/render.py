@@ -8,7 +8,8 @@ import click
 
 from ..io import open_trajectory
 from ..raster import Camera
-from ..render import DEFAULT_GIF_SIZE, DEFAULT_SIZE, RenderError, RenderSettings, render
+from ..render import (COLOURS, DEFAULT_GIF_SIZE, DEFAULT_SIZE, RenderError, RenderSettings,
+                      render)
 from ._util import fail_error, force_option, guard_outputs
 
 
@@ -56,6 +57,15 @@ from ._util import fail_error, force_option, guard_outputs
 @click.option("--bits", type=click.Choice(["8", "16"]), default="8", show_default=True,
               help="Bits per grey pixel; 16 only for greyscale .png, .tif or folders "
                    "(--no-overlay).")
+@click.option("--colour", "colour", type=click.Choice(COLOURS), default="grey",
+              show_default=True,
+              help="pressure: each disk coloured by its own pressure (contact and attraction "
+                   "virials over its Voronoi cell, k/d; red compressed, blue in tension) on "
+                   "white, for files written with run.stress = true; .mp4, .gif or .png only.")
+@click.option("--pressure-range", "pressure_range", type=click.FloatRange(min=0, min_open=True),
+              default=None, show_default="98th percentile of |p| at the last frame",
+              help="With --colour pressure: the colour scale spans -RANGE..+RANGE k/d in "
+                   "every frame.")
 @click.option("-q", "--quiet", is_flag=True, default=False, show_default="off",
               help="No progress bar (there is none either when stderr is not a terminal).")
 @force_option
@@ -63,7 +73,7 @@ def render_cmd(trajectory: str, output: str, frame: int | None, stride: int,
                size: int | None, pixel: float | None, bounds: tuple | None, fps: float,
                overlay: bool | None, contrast: float, background: float, blur: float,
                noise: float, gradient: float, gradient_angle: float, seed: int, bits: str,
-               quiet: bool, force: bool) -> None:
+               colour: str, pressure_range: float | None, quiet: bool, force: bool) -> None:
     """Render TRAJECTORY (a raftbox .h5 file): every frame as a movie (.mp4, .gif), one
     frame as a picture (--frame K -o snap.png), or greyscale camera-like frames (a folder
     of PNGs or a multi-page TIFF, with a JSON sidecar giving the pixel size and view).
@@ -71,7 +81,8 @@ def render_cmd(trajectory: str, output: str, frame: int | None, stride: int,
     Disks are drawn to scale with their exact covered area per pixel. The camera options
     (--contrast, --background, --blur, --noise, --gradient, --seed) shape the grey levels
     of every output kind: I = background * illumination * (1 - contrast * coverage),
-    blurred, plus noise. Exits 2 with a one-line message on bad input (missing file,
+    blurred, plus noise; --colour pressure colours each disk by its pressure instead (files
+    written with run.stress). Exits 2 with a one-line message on bad input (missing file,
     frame out of range, unwritable output, an output file that exists without --force,
     .mp4 without ffmpeg).
     """
@@ -79,7 +90,7 @@ def render_cmd(trajectory: str, output: str, frame: int | None, stride: int,
         size=size, pixel=pixel, bounds=tuple(bounds) if bounds else None,
         camera=Camera(contrast=contrast, background=background, blur=blur, noise=noise,
                       gradient=gradient, gradient_angle=gradient_angle, seed=seed),
-        bits=int(bits), overlay=overlay, fps=fps)
+        bits=int(bits), overlay=overlay, fps=fps, colour=colour, pressure_range=pressure_range)
     with open_trajectory(trajectory) as traj:
         if frame is not None:
             frames = [frame]
