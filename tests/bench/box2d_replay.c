@@ -144,7 +144,7 @@ int main( int argc, char** argv )
 		all[i] = i;
 	}
 	rb_cells_build( &cells, state.x, state.y, count );
-	rb_forces_attraction( &forces, &cells, &state, all, count, fx, fy, NULL, NULL );
+	rb_forces_attraction( &forces, &cells, NULL, NULL, &state, all, count, fx, fy, NULL, NULL );
 	double dt = checkpoint.dt;
 	int substeps = rb_box2d_substep_count( &params, dt );
 	rbFlow flow = rb_flow_make( &params );
