@@ -1,10 +1,11 @@
-// The checkpoint of a trajectory (/checkpoint, layout in output.c): the full state of the last
-// two frames, who writes the file, and the reading side: --resume and the --force check.
-#include "checkpoint.h"
+// The checkpoint of a trajectory (checkpoint.h): the /checkpoint group's layout, the full state
+// of the last two frames as the writer keeps and reads it back (checkpoint_file.h), who writes
+// the file, and the checks made before a file is written: --force and --resume.
+#include "checkpoint_file.h"
 
 #include "h5.h"
-#include "output_file.h"
 
+#include <assert.h>
 #include <errno.h>
 #include <math.h>
 #include <signal.h>
@@ -16,6 +17,9 @@
 
 #define RB_REASON_CAPACITY 256 // fixed-length stop_reason: rewritten in place under SWMR
 
+static const char* const rb_state_names[RB_STATE_COUNT] = { "position", "velocity", "angle", "angular_velocity",
+															 "flags" };
+
 static hid_t rb_checkpoint_reason_type( void )
 {
 	hid_t type = H5Tcopy( H5T_C_S1 );
@@ -24,12 +28,12 @@ static hid_t rb_checkpoint_reason_type( void )
 	return type;
 }
 
-herr_t rb_checkpoint_update_reason( hid_t checkpoint, const char* reason )
+static herr_t rb_checkpoint_write_reason( hid_t group, const char* reason )
 {
 	char text[RB_REASON_CAPACITY] = { 0 };
 	snprintf( text, sizeof( text ), "%s", reason );
 	hid_t type = rb_checkpoint_reason_type();
-	herr_t status = rb_h5_update( checkpoint, "stop_reason", type, text );
+	herr_t status = rb_h5_update( group, "stop_reason", type, text );
 	H5Tclose( type );
 	return status;
 }
@@ -57,6 +61,30 @@ static herr_t rb_checkpoint_writer( hid_t checkpoint, bool create )
 	return status;
 }
 
+// A slot of a new file: no frame yet, and datasets for the state of particle_count particles.
+static herr_t rb_checkpoint_layout_slot( hid_t checkpoint, int k, int particle_count )
+{
+	char name[16];
+	snprintf( name, sizeof( name ), "slot%d", k );
+	hid_t slot = rb_h5_group( checkpoint, name );
+	herr_t status = rb_h5_long( slot, "frame", -1 );
+	status |= rb_h5_long( slot, "step", -1 );
+	status |= rb_h5_double( slot, "time", 0.0 );
+	for ( int a = 0; a < RB_STATE_COUNT; ++a )
+	{
+		hsize_t dims[2] = { (hsize_t)particle_count, 2 };
+		int rank = a <= RB_STATE_VELOCITY ? 2 : 1;
+		hid_t type = a == RB_STATE_FLAGS ? H5T_STD_U8LE : H5T_IEEE_F64LE;
+		hid_t space = H5Screate_simple( rank, dims, NULL );
+		hid_t dataset = H5Dcreate2( slot, rb_state_names[a], type, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT );
+		status |= dataset < 0 ? -1 : 0;
+		H5Dclose( dataset );
+		H5Sclose( space );
+	}
+	H5Gclose( slot );
+	return status;
+}
+
 int rb_checkpoint_layout( hid_t file, int particle_count )
 {
 	hid_t checkpoint = rb_h5_group( file, "checkpoint" );
@@ -74,55 +102,207 @@ int rb_checkpoint_layout( hid_t file, int particle_count )
 	status |= rb_checkpoint_writer( checkpoint, true );
 	for ( int k = 0; k < RB_SLOT_COUNT; ++k )
 	{
-		char name[16];
-		snprintf( name, sizeof( name ), "slot%d", k );
-		hid_t slot = rb_h5_group( checkpoint, name );
-		status |= rb_h5_long( slot, "frame", -1 );
-		status |= rb_h5_long( slot, "step", -1 );
-		status |= rb_h5_double( slot, "time", 0.0 );
-		for ( int a = 0; a < RB_STATE_COUNT; ++a )
-		{
-			hsize_t dims[2] = { (hsize_t)particle_count, 2 };
-			int rank = a <= RB_STATE_VELOCITY ? 2 : 1;
-			hid_t type = a == RB_STATE_FLAGS ? H5T_STD_U8LE : H5T_IEEE_F64LE;
-			hid_t space = H5Screate_simple( rank, dims, NULL );
-			hid_t dataset = H5Dcreate2( slot, rb_state_names[a], type, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT );
-			status |= dataset < 0 ? -1 : 0;
-			H5Dclose( dataset );
-			H5Sclose( space );
-		}
-		H5Gclose( slot );
+		status |= rb_checkpoint_layout_slot( checkpoint, k, particle_count );
 	}
 	H5Gclose( checkpoint );
 	return status < 0 ? -1 : 0;
 }
 
-herr_t rb_checkpoint_write_state( rbOutput* output, long long frame, long long step, double time,
+// Every handle invalid: what init leaves and close goes back to.
+static void rb_checkpoint_invalidate( rbCheckpointFile* checkpoint )
+{
+	checkpoint->group = H5I_INVALID_HID;
+	for ( int k = 0; k < RB_SLOT_COUNT; ++k )
+	{
+		checkpoint->slots[k] = H5I_INVALID_HID;
+		for ( int a = 0; a < RB_STATE_COUNT; ++a )
+		{
+			checkpoint->state[k][a] = H5I_INVALID_HID;
+		}
+	}
+}
+
+int rb_checkpoint_init( rbCheckpointFile* checkpoint, int particle_count )
+{
+	rb_checkpoint_invalidate( checkpoint );
+	checkpoint->particle_count = particle_count;
+	size_t count = particle_count > 0 ? (size_t)particle_count : 1;
+	checkpoint->pairs = malloc( count * 2 * sizeof( double ) );
+	return checkpoint->pairs == NULL ? -1 : 0;
+}
+
+int rb_checkpoint_open( rbCheckpointFile* checkpoint, hid_t file )
+{
+	assert( checkpoint->group < 0 ); // opened once, after rb_checkpoint_init
+	checkpoint->group = H5Gopen2( file, "checkpoint", H5P_DEFAULT );
+	int failed = checkpoint->group < 0;
+	for ( int k = 0; k < RB_SLOT_COUNT && failed == 0; ++k )
+	{
+		char name[16];
+		snprintf( name, sizeof( name ), "slot%d", k );
+		checkpoint->slots[k] = H5Gopen2( checkpoint->group, name, H5P_DEFAULT );
+		failed |= checkpoint->slots[k] < 0;
+		for ( int a = 0; a < RB_STATE_COUNT && failed == 0; ++a )
+		{
+			checkpoint->state[k][a] = H5Dopen2( checkpoint->slots[k], rb_state_names[a], H5P_DEFAULT );
+			failed |= checkpoint->state[k][a] < 0;
+		}
+	}
+	return failed ? -1 : 0;
+}
+
+void rb_checkpoint_close( rbCheckpointFile* checkpoint )
+{
+	for ( int k = 0; k < RB_SLOT_COUNT; ++k )
+	{
+		for ( int a = 0; a < RB_STATE_COUNT; ++a )
+		{
+			H5Dclose( checkpoint->state[k][a] );
+		}
+		H5Gclose( checkpoint->slots[k] );
+	}
+	H5Gclose( checkpoint->group );
+	free( checkpoint->pairs );
+	checkpoint->pairs = NULL;
+	rb_checkpoint_invalidate( checkpoint );
+}
+
+herr_t rb_checkpoint_write_state( rbCheckpointFile* checkpoint, long long frame, long long step, double time,
 								  const rbParticles* particles )
 {
+	assert( particles->count == checkpoint->particle_count );
 	int slot = (int)( frame % RB_SLOT_COUNT );
-	int count = output->particle_count;
+	const hid_t* state = checkpoint->state[slot];
 	herr_t status = 0;
 	for ( int a = 0; a <= RB_STATE_VELOCITY; ++a )
 	{
 		const double* first = a == RB_STATE_POSITION ? particles->x : particles->vx;
 		const double* second = a == RB_STATE_POSITION ? particles->y : particles->vy;
+		for ( int i = 0; i < particles->count; ++i )
+		{
+			checkpoint->pairs[2 * i + 0] = first[i];
+			checkpoint->pairs[2 * i + 1] = second[i];
+		}
+		status |= H5Dwrite( state[a], H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, checkpoint->pairs );
+	}
+	status |= H5Dwrite( state[RB_STATE_ANGLE], H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, particles->angle );
+	status |= H5Dwrite( state[RB_STATE_ANGULAR_VELOCITY], H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT,
+						particles->angular_velocity );
+	status |= H5Dwrite( state[RB_STATE_FLAGS], H5T_NATIVE_UINT8, H5S_ALL, H5S_ALL, H5P_DEFAULT, particles->flags );
+	status |= rb_h5_update_long( checkpoint->slots[slot], "frame", frame );
+	status |= rb_h5_update_long( checkpoint->slots[slot], "step", step );
+	status |= rb_h5_update( checkpoint->slots[slot], "time", H5T_NATIVE_DOUBLE, &time );
+	return status;
+}
+
+herr_t rb_checkpoint_count_frames( rbCheckpointFile* checkpoint, long long frame_count )
+{
+	return rb_h5_update_long( checkpoint->group, "frames_complete", frame_count );
+}
+
+herr_t rb_checkpoint_update_reason( rbCheckpointFile* checkpoint, const char* reason )
+{
+	return rb_checkpoint_write_reason( checkpoint->group, reason );
+}
+
+herr_t rb_checkpoint_complete( rbCheckpointFile* checkpoint )
+{
+	return rb_h5_update_long( checkpoint->group, "completed", 1 );
+}
+
+rbStatus rb_checkpoint_read_frames( rbCheckpointFile* checkpoint, const char* path, rbCheckpoint* where,
+									rbError* error )
+{
+	if ( rb_h5_read_long( checkpoint->group, "frames_complete", &where->frame_count ) < 0 )
+	{
+		return rb_error_set( error, RB_ERR_INPUT, "%s: error: --resume: the checkpoint is incomplete", path );
+	}
+	if ( where->frame_count < 1 )
+	{
+		return rb_error_set( error, RB_ERR_INPUT,
+							 "%s: error: --resume: no complete frame to resume from (run it again with --force)",
+							 path );
+	}
+	return RB_OK;
+}
+
+herr_t rb_checkpoint_read_state( rbCheckpointFile* checkpoint, long long frame, rbParticles* state,
+								 rbCheckpoint* where )
+{
+	assert( state->count == checkpoint->particle_count );
+	hid_t slot = checkpoint->slots[frame % RB_SLOT_COUNT];
+	long long stored_frame = -1;
+	herr_t status = rb_h5_read_long( slot, "frame", &stored_frame );
+	status |= rb_h5_read_long( slot, "step", &where->step );
+	status |= rb_h5_read_double( slot, "time", &where->time );
+	if ( status < 0 || stored_frame != frame )
+	{
+		return -1;
+	}
+	int count = state->count;
+	for ( int a = 0; a <= RB_STATE_VELOCITY; ++a )
+	{
+		status |= rb_h5_read_dataset( slot, rb_state_names[a], H5T_NATIVE_DOUBLE, 2LL * count, checkpoint->pairs );
+		double* first = a == RB_STATE_POSITION ? state->x : state->vx;
+		double* second = a == RB_STATE_POSITION ? state->y : state->vy;
 		for ( int i = 0; i < count; ++i )
 		{
-			output->pairs[2 * i + 0] = first[i];
-			output->pairs[2 * i + 1] = second[i];
+			first[i] = checkpoint->pairs[2 * i + 0];
+			second[i] = checkpoint->pairs[2 * i + 1];
 		}
-		status |= H5Dwrite( output->state[slot][a], H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, output->pairs );
 	}
-	status |= H5Dwrite( output->state[slot][RB_STATE_ANGLE], H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT,
-						particles->angle );
-	status |= H5Dwrite( output->state[slot][RB_STATE_ANGULAR_VELOCITY], H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL,
-						H5P_DEFAULT, particles->angular_velocity );
-	status |= H5Dwrite( output->state[slot][RB_STATE_FLAGS], H5T_NATIVE_UINT8, H5S_ALL, H5S_ALL, H5P_DEFAULT,
-						particles->flags );
-	status |= rb_h5_update_long( output->slots[slot], "frame", frame );
-	status |= rb_h5_update_long( output->slots[slot], "step", step );
-	status |= rb_h5_update( output->slots[slot], "time", H5T_NATIVE_DOUBLE, &time );
+	status |= rb_h5_read_dataset( slot, "angle", H5T_NATIVE_DOUBLE, count, state->angle );
+	status |= rb_h5_read_dataset( slot, "angular_velocity", H5T_NATIVE_DOUBLE, count, state->angular_velocity );
+	status |= rb_h5_read_dataset( slot, "flags", H5T_NATIVE_UINT8, count, state->flags );
+	return status;
+}
+
+// The first particle of state with a value no engine can take (a non-finite position, velocity,
+// angle or angular velocity, a diameter or mass not finite and positive), -1 if none; *what
+// names the value and *value is it.
+static int rb_checkpoint_bad_particle( const rbParticles* state, const char** what, double* value )
+{
+	for ( int i = 0; i < state->count; ++i )
+	{
+		const double values[] = { state->x[i],	   state->y[i],		state->vx[i],	state->vy[i], state->angle[i],
+								  state->angular_velocity[i], state->diameter[i], state->mass[i] };
+		static const char* const names[] = { "x", "y", "vx", "vy", "angle", "angular_velocity", "diameter", "mass" };
+		for ( int k = 0; k < 8; ++k )
+		{
+			if ( isfinite( values[k] ) == false || ( k >= 6 && values[k] <= 0.0 ) )
+			{
+				*what = names[k];
+				*value = values[k];
+				return i;
+			}
+		}
+	}
+	return -1;
+}
+
+rbStatus rb_checkpoint_check_state( const rbParticles* state, const char* path, long long frame, rbError* error )
+{
+	const char* what = NULL;
+	double value = 0.0;
+	int bad = rb_checkpoint_bad_particle( state, &what, &value );
+	if ( bad >= 0 )
+	{
+		return rb_error_set( error, RB_ERR_INPUT,
+							 "%s: error: --resume: the state of frame %lld is corrupt (got %s = %g for particle %d, "
+							 "expected a finite%s value)",
+							 path, frame, what, value, bad,
+							 strcmp( what, "diameter" ) == 0 || strcmp( what, "mass" ) == 0 ? " positive" : "" );
+	}
+	return RB_OK;
+}
+
+herr_t rb_checkpoint_claim( rbCheckpointFile* checkpoint )
+{
+	long long resume_count = 0;
+	herr_t status = rb_h5_read_long( checkpoint->group, "resume_count", &resume_count );
+	status |= rb_h5_update_long( checkpoint->group, "resume_count", resume_count + 1 );
+	status |= rb_checkpoint_write_reason( checkpoint->group, "running" );
+	status |= rb_checkpoint_writer( checkpoint->group, false );
 	return status;
 }
 
@@ -295,215 +475,4 @@ rbStatus rb_checkpoint_read_params( const char* path, rbParams* params, rbError*
 	}
 	free( config );
 	return status;
-}
-
-// A run resumed by another build than the one that wrote it says so in
-// /parameters@raftbox_build: "A, resumed by B" (a file from before the attribute gets "unknown,
-// resumed by B"). Resumes by the build named last change nothing.
-static herr_t rb_checkpoint_record_build( hid_t file, const char* build )
-{
-	hid_t parameters = H5Gopen2( file, "parameters", H5P_DEFAULT );
-	hid_t type = rb_h5_string_type();
-	char* recorded = NULL;
-	herr_t status = 0;
-	if ( H5Aexists( parameters, "raftbox_build" ) > 0 )
-	{
-		hid_t attribute = H5Aopen( parameters, "raftbox_build", H5P_DEFAULT );
-		status = H5Aread( attribute, type, &recorded );
-		H5Aclose( attribute );
-	}
-	const char* history = recorded != NULL ? recorded : "unknown";
-	const char* last = strrchr( history, ' ' );
-	last = last != NULL ? last + 1 : history;
-	if ( status >= 0 && strcmp( last, build ) != 0 )
-	{
-		size_t size = strlen( history ) + strlen( ", resumed by " ) + strlen( build ) + 1;
-		char* updated = malloc( size );
-		if ( updated == NULL )
-		{
-			status = -1;
-		}
-		else
-		{
-			snprintf( updated, size, "%s, resumed by %s", history, build );
-			if ( recorded != NULL )
-			{
-				status = H5Adelete( parameters, "raftbox_build" );
-			}
-			status |= rb_h5_string( parameters, "raftbox_build", updated );
-			free( updated );
-		}
-	}
-	H5free_memory( recorded );
-	H5Tclose( type );
-	H5Gclose( parameters );
-	return status;
-}
-
-// Reads frame's state from its slot into state (already created for the right count).
-static herr_t rb_checkpoint_read_state( rbOutput* output, long long frame, rbParticles* state,
-										rbCheckpoint* checkpoint )
-{
-	hid_t slot = output->slots[frame % RB_SLOT_COUNT];
-	long long stored_frame = -1;
-	herr_t status = rb_h5_read_long( slot, "frame", &stored_frame );
-	status |= rb_h5_read_long( slot, "step", &checkpoint->step );
-	status |= rb_h5_read_double( slot, "time", &checkpoint->time );
-	if ( status < 0 || stored_frame != frame )
-	{
-		return -1;
-	}
-	int count = state->count;
-	for ( int a = 0; a <= RB_STATE_VELOCITY; ++a )
-	{
-		status |= rb_h5_read_dataset( output->slots[frame % RB_SLOT_COUNT], rb_state_names[a], H5T_NATIVE_DOUBLE,
-										  2LL * count, output->pairs );
-		double* first = a == RB_STATE_POSITION ? state->x : state->vx;
-		double* second = a == RB_STATE_POSITION ? state->y : state->vy;
-		for ( int i = 0; i < count; ++i )
-		{
-			first[i] = output->pairs[2 * i + 0];
-			second[i] = output->pairs[2 * i + 1];
-		}
-	}
-	status |= rb_h5_read_dataset( slot, "angle", H5T_NATIVE_DOUBLE, count, state->angle );
-	status |= rb_h5_read_dataset( slot, "angular_velocity", H5T_NATIVE_DOUBLE, count, state->angular_velocity );
-	status |= rb_h5_read_dataset( slot, "flags", H5T_NATIVE_UINT8, count, state->flags );
-	return status;
-}
-
-// The first particle of state with a value no engine can take (a non-finite position, velocity,
-// angle or angular velocity, a diameter or mass not finite and positive), -1 if none; *what
-// names the value and *value is it.
-static int rb_checkpoint_bad_particle( const rbParticles* state, const char** what, double* value )
-{
-	for ( int i = 0; i < state->count; ++i )
-	{
-		const double values[] = { state->x[i],	   state->y[i],		state->vx[i],	state->vy[i], state->angle[i],
-								  state->angular_velocity[i], state->diameter[i], state->mass[i] };
-		static const char* const names[] = { "x", "y", "vx", "vy", "angle", "angular_velocity", "diameter", "mass" };
-		for ( int k = 0; k < 8; ++k )
-		{
-			if ( isfinite( values[k] ) == false || ( k >= 6 && values[k] <= 0.0 ) )
-			{
-				*what = names[k];
-				*value = values[k];
-				return i;
-			}
-		}
-	}
-	return -1;
-}
-
-rbStatus rb_checkpoint_resume( rbOutput** out, const char* path, const char* build, rbParticles* state,
-							   rbCheckpoint* checkpoint, rbError* error )
-{
-	H5Eset_auto2( H5E_DEFAULT, NULL, NULL );
-	memset( state, 0, sizeof( *state ) );
-	hid_t access = rb_h5_access( true );
-	hid_t file = H5Fopen( path, H5F_ACC_RDWR, access );
-	H5Pclose( access );
-	if ( file < 0 )
-	{
-		return rb_error_set( error, RB_ERR_RUNTIME, "%s: error: --resume: cannot open the trajectory for writing",
-							 path );
-	}
-	long long particle_count = 0;
-	hid_t parameters = H5Gopen2( file, "parameters", H5P_DEFAULT );
-	herr_t status = rb_h5_read_long( parameters, "particle_count", &particle_count );
-	status |= rb_h5_read_double( parameters, "t_start", &checkpoint->t_start );
-	status |= rb_h5_read_double( parameters, "dt", &checkpoint->dt );
-	status |= rb_h5_read_long( parameters, "step_count", &checkpoint->step_count );
-	H5Gclose( parameters );
-	if ( status < 0 || particle_count < 1 || particle_count > 0x7fffffff )
-	{
-		H5Fclose( file );
-		return rb_error_set( error, RB_ERR_INPUT, "%s: error: --resume: /parameters lacks the run's schedule", path );
-	}
-	rbOutput* output = rb_output_alloc( path, (int)particle_count );
-	if ( output == NULL || rb_particles_create( state, (int)particle_count, error ) != RB_OK )
-	{
-		H5Fclose( file );
-		if ( output != NULL )
-		{
-			rb_output_free( output );
-		}
-		return rb_error_set( error, RB_ERR_RUNTIME, "%s: error: out of memory for %lld particles", path,
-							 particle_count );
-	}
-	output->file = file;
-	rbStatus result = RB_OK;
-	if ( rb_output_open_handles( output ) < 0 ||
-		 rb_h5_read_long( output->checkpoint, "frames_complete", &checkpoint->frame_count ) < 0 )
-	{
-		result = rb_error_set( error, RB_ERR_INPUT, "%s: error: --resume: the checkpoint is incomplete", path );
-	}
-	else if ( checkpoint->frame_count < 1 )
-	{
-		result = rb_error_set( error, RB_ERR_INPUT,
-							   "%s: error: --resume: no complete frame to resume from (run it again with --force)",
-							   path );
-	}
-	else
-	{
-		hid_t trajectory = H5Gopen2( file, "particles/trajectory", H5P_DEFAULT );
-		status = rb_h5_read_dataset( trajectory, "diameter", H5T_NATIVE_DOUBLE, particle_count, state->diameter );
-		status |= rb_h5_read_dataset( trajectory, "mass", H5T_NATIVE_DOUBLE, particle_count, state->mass );
-		H5Gclose( trajectory );
-		status |= rb_checkpoint_read_state( output, checkpoint->frame_count - 1, state, checkpoint );
-		const char* what = NULL;
-		double value = 0.0;
-		int bad = status < 0 ? -1 : rb_checkpoint_bad_particle( state, &what, &value );
-		if ( status < 0 )
-		{
-			result = rb_error_set( error, RB_ERR_INPUT,
-								   "%s: error: --resume: cannot read the state of frame %lld from /checkpoint", path,
-								   checkpoint->frame_count - 1 );
-		}
-		else if ( bad >= 0 )
-		{
-			result = rb_error_set( error, RB_ERR_INPUT,
-								   "%s: error: --resume: the state of frame %lld is corrupt (got %s = %g for particle "
-								   "%d, expected a finite%s value)",
-								   path, checkpoint->frame_count - 1, what, value, bad,
-								   strcmp( what, "diameter" ) == 0 || strcmp( what, "mass" ) == 0 ? " positive" : "" );
-		}
-	}
-	if ( result == RB_OK )
-	{
-		// Frames past the last complete one may be partly written: cut every series back.
-		for ( int s = 0; s < RB_SERIES_COUNT; ++s )
-		{
-			if ( output->series[s].optional && output->series[s].value < 0 )
-			{
-				continue; // a run without run.stress
-			}
-			hsize_t dims[3] = { (hsize_t)checkpoint->frame_count, (hsize_t)particle_count, 3 };
-			status |= H5Dset_extent( output->series[s].step, dims );
-			status |= H5Dset_extent( output->series[s].time, dims );
-			status |= H5Dset_extent( output->series[s].value, dims );
-		}
-		long long resume_count = 0;
-		status |= rb_h5_read_long( output->checkpoint, "resume_count", &resume_count );
-		status |= rb_h5_update_long( output->checkpoint, "resume_count", resume_count + 1 );
-		status |= rb_checkpoint_update_reason( output->checkpoint, "running" );
-		status |= rb_checkpoint_writer( output->checkpoint, false );
-		status |= rb_checkpoint_record_build( file, build );
-		status |= H5Fstart_swmr_write( file );
-		status |= rb_output_identify( output );
-		if ( status < 0 )
-		{
-			result = rb_error_set( error, RB_ERR_RUNTIME, "%s: error: --resume: cannot prepare the file for writing",
-								   path );
-		}
-	}
-	if ( result != RB_OK )
-	{
-		rb_output_free( output );
-		rb_particles_destroy( state );
-		return result;
-	}
-	output->frame_count = checkpoint->frame_count;
-	*out = output;
-	return RB_OK;
 }

@@ -1,8 +1,12 @@
-// The checkpoint of a trajectory: where an interrupted run stands, continuing it (--resume), and
-// whether a file may be replaced (--force).
+// The checkpoint of a trajectory (/checkpoint, docs/output-format.md#checkpoint): where an
+// interrupted run stands, and what is asked of a file before a run writes it: whether it may be
+// replaced (--force) and which run it holds (--resume). The writer (output.h) keeps the
+// checkpoint with every frame and continues a run from it (rb_output_resume); this module knows
+// the group's layout and opens no file for writing, so it depends on no writer.
 #pragma once
 
-#include "output.h"
+#include "params.h"
+#include "status.h"
 
 // Where an interrupted run stands: its last complete frame and what /parameters says of it.
 typedef struct rbCheckpoint
@@ -24,10 +28,3 @@ rbStatus rb_checkpoint_read_config( const char* path, char** config, rbError* er
 
 // That config loaded into params (over what params holds; not validated).
 rbStatus rb_checkpoint_read_params( const char* path, rbParams* params, rbError* error );
-
-// Reopens an interrupted run for writing: reads the checkpoint into state (created here, with
-// diameters and masses), cuts every time series back to the complete frames and resumes SWMR
-// writing; build, the resuming raftbox's, is added to /parameters@raftbox_build when it is not the
-// last build named there. RB_ERR_INPUT when the run completed or has no complete frame.
-rbStatus rb_checkpoint_resume( rbOutput** output, const char* path, const char* build, rbParticles* state,
-							   rbCheckpoint* checkpoint, rbError* error );

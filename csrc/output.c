@@ -1,11 +1,12 @@
-// H5MD 1.1 trajectory writer: positions, velocities, observables and the resolved parameters
-// (the checkpoint is written by checkpoint.c). The layout, which raftan and MDAnalysis read,
+// H5MD 1.1 trajectory writer: positions, velocities, observables and the resolved parameters,
+// with the checkpoint kept at every frame (its group's layout and state are checkpoint.c's), and
+// the reopening of an interrupted run from it. The layout, which raftan and MDAnalysis read,
 // is specified in docs/output-format.md; the crash-safety argument is in output.h. The
 // writer does not lock the file, so the run can be inspected while it goes.
 #define _GNU_SOURCE // renameat2
-#include "output_file.h"
+#include "output.h"
 
-#include "checkpoint.h"
+#include "checkpoint_file.h"
 #include "h5.h"
 
 #include <assert.h>
@@ -17,12 +18,46 @@
 #include <sys/file.h>
 #include <sys/random.h>
 #include <sys/stat.h>
+#include <sys/types.h>
 #include <unistd.h>
 
 #define RB_CHUNK_PARTICLES 32768
 #define RB_CHUNK_FRAMES 64
+#define RB_SERIES_COUNT 8 // position, velocity, the three observables; run.stress: two virials and the wall force
 
-const char* const rb_state_names[RB_STATE_COUNT] = { "position", "velocity", "angle", "angular_velocity", "flags" };
+typedef struct rbSeries
+{
+	hid_t step;
+	hid_t time;
+	hid_t value;
+	int rank; // of one frame of value: 0 (scalar) or 2 (N x 3)
+	bool optional; // written only with run.stress: its handles stay invalid in a file without it
+} rbSeries;
+
+struct rbOutput
+{
+	hid_t file;
+	int particle_count;
+	long long frame_count;
+	rbSeries series[RB_SERIES_COUNT];
+	rbCheckpointFile checkpoint;
+	float* buffer; // N x 3 frame in float32
+	char path[RB_PATH_CAPACITY];
+	dev_t device; // of the file written, to tell at close whether path still names it
+	ino_t inode;
+};
+
+enum
+{
+	RB_SERIES_POSITION,
+	RB_SERIES_VELOCITY,
+	RB_SERIES_FRONT,
+	RB_SERIES_DRAG,
+	RB_SERIES_OVERLAP,
+	RB_SERIES_VIRIAL_CONTACT,	 // run.stress
+	RB_SERIES_VIRIAL_ATTRACTION, // run.stress
+	RB_SERIES_WALL_FORCE,		 // run.stress
+};
 
 // An extendable dataset of frames x shape, chunked and, for particle data if asked, compressed.
 static hid_t rb_h5_series_dataset( hid_t group, const char* name, hid_t type, int rank, const hsize_t* shape,
@@ -208,7 +243,8 @@ static int rb_output_parameters( hid_t file, const rbParams* params, const rbRun
 	return status < 0 ? -1 : 0;
 }
 
-void rb_output_free( rbOutput* output )
+// Closes every handle that is open and frees output and its buffers.
+static void rb_output_free( rbOutput* output )
 {
 	for ( int s = 0; s < RB_SERIES_COUNT; ++s )
 	{
@@ -216,25 +252,17 @@ void rb_output_free( rbOutput* output )
 		H5Dclose( output->series[s].time );
 		H5Dclose( output->series[s].value );
 	}
-	for ( int k = 0; k < RB_SLOT_COUNT; ++k )
-	{
-		for ( int a = 0; a < RB_STATE_COUNT; ++a )
-		{
-			H5Dclose( output->state[k][a] );
-		}
-		H5Gclose( output->slots[k] );
-	}
-	H5Gclose( output->checkpoint );
+	rb_checkpoint_close( &output->checkpoint );
 	if ( output->file >= 0 )
 	{
 		H5Fclose( output->file );
 	}
 	free( output->buffer );
-	free( output->pairs );
 	free( output );
 }
 
-rbOutput* rb_output_alloc( const char* path, int particle_count )
+// With every handle invalid and the buffers for particle_count particles; NULL out of memory.
+static rbOutput* rb_output_alloc( const char* path, int particle_count )
 {
 	// HDF5 prints its own error stack; raftbox reports one line instead.
 	H5Eset_auto2( H5E_DEFAULT, NULL, NULL );
@@ -245,9 +273,9 @@ rbOutput* rb_output_alloc( const char* path, int particle_count )
 	}
 	size_t count = particle_count > 0 ? (size_t)particle_count : 1;
 	output->buffer = malloc( count * 3 * sizeof( float ) );
-	output->pairs = malloc( count * 2 * sizeof( double ) );
+	int failed = rb_checkpoint_init( &output->checkpoint, particle_count );
 	output->particle_count = particle_count;
-	output->file = output->checkpoint = H5I_INVALID_HID;
+	output->file = H5I_INVALID_HID;
 	snprintf( output->path, sizeof( output->path ), "%s", path );
 	for ( int s = 0; s < RB_SERIES_COUNT; ++s )
 	{
@@ -258,15 +286,7 @@ rbOutput* rb_output_alloc( const char* path, int particle_count )
 									 : 0;
 		output->series[s].optional = s >= RB_SERIES_VIRIAL_CONTACT;
 	}
-	for ( int k = 0; k < RB_SLOT_COUNT; ++k )
-	{
-		output->slots[k] = H5I_INVALID_HID;
-		for ( int a = 0; a < RB_STATE_COUNT; ++a )
-		{
-			output->state[k][a] = H5I_INVALID_HID;
-		}
-	}
-	if ( output->buffer == NULL || output->pairs == NULL )
+	if ( output->buffer == NULL || failed )
 	{
 		rb_output_free( output );
 		return NULL;
@@ -274,7 +294,8 @@ rbOutput* rb_output_alloc( const char* path, int particle_count )
 	return output;
 }
 
-int rb_output_open_handles( rbOutput* output )
+// Opens every dataset and group the frames write, by name (after create and on resume).
+static int rb_output_open_handles( rbOutput* output )
 {
 	static const char* const series_paths[RB_SERIES_COUNT] = {
 		"particles/trajectory/position",	   "particles/trajectory/velocity", "observables/front_radius",
@@ -296,24 +317,12 @@ int rb_output_open_handles( rbOutput* output )
 		failed |= group < 0 || output->series[s].step < 0 || output->series[s].time < 0 || output->series[s].value < 0;
 		H5Gclose( group );
 	}
-	output->checkpoint = H5Gopen2( output->file, "checkpoint", H5P_DEFAULT );
-	failed |= output->checkpoint < 0;
-	for ( int k = 0; k < RB_SLOT_COUNT && failed == 0; ++k )
-	{
-		char name[16];
-		snprintf( name, sizeof( name ), "slot%d", k );
-		output->slots[k] = H5Gopen2( output->checkpoint, name, H5P_DEFAULT );
-		failed |= output->slots[k] < 0;
-		for ( int a = 0; a < RB_STATE_COUNT && failed == 0; ++a )
-		{
-			output->state[k][a] = H5Dopen2( output->slots[k], rb_state_names[a], H5P_DEFAULT );
-			failed |= output->state[k][a] < 0;
-		}
-	}
+	failed |= rb_checkpoint_open( &output->checkpoint, output->file ) < 0;
 	return failed ? -1 : 0;
 }
 
-int rb_output_identify( rbOutput* output )
+// Records which file the writer holds open: another process may rename a file over path.
+static int rb_output_identify( rbOutput* output )
 {
 	int* descriptor = NULL;
 	struct stat info;
@@ -597,12 +606,12 @@ rbStatus rb_output_write_frame( rbOutput* output, long long step, double time, c
 		status |= rb_output_append( series->step, H5T_NATIVE_LLONG, frame, 0, count, &step );
 		status |= rb_output_append( series->time, H5T_NATIVE_DOUBLE, frame, 0, count, &time );
 	}
-	status |= rb_checkpoint_write_state( output, frame, step, time, particles );
+	status |= rb_checkpoint_write_state( &output->checkpoint, frame, step, time, particles );
 	// Only once the frame and its state are on disk does the frame count as complete.
 	status |= H5Fflush( output->file, H5F_SCOPE_GLOBAL );
 	if ( status >= 0 )
 	{
-		status |= rb_h5_update_long( output->checkpoint, "frames_complete", frame + 1 );
+		status |= rb_checkpoint_count_frames( &output->checkpoint, frame + 1 );
 		status |= H5Fflush( output->file, H5F_SCOPE_GLOBAL );
 	}
 	if ( status < 0 )
@@ -614,6 +623,171 @@ rbStatus rb_output_write_frame( rbOutput* output, long long step, double time, c
 	return RB_OK;
 }
 
+// A run resumed by another build than the one that wrote it says so in
+// /parameters@raftbox_build: "A, resumed by B" (a file from before the attribute gets "unknown,
+// resumed by B"). Resumes by the build named last change nothing.
+static herr_t rb_output_record_build( hid_t file, const char* build )
+{
+	hid_t parameters = H5Gopen2( file, "parameters", H5P_DEFAULT );
+	hid_t type = rb_h5_string_type();
+	char* recorded = NULL;
+	herr_t status = 0;
+	if ( H5Aexists( parameters, "raftbox_build" ) > 0 )
+	{
+		hid_t attribute = H5Aopen( parameters, "raftbox_build", H5P_DEFAULT );
+		status = H5Aread( attribute, type, &recorded );
+		H5Aclose( attribute );
+	}
+	const char* history = recorded != NULL ? recorded : "unknown";
+	const char* last = strrchr( history, ' ' );
+	last = last != NULL ? last + 1 : history;
+	if ( status >= 0 && strcmp( last, build ) != 0 )
+	{
+		size_t size = strlen( history ) + strlen( ", resumed by " ) + strlen( build ) + 1;
+		char* updated = malloc( size );
+		if ( updated == NULL )
+		{
+			status = -1;
+		}
+		else
+		{
+			snprintf( updated, size, "%s, resumed by %s", history, build );
+			if ( recorded != NULL )
+			{
+				status = H5Adelete( parameters, "raftbox_build" );
+			}
+			status |= rb_h5_string( parameters, "raftbox_build", updated );
+			free( updated );
+		}
+	}
+	H5free_memory( recorded );
+	H5Tclose( type );
+	H5Gclose( parameters );
+	return status;
+}
+
+// Opens the interrupted run at path for writing, reads its schedule into checkpoint and makes an
+// output and a state for its particles.
+static rbStatus rb_output_reopen( rbOutput** out, const char* path, rbParticles* state, rbCheckpoint* checkpoint,
+								  rbError* error )
+{
+	hid_t access = rb_h5_access( true );
+	hid_t file = H5Fopen( path, H5F_ACC_RDWR, access );
+	H5Pclose( access );
+	if ( file < 0 )
+	{
+		return rb_error_set( error, RB_ERR_RUNTIME, "%s: error: --resume: cannot open the trajectory for writing",
+							 path );
+	}
+	long long particle_count = 0;
+	hid_t parameters = H5Gopen2( file, "parameters", H5P_DEFAULT );
+	herr_t status = rb_h5_read_long( parameters, "particle_count", &particle_count );
+	status |= rb_h5_read_double( parameters, "t_start", &checkpoint->t_start );
+	status |= rb_h5_read_double( parameters, "dt", &checkpoint->dt );
+	status |= rb_h5_read_long( parameters, "step_count", &checkpoint->step_count );
+	H5Gclose( parameters );
+	if ( status < 0 || particle_count < 1 || particle_count > 0x7fffffff )
+	{
+		H5Fclose( file );
+		return rb_error_set( error, RB_ERR_INPUT, "%s: error: --resume: /parameters lacks the run's schedule", path );
+	}
+	rbOutput* output = rb_output_alloc( path, (int)particle_count );
+	if ( output == NULL || rb_particles_create( state, (int)particle_count, error ) != RB_OK )
+	{
+		H5Fclose( file );
+		if ( output != NULL )
+		{
+			rb_output_free( output );
+		}
+		return rb_error_set( error, RB_ERR_RUNTIME, "%s: error: out of memory for %lld particles", path,
+							 particle_count );
+	}
+	output->file = file;
+	*out = output;
+	return RB_OK;
+}
+
+// The state of the last complete frame into state (with the file's diameters and masses), and
+// where it stands into checkpoint; refuses a state no engine can take. Writes nothing.
+static rbStatus rb_output_read_resume_state( rbOutput* output, const char* path, rbParticles* state,
+											 rbCheckpoint* checkpoint, rbError* error )
+{
+	if ( rb_output_open_handles( output ) < 0 )
+	{
+		return rb_error_set( error, RB_ERR_INPUT, "%s: error: --resume: the checkpoint is incomplete", path );
+	}
+	rbStatus result = rb_checkpoint_read_frames( &output->checkpoint, path, checkpoint, error );
+	if ( result != RB_OK )
+	{
+		return result;
+	}
+	long long frame = checkpoint->frame_count - 1;
+	hid_t trajectory = H5Gopen2( output->file, "particles/trajectory", H5P_DEFAULT );
+	herr_t status = rb_h5_read_dataset( trajectory, "diameter", H5T_NATIVE_DOUBLE, state->count, state->diameter );
+	status |= rb_h5_read_dataset( trajectory, "mass", H5T_NATIVE_DOUBLE, state->count, state->mass );
+	H5Gclose( trajectory );
+	status |= rb_checkpoint_read_state( &output->checkpoint, frame, state, checkpoint );
+	if ( status < 0 )
+	{
+		return rb_error_set( error, RB_ERR_INPUT,
+							 "%s: error: --resume: cannot read the state of frame %lld from /checkpoint", path, frame );
+	}
+	return rb_checkpoint_check_state( state, path, frame, error );
+}
+
+// Takes the file over from its interrupted writer: every series cut back to the complete frames
+// (those past them may be partly written), the checkpoint claimed, the resuming build recorded
+// and SWMR writing started.
+static rbStatus rb_output_continue( rbOutput* output, const char* path, const char* build, long long frame_count,
+									rbError* error )
+{
+	herr_t status = 0;
+	for ( int s = 0; s < RB_SERIES_COUNT; ++s )
+	{
+		if ( output->series[s].optional && output->series[s].value < 0 )
+		{
+			continue; // a run without run.stress
+		}
+		hsize_t dims[3] = { (hsize_t)frame_count, (hsize_t)output->particle_count, 3 };
+		status |= H5Dset_extent( output->series[s].step, dims );
+		status |= H5Dset_extent( output->series[s].time, dims );
+		status |= H5Dset_extent( output->series[s].value, dims );
+	}
+	status |= rb_checkpoint_claim( &output->checkpoint );
+	status |= rb_output_record_build( output->file, build );
+	status |= H5Fstart_swmr_write( output->file );
+	status |= rb_output_identify( output );
+	if ( status < 0 )
+	{
+		return rb_error_set( error, RB_ERR_RUNTIME, "%s: error: --resume: cannot prepare the file for writing", path );
+	}
+	output->frame_count = frame_count;
+	return RB_OK;
+}
+
+rbStatus rb_output_resume( rbOutput** out, const char* path, const char* build, rbParticles* state,
+						   rbCheckpoint* checkpoint, rbError* error )
+{
+	H5Eset_auto2( H5E_DEFAULT, NULL, NULL );
+	memset( state, 0, sizeof( *state ) );
+	rbOutput* output = NULL;
+	rbStatus status = rb_output_reopen( &output, path, state, checkpoint, error );
+	if ( status != RB_OK )
+	{
+		return status;
+	}
+	status = rb_output_read_resume_state( output, path, state, checkpoint, error );
+	status = status == RB_OK ? rb_output_continue( output, path, build, checkpoint->frame_count, error ) : status;
+	if ( status != RB_OK )
+	{
+		rb_output_free( output );
+		rb_particles_destroy( state );
+		return status;
+	}
+	*out = output;
+	return RB_OK;
+}
+
 bool rb_output_lost( const rbOutput* output )
 {
 	struct stat info;
@@ -622,12 +796,12 @@ bool rb_output_lost( const rbOutput* output )
 
 rbStatus rb_output_close( rbOutput* output, bool completed, const char* stop_reason, rbError* error )
 {
-	herr_t status = rb_checkpoint_update_reason( output->checkpoint, stop_reason );
+	herr_t status = rb_checkpoint_update_reason( &output->checkpoint, stop_reason );
 	status |= H5Fflush( output->file, H5F_SCOPE_GLOBAL );
 	// completed goes last: a file that says 1 has everything before it on disk.
 	if ( completed && status >= 0 )
 	{
-		status |= rb_h5_update_long( output->checkpoint, "completed", 1 );
+		status |= rb_checkpoint_complete( &output->checkpoint );
 		status |= H5Fflush( output->file, H5F_SCOPE_GLOBAL );
 	}
 	char path[RB_PATH_CAPACITY];

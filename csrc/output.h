@@ -12,6 +12,7 @@
 // PATH once its layout is written and SWMR has started, so PATH never names a half-made file.
 #pragma once
 
+#include "checkpoint.h"
 #include "params.h"
 #include "particles.h"
 #include "stress.h"
@@ -35,7 +36,7 @@ typedef struct rbRunInfo
 	const char* command_line;
 } rbRunInfo;
 
-// The observables written with every frame.
+// The observables written with every frame (each one a series of output.c's table).
 typedef struct rbObservables
 {
 	double front_radius;	 // R_s [d]
@@ -61,6 +62,13 @@ rbStatus rb_output_create( rbOutput** output, const char* path, bool replace, co
 // velocities, angles, flags) as the checkpoint, flushes and counts the frame as complete.
 rbStatus rb_output_write_frame( rbOutput* output, long long step, double time, const rbParticles* particles,
 								const rbObservables* observables, rbError* error );
+
+// Reopens an interrupted run for writing: reads the checkpoint into state (created here, with
+// diameters and masses), cuts every time series back to the complete frames and resumes SWMR
+// writing; build, the resuming raftbox's, is added to /parameters@raftbox_build when it is not the
+// last build named there. RB_ERR_INPUT when the run completed or has no complete frame.
+rbStatus rb_output_resume( rbOutput** output, const char* path, const char* build, rbParticles* state,
+						   rbCheckpoint* checkpoint, rbError* error );
 
 // Whether the path no longer names the file written: another process renamed a file over it or
 // removed it, and the frames written went with the file this writer still holds open.

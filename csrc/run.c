@@ -8,8 +8,9 @@
 #include "engine.h"
 #include "flow.h"
 #include "forces.h"
-#include "init.h"
 #include "checkpoint.h"
+#include "init.h"
+#include "output.h"
 #include "particles.h"
 #include "signals.h"
 #include "stress.h"
@@ -346,7 +347,7 @@ static rbStatus rb_run_prepare_state( rbRun* run, rbError* error )
 	rbStatus status;
 	if ( run->resume )
 	{
-		status = rb_checkpoint_resume( &run->output, run->path, RB_BUILD, &run->state, &run->checkpoint, error );
+		status = rb_output_resume( &run->output, run->path, RB_BUILD, &run->state, &run->checkpoint, error );
 		if ( status != RB_OK )
 		{
 			return status;

@@ -16,6 +16,7 @@
 #include "engine_box2d.h"
 #include "flow.h"
 #include "forces.h"
+#include "output.h"
 #include "tasks.h"
 
 #include <box2d/box2d.h>
@@ -110,7 +111,7 @@ int main( int argc, char** argv )
 	rbOutput* output = NULL;
 	rbStatus status = rb_checkpoint_read_params( path, &params, &error );
 	status = status == RB_OK ? rb_params_validate( &params, &error ) : status;
-	status = status == RB_OK ? rb_checkpoint_resume( &output, path, "box2d_replay", &state, &checkpoint, &error ) : status;
+	status = status == RB_OK ? rb_output_resume( &output, path, "box2d_replay", &state, &checkpoint, &error ) : status;
 	if ( status != RB_OK )
 	{
 		return rb_replay_fail( &error );

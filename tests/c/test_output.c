@@ -1,6 +1,6 @@
 // Unit tests of the trajectory writer's checkpoint: what a frame stores, what --resume reads
 // back, how a file cut in the middle of a frame is repaired, and what is refused.
-#include "checkpoint.h"
+#include "output.h"
 
 #include <hdf5.h>
 
@@ -22,7 +22,7 @@
 #define COUNT 7
 
 // Linked with -Wl,--wrap=calloc (Makefile): a calloc of exactly fail_calloc_count elements fails,
-// which sends rb_checkpoint_resume down its out-of-memory path once the output is allocated; the
+// which sends rb_output_resume down its out-of-memory path once the output is allocated; the
 // sanitized build's leak check (make check-sanitize) sees whatever that path leaks.
 static size_t fail_calloc_count = 0;
 void* __real_calloc( size_t count, size_t size );
@@ -177,7 +177,7 @@ static void resume_restores_the_last_frame_exactly( void** state )
 	rbOutput* output = NULL;
 	rbParticles resumed;
 	rbCheckpoint checkpoint;
-	assert_int_equal( rb_checkpoint_resume( &output, path, "build-a", &resumed, &checkpoint, &error ), RB_OK );
+	assert_int_equal( rb_output_resume( &output, path, "build-a", &resumed, &checkpoint, &error ), RB_OK );
 	assert_int_equal( checkpoint.frame_count, 3 );
 	assert_int_equal( checkpoint.step, 4 );
 	assert_float_equal( checkpoint.time, 0.5 + 0.2 * 2, 0.0 );
@@ -237,7 +237,7 @@ static void resume_cuts_partial_frames( void** state )
 	rbOutput* output = NULL;
 	rbParticles resumed;
 	rbCheckpoint checkpoint;
-	assert_int_equal( rb_checkpoint_resume( &output, path, "build-a", &resumed, &checkpoint, &error ), RB_OK );
+	assert_int_equal( rb_output_resume( &output, path, "build-a", &resumed, &checkpoint, &error ), RB_OK );
 	assert_int_equal( checkpoint.frame_count, 2 );
 	assert_int_equal( rb_output_close( output, false, "interrupted by test", &error ), RB_OK );
 	file = H5Fopen( path, H5F_ACC_RDONLY, H5P_DEFAULT );
@@ -267,7 +267,7 @@ static void resume_as( const char* build, char* recorded, size_t size )
 	rbOutput* output = NULL;
 	rbParticles resumed;
 	rbCheckpoint checkpoint;
-	assert_int_equal( rb_checkpoint_resume( &output, path, build, &resumed, &checkpoint, &error ), RB_OK );
+	assert_int_equal( rb_output_resume( &output, path, build, &resumed, &checkpoint, &error ), RB_OK );
 	assert_int_equal( rb_output_close( output, false, "interrupted by test", &error ), RB_OK );
 	rb_particles_destroy( &resumed );
 	hid_t file = H5Fopen( path, H5F_ACC_RDONLY, H5P_DEFAULT );
@@ -310,7 +310,7 @@ static void resume_refuses_what_it_cannot_continue( void** state )
 	char* config = NULL;
 
 	write_run( 0, &written );
-	assert_int_equal( rb_checkpoint_resume( &output, path, "build-a", &resumed, &checkpoint, &error ), RB_ERR_INPUT );
+	assert_int_equal( rb_output_resume( &output, path, "build-a", &resumed, &checkpoint, &error ), RB_ERR_INPUT );
 	assert_contains( error.message, "no complete frame" );
 	rb_particles_destroy( &written );
 
@@ -371,7 +371,7 @@ static void resume_out_of_memory_frees_what_it_allocated( void** state )
 	rbCheckpoint checkpoint;
 	rbError error;
 	fail_calloc_count = COUNT; // the particle arrays, allocated after the output's buffers
-	rbStatus status = rb_checkpoint_resume( &output, path, "build-a", &resumed, &checkpoint, &error );
+	rbStatus status = rb_output_resume( &output, path, "build-a", &resumed, &checkpoint, &error );
 	fail_calloc_count = 0;
 	assert_int_equal( status, RB_ERR_RUNTIME );
 	assert_contains( error.message, "out of memory for 7 particles" );
