@@ -392,6 +392,27 @@ rbStatus rb_checkpoint_check_replace( const char* path, rbError* error )
 	return RB_OK;
 }
 
+// /parameters@config into *config (malloc'ed).
+static rbStatus rb_checkpoint_config_attribute( hid_t parameters, const char* path, char** config, rbError* error )
+{
+	rbStatus status = RB_OK;
+	hid_t attribute = H5Aopen( parameters, "config", H5P_DEFAULT );
+	hid_t type = rb_h5_string_type();
+	char* text = NULL;
+	if ( attribute < 0 || H5Aread( attribute, type, &text ) < 0 || text == NULL )
+	{
+		status = rb_error_set( error, RB_ERR_INPUT, "%s: error: --resume: /parameters has no config", path );
+	}
+	else
+	{
+		*config = strdup( text );
+		H5free_memory( text );
+	}
+	H5Tclose( type );
+	H5Aclose( attribute );
+	return status;
+}
+
 rbStatus rb_checkpoint_read_config( const char* path, char** config, rbError* error )
 {
 	H5Eset_auto2( H5E_DEFAULT, NULL, NULL );
@@ -436,20 +457,7 @@ rbStatus rb_checkpoint_read_config( const char* path, char** config, rbError* er
 	}
 	else
 	{
-		hid_t attribute = H5Aopen( parameters, "config", H5P_DEFAULT );
-		hid_t type = rb_h5_string_type();
-		char* text = NULL;
-		if ( attribute < 0 || H5Aread( attribute, type, &text ) < 0 || text == NULL )
-		{
-			status = rb_error_set( error, RB_ERR_INPUT, "%s: error: --resume: /parameters has no config", path );
-		}
-		else
-		{
-			*config = strdup( text );
-			H5free_memory( text );
-		}
-		H5Tclose( type );
-		H5Aclose( attribute );
+		status = rb_checkpoint_config_attribute( parameters, path, config, error );
 	}
 	H5Gclose( checkpoint );
 	H5Gclose( parameters );

@@ -23,15 +23,118 @@
 
 #define RB_CHUNK_PARTICLES 32768
 #define RB_CHUNK_FRAMES 64
-#define RB_SERIES_COUNT 8 // position, velocity, the three observables; run.stress: two virials and the wall force
 
+// One frame's value of a series: a scalar, or three components of N values each (x, y and 0 for
+// a position or velocity, xx, yy and xy for a virial); a NULL component is written as zeros.
+typedef struct rbSeriesValue
+{
+	double scalar;
+	const double* component[3];
+	int count; // of each component: the file's particle count, or 0 where the run has none
+} rbSeriesValue;
+
+// What a frame's values are fetched from.
+typedef struct rbFrame
+{
+	const rbParticles* particles;
+	const rbObservables* observables;
+} rbFrame;
+
+typedef rbSeriesValue rbSeriesFetch( const rbFrame* frame );
+
+// One time series of the file (docs/output-format.md#layout): group/name holds step (int64),
+// time (float64) and value, one frame each, extendable along the frames.
+typedef struct rbSeriesDef
+{
+	const char* group; // "particles/trajectory" or "observables"
+	const char* name;
+	const char* unit; // of value, natural units: documentation only, the file records no units
+	int rank;		  // of one frame of value: 0, a float64 scalar; 2, N x 3 float32 (compressed if asked)
+	bool stress;	  // only with run.stress: a file without it has none of the series' datasets
+	rbSeriesFetch* fetch;
+} rbSeriesDef;
+
+static rbSeriesValue rb_series_components( const double* a, const double* b, const double* c, int count )
+{
+	return ( rbSeriesValue ){ .component = { a, b, c }, .count = count };
+}
+
+static rbSeriesValue rb_series_scalar( double value )
+{
+	return ( rbSeriesValue ){ .scalar = value };
+}
+
+// NULL (run.stress off) gives no components, which a stress series refuses.
+static rbSeriesValue rb_series_virial( const rbVirial* virial )
+{
+	return virial != NULL ? rb_series_components( virial->xx, virial->yy, virial->xy, virial->count )
+						  : ( rbSeriesValue ){ 0 };
+}
+
+static rbSeriesValue rb_series_position( const rbFrame* frame )
+{
+	return rb_series_components( frame->particles->x, frame->particles->y, NULL, frame->particles->count );
+}
+
+static rbSeriesValue rb_series_velocity( const rbFrame* frame )
+{
+	return rb_series_components( frame->particles->vx, frame->particles->vy, NULL, frame->particles->count );
+}
+
+static rbSeriesValue rb_series_front_radius( const rbFrame* frame )
+{
+	return rb_series_scalar( frame->observables->front_radius );
+}
+
+static rbSeriesValue rb_series_drag_coefficient( const rbFrame* frame )
+{
+	return rb_series_scalar( frame->observables->drag_coefficient );
+}
+
+static rbSeriesValue rb_series_max_overlap( const rbFrame* frame )
+{
+	return rb_series_scalar( frame->observables->max_overlap );
+}
+
+static rbSeriesValue rb_series_virial_contact( const rbFrame* frame )
+{
+	return rb_series_virial( frame->observables->contact_virial );
+}
+
+static rbSeriesValue rb_series_virial_attraction( const rbFrame* frame )
+{
+	return rb_series_virial( frame->observables->attraction_virial );
+}
+
+static rbSeriesValue rb_series_wall_force( const rbFrame* frame )
+{
+	return rb_series_scalar( frame->observables->wall_force );
+}
+
+// Every time series of the file, in the order each frame appends them; the layout creates them
+// group by group in this order, so the file's objects come in the order they always have.
+// A new observable is its field in rbObservables (output.h), a fetch function and a row here,
+// and its line in docs/output-format.md.
+static const rbSeriesDef rb_series_defs[] = {
+	{ "particles/trajectory", "position", "d", 2, false, rb_series_position },
+	{ "particles/trajectory", "velocity", "d/tau", 2, false, rb_series_velocity },
+	{ "observables", "front_radius", "d", 0, false, rb_series_front_radius },
+	{ "observables", "drag_coefficient", "k tau/d", 0, false, rb_series_drag_coefficient },
+	{ "observables", "max_overlap", "d", 0, false, rb_series_max_overlap },
+	{ "particles/trajectory", "virial_contact", "k d", 2, true, rb_series_virial_contact },
+	{ "particles/trajectory", "virial_attraction", "k d", 2, true, rb_series_virial_attraction },
+	{ "observables", "wall_force", "k", 0, true, rb_series_wall_force },
+};
+
+#define RB_SERIES_COUNT ( (int)( sizeof( rb_series_defs ) / sizeof( rb_series_defs[0] ) ) )
+
+// The open datasets of one series: H5I_INVALID_HID while not open, and for good in a file that
+// does not have the series (a stress series without run.stress).
 typedef struct rbSeries
 {
 	hid_t step;
 	hid_t time;
 	hid_t value;
-	int rank; // of one frame of value: 0 (scalar) or 2 (N x 3)
-	bool optional; // written only with run.stress: its handles stay invalid in a file without it
 } rbSeries;
 
 struct rbOutput
@@ -39,24 +142,12 @@ struct rbOutput
 	hid_t file;
 	int particle_count;
 	long long frame_count;
-	rbSeries series[RB_SERIES_COUNT];
+	rbSeries series[RB_SERIES_COUNT]; // rb_series_defs's, by index
 	rbCheckpointFile checkpoint;
 	float* buffer; // N x 3 frame in float32
 	char path[RB_PATH_CAPACITY];
 	dev_t device; // of the file written, to tell at close whether path still names it
 	ino_t inode;
-};
-
-enum
-{
-	RB_SERIES_POSITION,
-	RB_SERIES_VELOCITY,
-	RB_SERIES_FRONT,
-	RB_SERIES_DRAG,
-	RB_SERIES_OVERLAP,
-	RB_SERIES_VIRIAL_CONTACT,	 // run.stress
-	RB_SERIES_VIRIAL_ATTRACTION, // run.stress
-	RB_SERIES_WALL_FORCE,		 // run.stress
 };
 
 // An extendable dataset of frames x shape, chunked and, for particle data if asked, compressed.
@@ -87,22 +178,99 @@ static hid_t rb_h5_series_dataset( hid_t group, const char* name, hid_t type, in
 	return dataset;
 }
 
-static int rb_output_series( hid_t parent, const char* name, int particle_count, int rank, bool compress,
-							 rbSeries* series )
+// Creates def's group under parent with its step, time and value datasets, left open in series.
+static int rb_output_create_series( hid_t parent, const rbSeriesDef* def, int particle_count, bool compress,
+									rbSeries* series )
 {
-	hid_t group = rb_h5_group( parent, name );
+	assert( def->rank == 0 || def->rank == 2 );
+	hid_t group = rb_h5_group( parent, def->name );
 	if ( group < 0 )
 	{
 		return -1;
 	}
 	hsize_t shape[2] = { (hsize_t)particle_count, 3 };
-	series->rank = rank;
+	hid_t value_type = def->rank > 0 ? H5T_IEEE_F32LE : H5T_IEEE_F64LE;
 	series->step = rb_h5_series_dataset( group, "step", H5T_NATIVE_LLONG, 0, NULL, false );
 	series->time = rb_h5_series_dataset( group, "time", H5T_NATIVE_DOUBLE, 0, NULL, false );
-	series->value =
-		rb_h5_series_dataset( group, "value", rank > 0 ? H5T_IEEE_F32LE : H5T_IEEE_F64LE, rank, shape, compress );
+	series->value = rb_h5_series_dataset( group, "value", value_type, def->rank, shape, compress );
 	H5Gclose( group );
 	return series->step < 0 || series->time < 0 || series->value < 0 ? -1 : 0;
+}
+
+// The series of the table in group_path (open as parent) that this run writes, in the table's
+// order; stops at the first failure.
+static int rb_output_create_group( rbOutput* output, hid_t parent, const char* group_path, const rbParams* params )
+{
+	for ( int s = 0; s < RB_SERIES_COUNT; ++s )
+	{
+		const rbSeriesDef* def = rb_series_defs + s;
+		if ( strcmp( def->group, group_path ) != 0 || ( def->stress && params->stress == false ) )
+		{
+			continue;
+		}
+		if ( rb_output_create_series( parent, def, output->particle_count, params->compress, output->series + s ) < 0 )
+		{
+			return -1;
+		}
+	}
+	return 0;
+}
+
+// Opens every series the file has, by name (after the layout and on resume): a file written
+// without run.stress has none of the stress series (their parent groups exist).
+static int rb_output_open_series( rbOutput* output )
+{
+	int failed = 0;
+	for ( int s = 0; s < RB_SERIES_COUNT; ++s )
+	{
+		const rbSeriesDef* def = rb_series_defs + s;
+		rbSeries* series = output->series + s;
+		char path[128];
+		snprintf( path, sizeof( path ), "%s/%s", def->group, def->name );
+		if ( def->stress && H5Lexists( output->file, path, H5P_DEFAULT ) <= 0 )
+		{
+			continue;
+		}
+		hid_t group = H5Gopen2( output->file, path, H5P_DEFAULT );
+		series->step = H5Dopen2( group, "step", H5P_DEFAULT );
+		series->time = H5Dopen2( group, "time", H5P_DEFAULT );
+		series->value = H5Dopen2( group, "value", H5P_DEFAULT );
+		failed |= group < 0 || series->step < 0 || series->time < 0 || series->value < 0;
+		H5Gclose( group );
+	}
+	return failed ? -1 : 0;
+}
+
+static void rb_output_close_series( rbOutput* output )
+{
+	for ( int s = 0; s < RB_SERIES_COUNT; ++s )
+	{
+		rbSeries* series = output->series + s;
+		H5Dclose( series->step );
+		H5Dclose( series->time );
+		H5Dclose( series->value );
+		series->step = series->time = series->value = H5I_INVALID_HID;
+	}
+}
+
+// Cuts every series the file has back to frame_count frames: those past the last complete frame
+// may be partly written (a writer killed between extending the datasets and counting the frame).
+static herr_t rb_output_cut_series( rbOutput* output, long long frame_count )
+{
+	herr_t status = 0;
+	for ( int s = 0; s < RB_SERIES_COUNT; ++s )
+	{
+		rbSeries* series = output->series + s;
+		if ( series->value < 0 )
+		{
+			continue; // a stress series of a run without run.stress
+		}
+		hsize_t dims[3] = { (hsize_t)frame_count, (hsize_t)output->particle_count, 3 };
+		status |= H5Dset_extent( series->step, dims );
+		status |= H5Dset_extent( series->time, dims );
+		status |= H5Dset_extent( series->value, dims );
+	}
+	return status;
 }
 
 static herr_t rb_output_static( hid_t group, const char* name, int count, const double* values )
@@ -156,35 +324,11 @@ static int rb_output_box( hid_t trajectory )
 	return status < 0 ? -1 : 0;
 }
 
-static int rb_output_parameters( hid_t file, const rbParams* params, const rbRunInfo* info, int particle_count )
+// One subgroup of group per INI section with one attribute per key, defaults included
+// (rbParamInfo's table; docs/output-format.md#parameters).
+static herr_t rb_output_parameter_keys( hid_t group, const rbParams* params )
 {
-	hid_t group = rb_h5_group( file, "parameters" );
-	herr_t status = rb_h5_long( group, "dimension", 2 );
-	status |= rb_h5_long( group, "seed", params->seed );
-	status |= rb_h5_string( group, "engine", params->engine );
-	status |= rb_h5_string( group, "raftbox_version", info->raftbox_version );
-	status |= rb_h5_string( group, "raftbox_build", info->raftbox_build );
-	status |= rb_h5_string( group, "box2d_version", info->box2d_version );
-	status |= rb_h5_string( group, "engine_version", info->engine_version );
-	status |= rb_h5_long( group, "particle_count", particle_count );
-	status |= rb_h5_double( group, "t_start", info->t_start );
-	status |= rb_h5_double( group, "t_end", info->t_end );
-	status |= rb_h5_double( group, "dt", info->dt );
-	status |= rb_h5_long( group, "step_count", info->step_count );
-	status |= rb_h5_long( group, "thread_count", info->thread_count );
-	status |= rb_h5_string( group, "command_line", info->command_line );
-
-	char* config = NULL;
-	size_t config_size = 0;
-	FILE* stream = open_memstream( &config, &config_size );
-	if ( stream != NULL )
-	{
-		rb_params_write_ini( params, stream, NULL );
-		fclose( stream );
-		status |= rb_h5_string( group, "config", config );
-		free( config );
-	}
-
+	herr_t status = 0;
 	int count = 0;
 	const rbParamInfo* table = rb_params_table( &count );
 	hid_t section = -1;
@@ -227,7 +371,14 @@ static int rb_output_parameters( hid_t file, const rbParams* params, const rbRun
 	{
 		H5Gclose( section );
 	}
+	return status;
+}
 
+// With physical units given (units.d and units.dgamma), the SI factors of the natural units in
+// the units subgroup the keys made.
+static herr_t rb_output_units( hid_t group, const rbParams* params )
+{
+	herr_t status = 0;
 	rbUnits units = rb_params_units( params );
 	if ( units.defined )
 	{
@@ -239,6 +390,40 @@ static int rb_output_parameters( hid_t file, const rbParams* params, const rbRun
 		status |= rb_h5_double( unit_group, "velocity_m_per_s", units.velocity_m_per_s );
 		H5Gclose( unit_group );
 	}
+	return status;
+}
+
+static int rb_output_parameters( hid_t file, const rbParams* params, const rbRunInfo* info, int particle_count )
+{
+	hid_t group = rb_h5_group( file, "parameters" );
+	herr_t status = rb_h5_long( group, "dimension", 2 );
+	status |= rb_h5_long( group, "seed", params->seed );
+	status |= rb_h5_string( group, "engine", params->engine );
+	status |= rb_h5_string( group, "raftbox_version", info->raftbox_version );
+	status |= rb_h5_string( group, "raftbox_build", info->raftbox_build );
+	status |= rb_h5_string( group, "box2d_version", info->box2d_version );
+	status |= rb_h5_string( group, "engine_version", info->engine_version );
+	status |= rb_h5_long( group, "particle_count", particle_count );
+	status |= rb_h5_double( group, "t_start", info->t_start );
+	status |= rb_h5_double( group, "t_end", info->t_end );
+	status |= rb_h5_double( group, "dt", info->dt );
+	status |= rb_h5_long( group, "step_count", info->step_count );
+	status |= rb_h5_long( group, "thread_count", info->thread_count );
+	status |= rb_h5_string( group, "command_line", info->command_line );
+
+	char* config = NULL;
+	size_t config_size = 0;
+	FILE* stream = open_memstream( &config, &config_size );
+	if ( stream != NULL )
+	{
+		rb_params_write_ini( params, stream, NULL );
+		fclose( stream );
+		status |= rb_h5_string( group, "config", config );
+		free( config );
+	}
+
+	status |= rb_output_parameter_keys( group, params );
+	status |= rb_output_units( group, params );
 	H5Gclose( group );
 	return status < 0 ? -1 : 0;
 }
@@ -246,12 +431,7 @@ static int rb_output_parameters( hid_t file, const rbParams* params, const rbRun
 // Closes every handle that is open and frees output and its buffers.
 static void rb_output_free( rbOutput* output )
 {
-	for ( int s = 0; s < RB_SERIES_COUNT; ++s )
-	{
-		H5Dclose( output->series[s].step );
-		H5Dclose( output->series[s].time );
-		H5Dclose( output->series[s].value );
-	}
+	rb_output_close_series( output );
 	rb_checkpoint_close( &output->checkpoint );
 	if ( output->file >= 0 )
 	{
@@ -280,11 +460,6 @@ static rbOutput* rb_output_alloc( const char* path, int particle_count )
 	for ( int s = 0; s < RB_SERIES_COUNT; ++s )
 	{
 		output->series[s].step = output->series[s].time = output->series[s].value = H5I_INVALID_HID;
-		output->series[s].rank = s <= RB_SERIES_VELOCITY || s == RB_SERIES_VIRIAL_CONTACT ||
-										 s == RB_SERIES_VIRIAL_ATTRACTION
-									 ? 2
-									 : 0;
-		output->series[s].optional = s >= RB_SERIES_VIRIAL_CONTACT;
 	}
 	if ( output->buffer == NULL || failed )
 	{
@@ -297,26 +472,7 @@ static rbOutput* rb_output_alloc( const char* path, int particle_count )
 // Opens every dataset and group the frames write, by name (after create and on resume).
 static int rb_output_open_handles( rbOutput* output )
 {
-	static const char* const series_paths[RB_SERIES_COUNT] = {
-		"particles/trajectory/position",	   "particles/trajectory/velocity", "observables/front_radius",
-		"observables/drag_coefficient", "observables/max_overlap",	  "particles/trajectory/virial_contact",
-		"particles/trajectory/virial_attraction", "observables/wall_force",
-	};
-	int failed = 0;
-	for ( int s = 0; s < RB_SERIES_COUNT; ++s )
-	{
-		// A file written without run.stress has none of its series (their parents exist).
-		if ( output->series[s].optional && H5Lexists( output->file, series_paths[s], H5P_DEFAULT ) <= 0 )
-		{
-			continue;
-		}
-		hid_t group = H5Gopen2( output->file, series_paths[s], H5P_DEFAULT );
-		output->series[s].step = H5Dopen2( group, "step", H5P_DEFAULT );
-		output->series[s].time = H5Dopen2( group, "time", H5P_DEFAULT );
-		output->series[s].value = H5Dopen2( group, "value", H5P_DEFAULT );
-		failed |= group < 0 || output->series[s].step < 0 || output->series[s].time < 0 || output->series[s].value < 0;
-		H5Gclose( group );
-	}
+	int failed = rb_output_open_series( output ) < 0;
 	failed |= rb_checkpoint_open( &output->checkpoint, output->file ) < 0;
 	return failed ? -1 : 0;
 }
@@ -377,41 +533,18 @@ static int rb_output_layout( rbOutput* output, const rbParams* params, const rbR
 	hid_t particles_group = rb_h5_group( output->file, "particles" );
 	hid_t trajectory = rb_h5_group( particles_group, "trajectory" );
 	failed = failed || rb_output_box( trajectory );
-	failed = failed || rb_output_series( trajectory, "position", particles->count, 2, params->compress,
-										 output->series + RB_SERIES_POSITION );
-	failed = failed || rb_output_series( trajectory, "velocity", particles->count, 2, params->compress,
-										 output->series + RB_SERIES_VELOCITY );
-	if ( params->stress )
-	{
-		failed = failed || rb_output_series( trajectory, "virial_contact", particles->count, 2, params->compress,
-											 output->series + RB_SERIES_VIRIAL_CONTACT );
-		failed = failed || rb_output_series( trajectory, "virial_attraction", particles->count, 2, params->compress,
-											 output->series + RB_SERIES_VIRIAL_ATTRACTION );
-	}
+	failed = failed || rb_output_create_group( output, trajectory, "particles/trajectory", params );
 	failed = failed || rb_output_static( trajectory, "diameter", particles->count, particles->diameter ) < 0;
 	failed = failed || rb_output_static( trajectory, "mass", particles->count, particles->mass ) < 0;
 	H5Gclose( trajectory );
 	H5Gclose( particles_group );
 	hid_t observables = rb_h5_group( output->file, "observables" );
-	failed = failed || rb_output_series( observables, "front_radius", 0, 0, false, output->series + RB_SERIES_FRONT );
-	failed = failed ||
-			 rb_output_series( observables, "drag_coefficient", 0, 0, false, output->series + RB_SERIES_DRAG );
-	failed = failed || rb_output_series( observables, "max_overlap", 0, 0, false, output->series + RB_SERIES_OVERLAP );
-	if ( params->stress )
-	{
-		failed = failed ||
-				 rb_output_series( observables, "wall_force", 0, 0, false, output->series + RB_SERIES_WALL_FORCE );
-	}
+	failed = failed || rb_output_create_group( output, observables, "observables", params );
 	H5Gclose( observables );
 	failed = failed || rb_output_parameters( output->file, params, info, particles->count );
 	failed = failed || rb_checkpoint_layout( output->file, particles->count );
-	for ( int s = 0; s < RB_SERIES_COUNT; ++s )
-	{
-		H5Dclose( output->series[s].step );
-		H5Dclose( output->series[s].time );
-		H5Dclose( output->series[s].value );
-		output->series[s].step = output->series[s].time = output->series[s].value = H5I_INVALID_HID;
-	}
+	// Opened again by name, as a resume opens them: one path reads the layout back for both.
+	rb_output_close_series( output );
 	failed = failed || rb_output_open_handles( output );
 	failed = failed || H5Fstart_swmr_write( output->file ) < 0;
 	return failed || rb_output_identify( output );
@@ -558,53 +691,55 @@ static herr_t rb_output_append( hid_t dataset, hid_t memory_type, long long fram
 	return status;
 }
 
+// Appends frame's value of def to dataset: N x 3 through the float32 buffer, or one float64.
+static herr_t rb_output_append_value( rbOutput* output, const rbSeriesDef* def, hid_t dataset, long long frame,
+									  const rbSeriesValue* value )
+{
+	int count = output->particle_count;
+	if ( def->rank == 0 )
+	{
+		return rb_output_append( dataset, H5T_NATIVE_DOUBLE, frame, 0, count, &value->scalar );
+	}
+	assert( value->count == count );
+	for ( int i = 0; i < count; ++i )
+	{
+		for ( int k = 0; k < 3; ++k )
+		{
+			output->buffer[3 * i + k] = value->component[k] != NULL ? (float)value->component[k][i] : 0.0f;
+		}
+	}
+	return rb_output_append( dataset, H5T_NATIVE_FLOAT, frame, 2, count, output->buffer );
+}
+
 rbStatus rb_output_write_frame( rbOutput* output, long long step, double time, const rbParticles* particles,
 								const rbObservables* observables, rbError* error )
 {
 	assert( particles->count == output->particle_count );
 	long long frame = output->frame_count;
-	int count = output->particle_count;
+	const rbFrame frame_data = { particles, observables };
 	herr_t status = 0;
 	errno = 0; // HDF5 reports no cause; the failing write(2) leaves it in errno
 	for ( int s = 0; s < RB_SERIES_COUNT; ++s )
 	{
-		rbSeries* series = output->series + s;
-		if ( series->optional && series->value < 0 )
+		const rbSeriesDef* def = rb_series_defs + s;
+		const rbSeries* series = output->series + s;
+		if ( series->value < 0 )
 		{
-			continue; // not in this file (run.stress off)
+			assert( def->stress ); // every other series is in every file that opened
+			continue;			   // not in this file (run.stress off)
 		}
-		if ( series->rank > 0 )
+		rbSeriesValue value = def->fetch( &frame_data );
+		if ( def->rank > 0 && value.count != output->particle_count )
 		{
-			const rbVirial* virial = s == RB_SERIES_VIRIAL_CONTACT		 ? observables->contact_virial
-									 : s == RB_SERIES_VIRIAL_ATTRACTION ? observables->attraction_virial
-																		: NULL;
-			if ( series->optional && ( virial == NULL || virial->count != count ) )
-			{
-				return rb_error_set( error, RB_ERR_RUNTIME, "%s: error: frame %lld: the file has stress series but the "
-									 "run computes no stress (run.stress in its config?)", output->path, frame );
-			}
-			// Positions and velocities (x, y, 0), a virial (xx, yy, xy).
-			const double* a = virial != NULL ? virial->xx : s == RB_SERIES_POSITION ? particles->x : particles->vx;
-			const double* b = virial != NULL ? virial->yy : s == RB_SERIES_POSITION ? particles->y : particles->vy;
-			const double* c = virial != NULL ? virial->xy : NULL;
-			for ( int i = 0; i < count; ++i )
-			{
-				output->buffer[3 * i + 0] = (float)a[i];
-				output->buffer[3 * i + 1] = (float)b[i];
-				output->buffer[3 * i + 2] = c != NULL ? (float)c[i] : 0.0f;
-			}
-			status |= rb_output_append( series->value, H5T_NATIVE_FLOAT, frame, 2, count, output->buffer );
+			assert( def->stress ); // positions and velocities are the particles', of the file's count
+			return rb_error_set( error, RB_ERR_RUNTIME,
+								 "%s: error: frame %lld: the file has stress series but the run computes no stress "
+								 "(run.stress in its config?)",
+								 output->path, frame );
 		}
-		else
-		{
-			double value = s == RB_SERIES_FRONT	  ? observables->front_radius
-						   : s == RB_SERIES_DRAG	  ? observables->drag_coefficient
-						   : s == RB_SERIES_OVERLAP ? observables->max_overlap
-													: observables->wall_force;
-			status |= rb_output_append( series->value, H5T_NATIVE_DOUBLE, frame, 0, count, &value );
-		}
-		status |= rb_output_append( series->step, H5T_NATIVE_LLONG, frame, 0, count, &step );
-		status |= rb_output_append( series->time, H5T_NATIVE_DOUBLE, frame, 0, count, &time );
+		status |= rb_output_append_value( output, def, series->value, frame, &value );
+		status |= rb_output_append( series->step, H5T_NATIVE_LLONG, frame, 0, output->particle_count, &step );
+		status |= rb_output_append( series->time, H5T_NATIVE_DOUBLE, frame, 0, output->particle_count, &time );
 	}
 	status |= rb_checkpoint_write_state( &output->checkpoint, frame, step, time, particles );
 	// Only once the frame and its state are on disk does the frame count as complete.
@@ -741,18 +876,7 @@ static rbStatus rb_output_read_resume_state( rbOutput* output, const char* path,
 static rbStatus rb_output_continue( rbOutput* output, const char* path, const char* build, long long frame_count,
 									rbError* error )
 {
-	herr_t status = 0;
-	for ( int s = 0; s < RB_SERIES_COUNT; ++s )
-	{
-		if ( output->series[s].optional && output->series[s].value < 0 )
-		{
-			continue; // a run without run.stress
-		}
-		hsize_t dims[3] = { (hsize_t)frame_count, (hsize_t)output->particle_count, 3 };
-		status |= H5Dset_extent( output->series[s].step, dims );
-		status |= H5Dset_extent( output->series[s].time, dims );
-		status |= H5Dset_extent( output->series[s].value, dims );
-	}
+	herr_t status = rb_output_cut_series( output, frame_count );
 	status |= rb_checkpoint_claim( &output->checkpoint );
 	status |= rb_output_record_build( output->file, build );
 	status |= H5Fstart_swmr_write( output->file );
