@@ -275,9 +275,6 @@ def test_save_holds_the_stress_profiles(tmp_path, stress_run):
     assert z["pressure"].shape == (z["time"].size, z["stress_r"].size)
 
 
-        assert Analysis().compute(t).to_dict()["stress"] is None
-
-
 def test_render_colours_each_disk_by_its_own_pressure(relaxed, tmp_path, small_jammed):
     """raftan render --colour pressure: the pixel at each disk's centre (whole inside the disk,
     apart from its neighbours) carries that disk's pressure on the coolwarm scale of
