@@ -1,12 +1,14 @@
 #!/bin/bash
 # EOS study: params/eos.ini (R_sys 30 d, default steps), attraction 1 and 0, wall speeds 3e-3
 # and 1e-3 d/tau, seeds 1 and 2, one run relaxed 10 tau first; two at a time, nice 10.
-B=/tmp/s34/eos/raftbox-10e90fe98c19
-cd /tmp/s34/eos/runs
+# Usage: docs/mechanics/run_eos_study.sh FOLDER (from the checkout root; RAFTBOX: the binary).
+B=$(realpath "${RAFTBOX:-./raftbox}")
+P=$(realpath params/eos.ini)
+mkdir -p "$1" && cd "$1"
 job() { # name sets...
   n=$1; shift
   [ -f $n.h5 ] && return
-  nice -n 10 $B /work/wt34/params/eos.ini --set run.frames=300 "$@" --threads 1 --quiet -o $n.part.h5 && mv $n.part.h5 $n.h5
+  nice -n 10 $B "$P" --set run.frames=300 "$@" --threads 1 --quiet -o $n.part.h5 && mv $n.part.h5 $n.h5
   echo "$(date -u +%FT%TZ) done $n"
 }
 list=(
