@@ -236,3 +236,38 @@ def test_t_star_of_dense_real_bands_stays_when_the_run_is_extended():
         cut = find_jamming(t[half], y[half], r["phi_0"])
         assert whole.jammed and cut.jammed, name
         assert cut.t_star == pytest.approx(whole.t_star, rel=0.10), name
+
+
+def _jamming_messages(t: np.ndarray, y: np.ndarray, phi_0: float) -> list[str]:
+    """The messages of the analysis's jamming stage on a bare peak series."""
+    from types import SimpleNamespace
+
+    from raftan.measures.band import _jamming
+    from raftan.measures.settings import Settings
+    results = SimpleNamespace(time=t, edges=SimpleNamespace(peak=y, R_T=t * 0, W=t * 0),
+                              phi_0=phi_0, messages=[], detail={})
+    _jamming(SimpleNamespace(results=results, settings=Settings()))
+    return results.messages
+
+
+def test_a_creeping_real_band_is_told_that_t_star_may_move():
+    """Cut at half its length, each of the 200 d study's runs whose t* then moves by more than
+    10% to the whole run's is told that t* may move (its peak still creeps); of the others at
+    most one is told so."""
+    moved, warned_stable = [], 0
+    for name, r in real_peak_series().items():
+        t = np.asarray(r["time"], dtype=float)
+        y = np.array([np.nan if v is None else v for v in r["phi_peak"]], dtype=float)
+        whole = find_jamming(t, y, r["phi_0"])
+        half = t <= 0.5 * t[-1]
+        cut = find_jamming(t[half], y[half], r["phi_0"])
+        if not cut.jammed:
+            continue
+        warned = any("t* may move" in m for m in _jamming_messages(t[half], y[half], r["phi_0"]))
+        if abs(cut.t_star / whole.t_star - 1) > 0.10:
+            moved.append(name)
+            assert warned, name
+        else:
+            warned_stable += warned
+    assert len(moved) == 2
+    assert warned_stable <= 1

@@ -281,6 +281,16 @@ WALL = register(Measure(
 
 
 # --------------------------------------------------------------------------- jamming
+# A jammed run whose peak creeps on at this fraction of its rise rate or more is told that
+# t* may move. The 24 runs of the 200 d study, each cut at a third, a half and three
+# quarters of its length (68 cuts that jam): the 3 cuts whose t* moved by more than 10% to
+# the whole run's while the peak crept (two runs at phi_init 0.1) crept at 0.19 to 0.22 of
+# the rise rate; 4 stable cuts crept at 0.16 to 0.19; of the 61 cuts creeping at less than
+# 0.15, 60 kept t* within 10% of the whole run's, and the other was made before a later
+# step up, which no creep shows (docs/estimators.md).
+CREEP_WARN = 0.15
+
+
 def _jamming(ctx: Context) -> None:
     res, s = ctx.results, ctx.settings
     peak, phi_0 = res.edges.peak, res.phi_0
@@ -291,6 +301,11 @@ def _jamming(ctx: Context) -> None:
     if jam.jammed:
         R_star = interp_at(res.time, res.edges.R_T, jam.t_star)
         W_star = interp_at(res.time, res.edges.W, jam.t_star)
+        if jam.creep_ratio is not None and jam.creep_ratio >= CREEP_WARN:
+            res.messages.append(
+                f"the peak still creeps after t* = {jam.t_star:.4g} tau, at "
+                f"{jam.creep_ratio:.2f} of its rise rate: t* may move later if the run is "
+                "extended")
     else:
         res.messages.append(f"{jam.reason}; t*, R*, W*, the exponents, and N and alpha from "
                             "t* on not measured")
