@@ -223,8 +223,8 @@ def real_peak_series() -> dict:
 def test_t_star_of_dense_real_bands_stays_when_the_run_is_extended():
     """The 200 d study's runs at phi_init 0.3 to 0.6 (16 real peak series, committed): every
     one jams at half its length in t, and its t* there lies within 10% of the whole run's.
-    (The sparse bands at phi_init 0.1 and 0.2 are left out: a late fluctuation of their
-    peak still reads as a step up in three of them, docs/estimators.md.)"""
+    (The sparse bands at phi_init 0.1 and 0.2 are left out: two of them still compact after
+    half their length and one steps up later, docs/estimators.md.)"""
     dense = {k: r for k, r in real_peak_series().items()
              if float(k.split(",")[0].split("=")[1]) >= 0.3}
     assert len(dense) == 16
