@@ -5,7 +5,8 @@ module and the other figure modules only: the band's stress figure's
 :mod:`raftan.reproduce.document`), the crack estimators' and labels'
 (:mod:`raftan.cracks.estimator_plots`, :mod:`raftan.cracks.labels`, there inside its drawing
 functions only) and the mechanics study's (:mod:`raftan.eos_plots`, :mod:`raftan.mechanics`,
-inside its drawing functions).
+inside its drawing functions); and :mod:`raftan.render`, for the colour scale of its disks
+coloured by pressure only.
 
 :func:`run_figures` draws, from an :class:`raftan.analysis.Results` and its trajectory, and
 :func:`plot_run` writes (``raftan plot``):
