@@ -258,11 +258,16 @@ bench-default: raftbox
 	$(VENV_PY) tests/bench/bench.py --default
 
 # raftbox against the same model written in LAMMPS, side by side, and their agreement
-# (tests/bench/lammps, docs/performance.md#against-lammps); installs Debian's lammps when missing
-# (a benchmark's dependency, not CI's). BENCH_LAMMPS="--repeats 3 --addforce" for medians and
-# LAMMPS's usual set-up too.
+# (tests/bench/lammps, docs/performance.md#against-lammps), by default against LAMMPS's fastest
+# set-up found (the others printed from their last measurement). BENCH_LAMMPS="--repeats 3" for
+# medians, "--setup all" (or NAME,NAME) to rerun the other set-ups, "--list" to list them.
+# LAMMPS is a benchmark's dependency, not CI's: Debian's lammps the script installs itself when
+# missing; the PyPI wheel and its MPICH (tests/bench/lammps/requirements.txt) go into .venv here,
+# not with the venv, so make test does not need them.
 BENCH_LAMMPS ?=
 bench-lammps: raftbox
+	@$(VENV_PY) -m pip install -q -r tests/bench/lammps/requirements.txt > $(VENV)/pip-lammps.log 2>&1 || \
+		{ cat $(VENV)/pip-lammps.log >&2; echo "error: pip failed (log: $(VENV)/pip-lammps.log)" >&2; exit 1; }
 	$(VENV_PY) tests/bench/lammps/bench_lammps.py $(BENCH_LAMMPS)
 
 # docs/estimators.md: the synthetic-truth study and N(t) of quick.ini and a 150 d raft.

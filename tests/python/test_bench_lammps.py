@@ -1,7 +1,8 @@
 """make bench-lammps's pieces (tests/bench/lammps): the binary dump to H5MD converter on a
-synthetic dump with known positions, and, where Debian's LAMMPS is installed, in.raft's
-forces after one step against the model's equations (docs/model.md). LAMMPS is a benchmark
-dependency, not CI's: those tests are skipped without ``lmp`` and ``mpirun``."""
+synthetic dump with known positions, and, where Debian's LAMMPS or the PyPI wheel is
+installed, in.raft's forces after one step against the model's equations (docs/model.md) in
+each way the bench's set-ups compute them. LAMMPS is a benchmark dependency, not CI's: those
+tests are skipped without it."""
 
 from __future__ import annotations
 
@@ -21,13 +22,12 @@ ROOT = Path(__file__).resolve().parents[2]
 BENCH = ROOT / "tests" / "bench" / "lammps"
 sys.path.insert(0, str(BENCH))
 
+from bench_lammps import WHEEL_LMP, WHEEL_MPIRUN, Setup, lammps_command  # noqa: E402
 from dump2h5md import COLUMNS, convert, read_dump  # noqa: E402
 from inputs import write_attraction  # noqa: E402
 
 LMP = shutil.which("lmp")
 MPIRUN = shutil.which("mpirun")
-needs_lammps = pytest.mark.skipif(LMP is None or MPIRUN is None,
-                                  reason="LAMMPS (Debian's lammps, lmp) or mpirun is not installed")
 T_HAT = 0.522  # tau
 DT = 0.003  # tau
 SURFACTANT = {"dgamma": 3.0, "K": 0.94, "phi_rcp": 0.84}
@@ -106,35 +106,51 @@ def write_data(path: Path, position: np.ndarray, diameter: float) -> None:
                     f"-0.5 0.5 zlo zhi\n\nAtoms # sphere\n\n{atoms}")
 
 
-@needs_lammps
-@pytest.mark.parametrize("setup", ["python", "addforce"])
-def test_in_raft_forces_after_one_step(tmp_path, setup):
+SETUPS = {
+    "debian-python": Setup("", lammps="debian", ranks=1, flow="python"),
+    "debian-addforce": Setup("", lammps="debian", ranks=1, flow="addforce"),
+    "debian-external": Setup("", lammps="debian", ranks=1, flow="external"),
+    "wheel-addforce": Setup("", lammps="wheel", ranks=1, flow="addforce"),
+    "wheel-external": Setup("", lammps="wheel", ranks=1, flow="external"),
+    "wheel-omp-external": Setup("", lammps="wheel", ranks=1, threads=2, flow="external", wall="none"),
+    "wheel-lepton": Setup("", lammps="wheel", ranks=1, flow="external", attraction="lepton", classes=1),
+}
+
+
+@pytest.mark.parametrize("name", SETUPS)
+def test_in_raft_forces_after_one_step(tmp_path, name):
     # At rest at t_hat (R_s = 1 d): a pair at gap 0.05 d (attracted), a pair at gap 0.15 d
     # (beyond the range), and a lone disk at r = 0.5 d inside the front, where the drag pulls
     # it towards the flow u = U(t) = (3/4) R_s / t outward. Velocity Verlet gives after one step
     # v = dt F / m to first order in dt (the pairs barely move; drag on the half-step velocity
     # changes v by c dt / 2 = 0.35 %). LAMMPS does not call fix python/invoke when it sets up a
     # run, so there the first half-kick has no drag: half the drag's change of v, in the first
-    # step only (its 0.0015 tau are 1e-5 of the benchmark's run).
+    # step only (its 0.0015 tau are 1e-5 of the benchmark's run); fix addforce and fix
+    # external act from the set-up on.
+    setup = SETUPS[name]
+    if setup.lammps == "debian" and (LMP is None or MPIRUN is None):
+        pytest.skip("Debian's LAMMPS (lammps, lmp) or mpirun is not installed")
+    if setup.lammps == "wheel" and not (WHEEL_LMP.exists() and WHEEL_MPIRUN.exists()):
+        pytest.skip("the lammps and mpich wheels (tests/bench/lammps/requirements.txt) are not installed")
     position = np.array([[-5.0, 0.0], [-3.95, 0.0], [5.0, 0.0], [6.15, 0.0], [0.0, 0.5]])
     write_data(tmp_path / "state.data", position, 1.0)
     write_attraction(tmp_path / "attraction.table", tmp_path / "attraction.coeffs", np.array([1.0]), 1.0, 0.1)
     (tmp_path / "frames.steps").write_text("1\n2\n")
     front_prefactor = 0.94 * math.sqrt(3.0)
     t_hat = (1.0 / front_prefactor) ** (4.0 / 3.0)
-    variables = {"data": "state.data", "coeffs": "attraction.coeffs", "steps": "frames.steps", "dump": "out.bin",
-                 "setup": setup, "bench": str(BENCH), "t_hat": repr(t_hat), "step": repr(DT), "nsteps": "1",
-                 "rsys": "10.0", "kn": "5000.0", "gn": "40.0", "front_prefactor": repr(front_prefactor),
-                 "drag_prefactor": repr(math.sqrt(0.84 / 0.3)), "skin": "0.2"}
-    command = [MPIRUN, "--allow-run-as-root", "-np", "1", LMP, "-in", str(BENCH / "in.raft"), "-log", "log",
-               "-screen", "none", *[a for k, v in variables.items() for a in ("-var", k, v)]]
+    variables = {"data": str(tmp_path / "state.data"), "coeffs": str(tmp_path / "attraction.coeffs"),
+                 "steps": str(tmp_path / "frames.steps"), "bench": str(BENCH), "t_hat": repr(t_hat),
+                 "step": repr(DT), "nsteps": "1", "rsys": "10.0", "kn": "5000.0", "gn": "40.0",
+                 "front_prefactor": repr(front_prefactor), "drag_prefactor": repr(math.sqrt(0.84 / 0.3)),
+                 "k_attraction": "1.0", "range": "0.1", "reach": "1.1"}
+    command = lammps_command(setup, variables, tmp_path / "out.bin")
     result = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=120)
-    assert result.returncode == 0, (tmp_path / "log").read_text()[-2000:]
+    assert result.returncode == 0, result.stderr[-2000:]
     frames = dict(read_dump(tmp_path / "out.bin"))
     velocity = frames[1][:, 2:]
     np.testing.assert_allclose(velocity[:2], [[DT, 0.0], [-DT, 0.0]], rtol=0.01, atol=1e-12)
     np.testing.assert_array_equal(velocity[2:4], 0.0)
     c = math.sqrt(0.84 / 0.3 / (t_hat + DT))
     speed = 0.75 / (t_hat + DT) * front_prefactor * (t_hat + DT) ** 0.75
-    first_kicks = 0.5 if setup == "python" else 1.0
+    first_kicks = 0.5 if setup.flow == "python" else 1.0
     np.testing.assert_allclose(velocity[4], [0.0, first_kicks * DT * c * speed], rtol=0.01, atol=1e-12)
