@@ -110,6 +110,7 @@ SETUPS = {
     "debian-python": Setup("", lammps="debian", ranks=1, flow="python"),
     "debian-addforce": Setup("", lammps="debian", ranks=1, flow="addforce"),
     "debian-external": Setup("", lammps="debian", ranks=1, flow="external"),
+    "debian-rim-wall": Setup("", lammps="debian", ranks=1, wall="rim"),
     "wheel-addforce": Setup("", lammps="wheel", ranks=1, flow="addforce"),
     "wheel-external": Setup("", lammps="wheel", ranks=1, flow="external"),
     "wheel-omp-external": Setup("", lammps="wheel", ranks=1, threads=2, flow="external", wall="none"),

@@ -22,6 +22,7 @@ wheel and its MPI (tests/bench/lammps/requirements.txt) by `make bench-lammps`.
 from __future__ import annotations
 
 import argparse
+import filecmp
 import math
 import os
 import re
@@ -90,7 +91,8 @@ class Setup:
     delay: int = 0
     check: str = "yes"
     binsize: float = 0.0  # d; 0: LAMMPS's default
-    wall: str = "region"  # region (fix wall/gran/region) or none
+    wall: str = "region"  # region (fix wall/gran/region), rim (the same on the rim's disks only), none
+    rim: float = 2.0  # d: wall rim, the width of the rim whose disks the wall acts on
     flow: str = "python"  # python (fix python/invoke), external (fix external), addforce
     attraction: str = "table"  # table (per pair of classes), lepton (pair lepton/sphere, the wheel)
     notes: dict = field(default_factory=dict, compare=False)
@@ -106,7 +108,9 @@ SETUPS: dict[str, Setup] = {
     "skin0.1": replace(BASE, label="base with skin 0.1 d", skin=0.1),
     "skin0.15": replace(BASE, label="base with skin 0.15 d", skin=0.15),
     "skin0.3": replace(BASE, label="base with skin 0.3 d", skin=0.3),
+    "skin0.4": replace(BASE, label="base with skin 0.4 d", skin=0.4),
     "nowall": replace(BASE, label="base without the wall", wall="none"),
+    "rimwall": replace(BASE, label="base with the wall on the disks within 2 d of it at the start only", wall="rim"),
     "external": replace(BASE, label="base with the drag through fix external (Python module)", flow="external"),
     "addforce": replace(BASE, label="base with the drag through fix addforce, atom-style variables", flow="addforce"),
     "ranks1": replace(BASE, label="base on 1 rank", ranks=1),
@@ -114,19 +118,42 @@ SETUPS: dict[str, Setup] = {
     "wheel-addforce": replace(BASE, label="the 2025 wheel, 2 ranks, fix addforce", lammps="wheel", flow="addforce"),
     "wheel-omp": replace(BASE, label="the 2025 wheel, 1 rank of 2 OpenMP threads, fix external", lammps="wheel",
                          flow="external", ranks=1, threads=2),
-    "wheel-omp-addforce": replace(BASE, label="the 2025 wheel, 1 rank of 2 OpenMP threads, fix addforce",
-                                  lammps="wheel", flow="addforce", ranks=1, threads=2),
     "wheel-lepton": replace(BASE, label="the 2025 wheel, 2 ranks, fix external, pair lepton/sphere on 1 type",
                             lammps="wheel", flow="external", attraction="lepton", classes=1),
-    "wheel-1": replace(BASE, label="the 2025 wheel, 1 rank, 1 thread, fix addforce", lammps="wheel",
-                       flow="addforce", ranks=1),
+    "fast": replace(BASE, label="Debian 2021, 2 ranks, 10 classes, skin 0.2 d, rim wall, fix python/invoke",
+                    classes=10, wall="rim"),
+    "wheel-fast": replace(BASE, label="the 2025 wheel, 2 ranks, 10 classes, skin 0.2 d, rim wall, fix external",
+                          lammps="wheel", flow="external", classes=10, wall="rim"),
+    "fast-1rank": replace(BASE, label="Debian 2021, 1 rank, 10 classes, skin 0.2 d, rim wall, fix python/invoke",
+                          classes=10, wall="rim", ranks=1),
+    "wheel-fast-omp": replace(BASE, label="the 2025 wheel, 1 rank of 2 OpenMP threads, 10 classes, skin 0.2 d, "
+                              "rim wall, fix external", lammps="wheel", flow="external", classes=10, wall="rim",
+                              ranks=1, threads=2),
 }
-FASTEST = "base"
-# The last side-by-side measurement of each set-up (make bench-lammps --setup all), printed as
-# labelled rows when a run does not rerun them: median wall (s), median ratio to raftbox,
-# physics check, and where and when.
-RECORDED: dict[str, tuple[float, float, str]] = {}
-RECORDED_AT = ""
+# The fastest faithful set-up found on this project's shared 2-core machine (docs/performance.md,
+# "LAMMPS at its best"): one rank, as two ranks (or two OpenMP threads) wait for each other at
+# every step whenever another job takes a core; on a quiet machine `fast` (2 ranks) or
+# `wheel-fast-omp` may beat it (one quiet pair: 59.3 s against 92.1 s for `fast`).
+FASTEST = "fast-1rank"
+# The last side-by-side measurement of each set-up, printed as labelled rows when a run does
+# not rerun them: median LAMMPS wall (s), median of the pairs' ratios to raftbox, physics check.
+RECORDED: dict[str, tuple[float, float, str]] = {
+    "base": (251.2, 6.46, "t_sat out of tolerance against raftbox (as since issue 19), the rest within"),
+    "classes10": (104.4, 5.33, "as base; within against base; deepest overlap 0.0074 d"),
+    "skin0.3": (51.4, 3.74, "as base; within against base (a quiet moment; 1.03 of base's work)"),
+    "nowall": (90.8, 8.78, "not faithful: a disk pushed 0.023 d through where the wall is"),
+    "rimwall": (224.5, 5.36, "the same trajectory as base's, bit for bit"),
+    "external": (214.4, 11.16, "as base; within against base"),
+    "ranks1": (157.8, 5.54, "as base; within against base"),
+    "wheel": (172.5, 4.49, "as base; within against base"),
+    "wheel-omp": (154.6, 8.13, "as base; within against base"),
+    "fast": (153.1, 4.43, "as base; within against base; deepest overlap 0.0074 d"),
+    "fast-1rank": (113.5, 4.35, "as base; within against base; deepest overlap 0.0074 d"),
+    "wheel-fast": (388.5, 9.59, "as base; t_sat 17% from base's (39.4 against 46.6 tau), the rest within"),
+    "wheel-fast-omp": (141.5, 5.46, "as base; t_sat 17% from base's, the rest within; deepest overlap 0.0074 d"),
+}
+RECORDED_AT = ("22 December 2026, AMD EPYC, 2 cores shared with other work (load 3 to 8.5): one alternating "
+               "pair each, base two; fast, fast-1rank and wheel-fast-omp six pairs each")
 
 
 def install_debian() -> None:
@@ -187,7 +214,7 @@ def lammps_inputs(run: Path, work: Path, classes: int, frame: int = 0, steps: in
 def lammps_command(setup: Setup, variables: dict[str, str], dump: Path) -> list[str]:
     values = {**variables, "dump": str(dump), "flow": setup.flow, "wall": setup.wall, "skin": repr(setup.skin),
               "every": str(setup.every), "delay": str(setup.delay), "check": setup.check,
-              "binsize": repr(setup.binsize), "attraction": setup.attraction}
+              "binsize": repr(setup.binsize), "attraction": setup.attraction, "rim": repr(setup.rim)}
     args = ["-log", "none", "-screen", "/dev/stderr", "-nocite", *[a for k, v in values.items() for a in ("-var", k, v)]]
     if setup.threads > 1:
         args += ["-sf", "omp", "-pk", "omp", str(setup.threads)]
@@ -232,9 +259,13 @@ def lammps_run(setup: Setup, variables: dict[str, str], dump: Path) -> dict:
         row = re.search(rf"^{name}\s*\|\s*(?:[0-9.e+-]+)?\s*\|\s*([0-9.e+-]+)", log, re.MULTILINE)
         timing[name] = float(row.group(1)) if row else math.nan
     builds = re.search(r"Neighbor list builds = (\d+)", log)
+    # The share of the loop each rank had a core (LAMMPS's "% CPU use"): loop x share is the
+    # loop's CPU time per rank, which another job's load on the machine inflates far less.
+    share = re.search(r"([0-9.]+)% CPU use", log)
     return {"wall": wall, "cpu": cpu, "version": version.group(1) if version else "?",
             "loop": float(loop.group(1)) if loop else math.nan, "steps": int(variables["nsteps"]),
-            "timing": timing, "builds": int(builds.group(1)) if builds else -1}
+            "timing": timing, "builds": int(builds.group(1)) if builds else -1,
+            "loop_cpu": (float(loop.group(1)) * float(share.group(1)) / 100.0) if loop and share else math.nan}
 
 
 def agreement(a: Path, b: Path) -> tuple[str, list[str]]:
@@ -276,6 +307,8 @@ def main() -> None:
                         help="no race: the set-ups alone, STEPS steps each from raftbox's state at --screen-from "
                              "(alternating, medians; no physics check): to try settings quickly")
     parser.add_argument("--screen-from", type=float, default=100.0, metavar="TAU", help="(default 100 tau)")
+    parser.add_argument("--no-check", action="store_true",
+                        help="time only: no physics check of the set-ups (each takes about a minute)")
     parser.add_argument("--reference", action="store_true",
                         help="also raftbox's reference engine (the same contact model as LAMMPS's, not timed) "
                              "and its agreement with the fastest set-up run")
@@ -321,17 +354,18 @@ def screen(args, setups: dict[str, Setup], work: Path) -> None:
     uptime = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
     print(f"\nLAMMPS set-ups, {args.screen} steps from t = {times[frame]:.1f} tau (frame {frame}), "
           f"medians of {args.repeats} ({uptime})")
-    print(f"{'set-up':14s} {'wall [s]':>9s} {'CPU [s]':>8s} {'loop [s]':>9s} {'/ first':>8s} "
+    print(f"{'set-up':14s} {'wall [s]':>9s} {'CPU [s]':>8s} {'loop [s]':>9s} {'loop CPU':>9s} {'/ first':>8s} "
           + " ".join(f"{r:>7s}" for r in TIMING_ROWS) + f" {'builds':>7s}  runs [s]")
-    first = None
+    first_cpu = None
     for name, rs in results.items():
         wall = statistics.median(r["wall"] for r in rs)
         loop = statistics.median(r["loop"] for r in rs)
-        first = first or wall
         parts = " ".join(f"{statistics.median(r['timing'][t] for r in rs):7.2f}" for t in TIMING_ROWS)
         cpu = statistics.median(r["cpu"] for r in rs)
-        print(f"{name:14s} {wall:9.2f} {cpu:8.2f} {loop:9.2f} {wall / first:8.2f} {parts} {rs[-1]['builds']:7d}  "
-              + " ".join(f"{r['wall']:.2f}" for r in rs))
+        loop_cpu = statistics.median(r["loop_cpu"] for r in rs)
+        first_cpu = first_cpu or loop_cpu
+        print(f"{name:14s} {wall:9.2f} {cpu:8.2f} {loop:9.2f} {loop_cpu:9.2f} {loop_cpu / first_cpu:8.2f} {parts} {rs[-1]['builds']:7d}  "
+              + " ".join(f"{r['wall']:.2f}" for r in rs) + "; loop CPU " + " ".join(f"{r['loop_cpu']:.2f}" for r in rs))
 
 
 def race(args, setups: dict[str, Setup], work: Path) -> None:
@@ -368,17 +402,23 @@ def race(args, setups: dict[str, Setup], work: Path) -> None:
         rb_overlap = float(f["observables/max_overlap/value"][:].max())
     checks: dict[str, dict] = {}
     for name, setup in setups.items():
+        if args.no_check:
+            checks[name] = {"overlap": math.nan, "table": "(not checked: --no-check)", "failing": [],
+                            "wall_reach": None, "unchecked": True}
+            continue
         dump = work / f"lammps-{name}.bin"
         converted = work / f"lammps-{name}.h5"
         overlap = convert(dump, run, converted, dt=DT, ranks=setup.ranks,
                           engine_version=f"LAMMPS {lammps[name]['version']}")
         text, failing = agreement(run, converted)
         checks[name] = {"overlap": overlap, "table": text, "failing": failing,
-                        "wall_reach": reached_wall(dump, run) if setup.wall == "none" else None}
+                        "wall_reach": reached_wall(dump, run) if setup.wall != "region" else None}
     # The sharper check of a change: the set-up against the bench's LAMMPS set-up before it.
-    if "base" in setups:
+    if "base" in setups and not args.no_check:
         for name in setups:
             if name != "base":
+                checks[name]["identical"] = filecmp.cmp(work / "lammps-base.bin", work / f"lammps-{name}.bin",
+                                                        shallow=False)
                 checks[name]["base_table"], checks[name]["base_failing"] = agreement(
                     work / "lammps-base.h5", work / f"lammps-{name}.h5")
     if args.reference:
@@ -431,15 +471,19 @@ def race(args, setups: dict[str, Setup], work: Path) -> None:
 
 
 def verdict_text(check: dict) -> str:
+    if check.get("unchecked"):
+        return "not checked"
     parts = ["within the tolerances" if not check["failing"] else "out of tolerance: " + ", ".join(check["failing"])]
     if check["overlap"] > LARGEST_OVERLAP:
         parts.append(f"overlap above {LARGEST_OVERLAP} d")
     if "base_failing" in check:
         parts.append("against base: " + ("within the tolerances" if not check["base_failing"]
                                          else "out of tolerance: " + ", ".join(check["base_failing"])))
+    if check.get("identical"):
+        parts.append("the same trajectory as base's, bit for bit")
     if check["wall_reach"] is not None:
-        parts.append("no disk reached the wall" if check["wall_reach"] <= 0
-                     else f"a disk crossed the wall by {check['wall_reach']:.3f} d")
+        parts.append("no disk through the wall" if check["wall_reach"] <= LARGEST_OVERLAP
+                     else f"a disk through the wall by {check['wall_reach']:.3f} d")
     return ", ".join(parts)
 
 
