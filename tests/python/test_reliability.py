@@ -273,7 +273,9 @@ def test_resumed_run_has_the_frames_and_times_of_an_uninterrupted_one(quick_pair
     assert a["value"][:interrupted_at].tobytes() == b["value"][:interrupted_at].tobytes()
     status = checkpoint_status(resumed)
     assert status["completed"] == 1 and status["resume_count"] == 1 and status["stop_reason"] == "completed"
-    with h5py.File(full, "r") as f, h5py.File(resumed, "r") as g:
+    # SWMR as the readers above: a handle that HDF5 keeps from a failed open of the watcher
+    # (frames_complete, while raftbox wrote) refuses an open with another SWMR flag.
+    with h5py.File(full, "r", swmr=True) as f, h5py.File(resumed, "r", swmr=True) as g:
         for key in ("t_start", "t_end", "dt", "step_count", "particle_count"):
             assert f["parameters"].attrs[key] == g["parameters"].attrs[key]
         # The same run but for its file name.
