@@ -44,25 +44,32 @@ static inline int rb_cells_at( const rbCells* cells, double x, double y )
 	return rb_cells_coordinate( cells, y ) * cells->side + rb_cells_coordinate( cells, x );
 }
 
+// The slots [start, end) of cell_particle holding the cells first to last (inclusive) of a row:
+// consecutive cells are consecutive in the sorted list. row, first and last lie in the grid.
+static inline void rb_cells_row_span( const rbCells* cells, int row, int first, int last, int* start, int* end )
+{
+	// Offsets below the first touched cell are all 0 and above the last all the count: the
+	// clamped index reads the same value as a build over the whole grid would have written.
+	int low = cells->low, high = cells->high + 1;
+	int begin = row * cells->side + first, finish = row * cells->side + last + 1;
+	begin = begin < low ? low : ( begin > high ? high : begin );
+	finish = finish < low ? low : ( finish > high ? high : finish );
+	*start = cells->cell_start[begin];
+	*end = cells->cell_start[finish];
+}
+
 // The 3 x 3 block of cells around a cell as at most three slot ranges [start, end) of
-// cell_particle, one per row: the three cells of a row are consecutive in the sorted list.
-// Returns the number of rows (fewer at the border of the grid).
+// cell_particle, one per row (rb_cells_row_span). Returns the number of rows (fewer at the
+// border of the grid).
 static inline int rb_cells_block( const rbCells* cells, int cell, int start[3], int end[3] )
 {
 	int side = cells->side;
 	int cx = cell % side, cy = cell / side;
 	int x_low = cx > 0 ? cx - 1 : 0, x_high = cx < side - 1 ? cx + 1 : side - 1;
-	// Offsets below the first touched cell are all 0 and above the last all the count: the
-	// clamped index reads the same value as a build over the whole grid would have written.
-	int low = cells->low, high = cells->high + 1;
 	int rows = 0;
 	for ( int row = cy > 0 ? cy - 1 : 0; row <= cy + 1 && row < side; ++row )
 	{
-		int first = row * side + x_low, last = row * side + x_high + 1;
-		first = first < low ? low : ( first > high ? high : first );
-		last = last < low ? low : ( last > high ? high : last );
-		start[rows] = cells->cell_start[first];
-		end[rows] = cells->cell_start[last];
+		rb_cells_row_span( cells, row, x_low, x_high, start + rows, end + rows );
 		rows += 1;
 	}
 	return rows;

@@ -78,15 +78,26 @@ struct rbEngine
 	b2BodyId* bodies;
 
 	rbParticles state; // positions from Box2D's move events, the angles as created; velocities filled by read_state
-	uint8_t* awake;	   // Box2D's view after the last step
-	uint8_t* in_range; // attracted by an awake disk this step
+	uint8_t* awake;	   // Box2D's view after the last step, and the disks the step has woken since
+	uint8_t* in_range; // the flags of in_range's list while a step wakes disks; zero between steps
 	uint8_t* swept;	   // the front has passed it: never sleeps again
 	uint8_t* disabled; // out of Box2D (box2d.disable_resting)
 	float* rest_time;  // how long the disk's centre has moved slower than box2d.sleep_velocity [tau]
-	int* cluster;	   // union-find parents of the resting clusters, then the enabling stack
+	int* cluster;	   // scratch: the disable pass's clusters, the enabling stack, the newly awake, a sort's list
 	long long step_count;
 	int came_to_rest; // disks that reached RB_BOX2D_TIME_TO_REST since the last search
-	int* active;	   // awake or woken this step
+	// The awake disks, ascending (the index order is the Hilbert curve's, init.c: neighbours near in
+	// memory), as Box2D's move events report them after a step, kept from step to step instead of
+	// found by a pass over every disk; a step appends the disks it wakes. Under
+	// box2d.disable_resting no disk sleeps, so these are the disks in Box2D (in_box2d of them).
+	int* active;
+	int active_count;
+	int in_box2d;
+	int* woken; // the disks a step wakes (in_range's list): attracted by an awake disk or reached by the front
+	// Every disk the front has not swept was outside it at the last step (swept_front) and has moved
+	// at most unswept_travel since: the ring where the front can find new disks (rb_box2d_find_swept).
+	double swept_front;	   // [d]
+	double unswept_travel; // [d]
 	double* fx;		   // attraction [k]
 	double* fy;
 	rbCells cells;	   // the disks in Box2D (every disk unless box2d.disable_resting), sorted every step
@@ -147,6 +158,7 @@ static void rb_box2d_destroy( rbEngine* engine )
 	free( engine->rest_time );
 	free( engine->cluster );
 	free( engine->active );
+	free( engine->woken );
 	free( engine->fx );
 	free( engine->fy );
 	rb_cells_destroy( &engine->cells );
@@ -227,7 +239,7 @@ b2WorldId rb_box2d_world_create( const rbParams* params, const rbParticles* init
 }
 
 // box2d.disable_resting: sorts into cells the disks whose disabled flag is out (1: out of Box2D,
-// 0: in it); the list is a scratch use of active.
+// 0: in it); the list is a scratch use of cluster.
 static void rb_box2d_sort( rbEngine* engine, rbCells* cells, uint8_t out )
 {
 	int count = engine->state.count, listed = 0;
@@ -235,17 +247,26 @@ static void rb_box2d_sort( rbEngine* engine, rbCells* cells, uint8_t out )
 	{
 		if ( engine->disabled[i] == out )
 		{
-			engine->active[listed++] = i;
+			engine->cluster[listed++] = i;
 		}
 	}
-	rb_cells_build_list( cells, engine->state.x, engine->state.y, engine->active, listed );
+	rb_cells_build_list( cells, engine->state.x, engine->state.y, engine->cluster, listed );
 }
 
-// The disks in Box2D into cells, every step; the others noted as outside them.
+// The disks in Box2D into cells, every step, from the awake list: under box2d.disable_resting no
+// disk sleeps, so the awake disks are those in Box2D, and ascending, as a pass over every disk
+// found them, so the cells are the same. Those back in Box2D since the last sort are no longer
+// outside (the disable pass marks the ones it takes out).
 static void rb_box2d_sort_moving( rbEngine* engine )
 {
-	memcpy( engine->outside, engine->disabled, (size_t)(unsigned)engine->state.count );
-	rb_box2d_sort( engine, &engine->cells, 0 );
+	assert( engine->active_count == engine->in_box2d );
+	for ( int k = 0; k < engine->active_count; ++k )
+	{
+		int i = engine->active[k];
+		assert( ( k == 0 || engine->active[k - 1] < i ) && engine->disabled[i] == 0 ); // each disk in Box2D, once
+		engine->outside[i] = 0;
+	}
+	rb_cells_build_list( &engine->cells, engine->state.x, engine->state.y, engine->active, engine->active_count );
 }
 
 // Every disk within the attraction cutoff of disk i, in Box2D or out of it.
@@ -378,17 +399,18 @@ static rbStatus rb_box2d_create( const rbEngineDef* def, rbEngine** out, rbError
 	}
 	engine->bodies = calloc( (size_t)count, sizeof( b2BodyId ) );
 	engine->awake = malloc( (size_t)count );
-	engine->in_range = malloc( (size_t)count );
+	engine->in_range = calloc( (size_t)count, 1 );
 	engine->swept = calloc( (size_t)count, 1 );
 	engine->disabled = calloc( (size_t)count, 1 );
 	engine->rest_time = calloc( (size_t)count, sizeof( float ) );
 	engine->cluster = malloc( (size_t)count * sizeof( int ) );
 	engine->active = malloc( (size_t)count * sizeof( int ) );
+	engine->woken = malloc( (size_t)count * sizeof( int ) );
 	engine->fx = calloc( (size_t)count, sizeof( double ) );
 	engine->fy = calloc( (size_t)count, sizeof( double ) );
 	if ( engine->bodies == NULL || engine->awake == NULL || engine->in_range == NULL || engine->swept == NULL ||
 		 engine->disabled == NULL || engine->rest_time == NULL || engine->cluster == NULL || engine->active == NULL ||
-		 engine->fx == NULL || engine->fy == NULL )
+		 engine->woken == NULL || engine->fx == NULL || engine->fy == NULL )
 	{
 		rb_box2d_destroy( engine );
 		return rb_error_set( error, RB_ERR_RUNTIME, "engine box2d: error: out of memory for %d bodies", count );
@@ -426,10 +448,16 @@ static rbStatus rb_box2d_create( const rbEngineDef* def, rbEngine** out, rbError
 		engine->state.x[i] = (float)initial->x[i];
 		engine->state.y[i] = (float)initial->y[i];
 		engine->awake[i] = engine->disabled[i] == 0;
+		if ( engine->awake[i] )
+		{
+			engine->active[engine->active_count++] = i;
+		}
 	}
+	engine->in_box2d = engine->active_count;
 	if ( engine->params.disable_resting )
 	{
 		rb_box2d_sort( engine, &engine->resting, 1 ); // at Box2D's positions
+		memcpy( engine->outside, engine->disabled, (size_t)(unsigned)count );
 	}
 	engine->wall_radius = engine->params.radius;
 	if ( engine->params.wall_speed > 0.0 && rb_box2d_create_moving_wall( engine ) != RB_OK )
@@ -498,16 +526,6 @@ int rb_box2d_substep_count( const rbParams* params, double dt )
 	return substeps < 1 ? 1 : substeps;
 }
 
-static int rb_box2d_cluster_root( int* parent, int i )
-{
-	while ( parent[i] != i )
-	{
-		parent[i] = parent[parent[i]];
-		i = parent[i];
-	}
-	return i;
-}
-
 // A disk at rest for the disable pass: out of Box2D already, or ahead of the front and slower
 // than box2d.sleep_velocity for the last RB_BOX2D_TIME_TO_REST.
 static bool rb_box2d_resting( const rbEngine* engine, int i )
@@ -516,58 +534,77 @@ static bool rb_box2d_resting( const rbEngine* engine, int i )
 }
 
 // Disables every resting cluster: disks linked by gaps within the cutoff, all resting, and out
-// of reach of every other disk.
-static void rb_box2d_disable_resting( rbEngine* engine )
+// of reach of every other disk. Only a cluster with a disk still in Box2D can be taken out, so the
+// search starts from those (the awake list) and follows each one's links, through the disks out
+// of Box2D it touches: the clusters near the moving disks instead of a pass over every disk (on
+// the dish, 2.32 M, most of them out). Cells are exact here (sorted this step, the disks out of
+// Box2D unmoved since theirs), so a link found from either end is found from both: each search
+// finds the whole cluster. Returns how many disks it took out, in ascending order, as the pass
+// over every disk did (Box2D's state after a disable depends on the order).
+static int rb_box2d_disable_resting( rbEngine* engine )
 {
-	int count = engine->state.count;
-	int* parent = engine->cluster;
-	// in_range is free between steps: here it marks the clusters that touch a moving disk.
-	uint8_t* moving = engine->in_range;
-	for ( int i = 0; i < count; ++i )
+	// in_range is free (zero) between steps: here 1 marks a disk of a cluster already searched, 2
+	// one to take out; cluster holds the clusters searched, one after the other.
+	uint8_t* seen = engine->in_range;
+	int* members = engine->cluster;
+	int member_count = 0;
+	for ( int k = 0; k < engine->active_count; ++k )
 	{
-		parent[i] = i;
-	}
-	memset( moving, 0, (size_t)(unsigned)count );
-	for ( int i = 0; i < count; ++i )
-	{
-		if ( rb_box2d_resting( engine, i ) == false )
+		int start = engine->active[k];
+		if ( seen[start] || rb_box2d_resting( engine, start ) == false )
 		{
 			continue;
 		}
-		int neighbours[RB_NEIGHBOUR_CAPACITY];
-		int found = rb_box2d_neighbours( engine, i, neighbours );
-		for ( int n = 0; n < found; ++n )
+		int first = member_count;
+		bool moving = false;
+		seen[start] = 1;
+		members[member_count++] = start;
+		for ( int m = first; m < member_count; ++m )
 		{
-			int j = neighbours[n];
-			if ( rb_box2d_resting( engine, j ) == false )
+			int neighbours[RB_NEIGHBOUR_CAPACITY];
+			int found = rb_box2d_neighbours( engine, members[m], neighbours );
+			for ( int n = 0; n < found; ++n )
 			{
-				moving[i] = 1;
-				continue;
+				int j = neighbours[n];
+				if ( rb_box2d_resting( engine, j ) == false )
+				{
+					moving = true;
+				}
+				else if ( seen[j] == 0 )
+				{
+					seen[j] = 1;
+					members[member_count++] = j;
+				}
 			}
-			int a = rb_box2d_cluster_root( parent, i ), b = rb_box2d_cluster_root( parent, j );
-			parent[a < b ? b : a] = a < b ? a : b;
 		}
-	}
-	for ( int i = 0; i < count; ++i )
-	{
-		if ( moving[i] )
+		for ( int m = first; m < member_count && moving == false; ++m )
 		{
-			moving[rb_box2d_cluster_root( parent, i )] = 1;
+			seen[members[m]] = 2;
 		}
 	}
-	for ( int i = 0; i < count; ++i )
+	int disabled = 0;
+	for ( int k = 0; k < engine->active_count; ++k )
 	{
-		if ( engine->disabled[i] == 0 && rb_box2d_resting( engine, i ) && moving[rb_box2d_cluster_root( parent, i )] == 0 )
+		int i = engine->active[k];
+		if ( seen[i] == 2 )
 		{
 			b2Body_Disable( engine->bodies[i] );
 			engine->disabled[i] = 1;
+			engine->outside[i] = 1; // out of the cells from the sort that follows
 			engine->awake[i] = 0;
+			engine->in_box2d -= 1;
+			disabled += 1;
 		}
 	}
+	for ( int m = 0; m < member_count; ++m )
+	{
+		seen[members[m]] = 0;
+	}
+	return disabled;
 }
 
-// Brings disk i's whole cluster back into Box2D, awake, and appends its disks to the active list.
-static void rb_box2d_enable_cluster( rbEngine* engine, int i, int* active_count )
+// Brings disk i's whole cluster back into Box2D, awake, and appends its disks to the awake list.
+static void rb_box2d_enable_cluster( rbEngine* engine, int i )
 {
 	int* stack = engine->cluster;
 	int depth = 0;
@@ -579,7 +616,8 @@ static void rb_box2d_enable_cluster( rbEngine* engine, int i, int* active_count 
 		b2Body_Enable( engine->bodies[k] ); // into Box2D's awake set
 		engine->awake[k] = 1; // taken: the wake rule below must not add it twice
 		engine->rest_time[k] = 0.0f;
-		engine->active[( *active_count )++] = k;
+		engine->active[engine->active_count++] = k;
+		engine->in_box2d += 1;
 		// Every disk out of Box2D is in the resting cells.
 		int neighbours[RB_NEIGHBOUR_CAPACITY];
 		int found = rb_cells_gather( &engine->resting, engine->state.x, engine->state.y, k, engine->cutoff, neighbours,
@@ -594,6 +632,242 @@ static void rb_box2d_enable_cluster( rbEngine* engine, int i, int* active_count 
 			}
 		}
 	}
+}
+
+// The awake list without the disks the disable pass has just taken out, still ascending.
+static void rb_box2d_drop_disabled( rbEngine* engine )
+{
+	int kept = 0;
+	for ( int k = 0; k < engine->active_count; ++k )
+	{
+		int i = engine->active[k];
+		if ( engine->awake[i] )
+		{
+			engine->active[kept++] = i;
+		}
+	}
+	engine->active_count = kept;
+}
+
+// Records in in_range, after the disks already there, those of cells first to last of a row
+// (with member[i] set; member NULL: all) that the front reaches this step: not yet swept, and
+// x^2 + y^2 < front^2, the test a pass over every disk made.
+static void rb_box2d_scan_span( rbEngine* engine, const rbCells* cells, const uint8_t* member, int row, int first,
+								int last, double front, rbInRange* in_range )
+{
+	if ( first > last )
+	{
+		return;
+	}
+	const double* x = engine->state.x;
+	const double* y = engine->state.y;
+	int start, end;
+	rb_cells_row_span( cells, row, first, last, &start, &end );
+	for ( int slot = start; slot < end; ++slot )
+	{
+		int i = cells->cell_particle[slot];
+		if ( ( member != NULL && member[i] == 0 ) || engine->swept[i] || engine->in_range[i] )
+		{
+			continue;
+		}
+		if ( x[i] * x[i] + y[i] * y[i] < front * front )
+		{
+			engine->in_range[i] = 1;
+			in_range->list[in_range->count++] = i;
+		}
+	}
+}
+
+// The same for the cells that meet the ring inner <= r < outer, row by row: in each, the cells
+// the outer circle reaches less those wholly inside the inner one.
+static void rb_box2d_scan_ring( rbEngine* engine, const rbCells* cells, const uint8_t* member, double inner, double outer,
+								double front, rbInRange* in_range )
+{
+	double size = cells->cell_size, origin = cells->origin;
+	int side = cells->side;
+	int row_low = rb_cells_coordinate( cells, -outer ), row_high = rb_cells_coordinate( cells, outer );
+	for ( int row = row_low; row <= row_high; ++row )
+	{
+		// The row's extent in y, open outward at the grid's edge, whose cells also hold the
+		// positions beyond it (rb_cells_coordinate).
+		double y0 = row == 0 ? -INFINITY : origin + row * size;
+		double y1 = row == side - 1 ? INFINITY : origin + ( row + 1 ) * size;
+		double near = y0 > 0.0 ? y0 : ( y1 < 0.0 ? -y1 : 0.0 ), far = fmax( fabs( y0 ), fabs( y1 ) );
+		if ( near >= outer )
+		{
+			continue;
+		}
+		double reach = sqrt( outer * outer - near * near );
+		int first = rb_cells_coordinate( cells, -reach ), last = rb_cells_coordinate( cells, reach );
+		if ( inner <= 0.0 || far >= inner )
+		{
+			rb_box2d_scan_span( engine, cells, member, row, first, last, front, in_range );
+			continue;
+		}
+		// The columns strictly between those holding -hole and hole lie within |x| <= hole, so
+		// every point of theirs within r <= inner (hole < reach: they lie within first to last).
+		double hole = sqrt( inner * inner - far * far );
+		int hole_first = rb_cells_coordinate( cells, -hole ) + 1, hole_last = rb_cells_coordinate( cells, hole ) - 1;
+		rb_box2d_scan_span( engine, cells, member, row, first, hole_first - 1, front, in_range );
+		rb_box2d_scan_span( engine, cells, member, row, hole_last + 1 > hole_first ? hole_last + 1 : hole_first, last, front,
+							in_range );
+	}
+}
+
+// The bounds' rounding is far below this [d]; the test on each disk is exact.
+#define RB_BOX2D_RING_MARGIN 1e-6
+
+// Records in in_range the disks the front reaches this step. Every disk it has not swept was
+// outside its circle at the last step and has moved at most unswept_travel since, so they lie in
+// the ring from there to the front's circle now: its band of the cells instead of a pass over
+// every disk (2.32 M on the dish).
+static void rb_box2d_find_swept( rbEngine* engine, double front, rbInRange* in_range )
+{
+	if ( front > 0.0 )
+	{
+		double inner = engine->swept_front - engine->unswept_travel - RB_BOX2D_RING_MARGIN;
+		double outer = front + RB_BOX2D_RING_MARGIN;
+		rb_box2d_scan_ring( engine, &engine->cells, NULL, inner, outer, front, in_range );
+		if ( engine->params.disable_resting )
+		{
+			// The disks out of Box2D are the resting cells' members still outside.
+			rb_box2d_scan_ring( engine, &engine->resting, engine->outside, inner, outer, front, in_range );
+		}
+	}
+	engine->swept_front = front;
+}
+
+static int rb_box2d_compare_index( const void* a, const void* b )
+{
+	int i = *(const int*)a, j = *(const int*)b;
+	return ( i > j ) - ( i < j );
+}
+
+// The wake rule, on the disks in in_range, in ascending order as a pass over every disk took
+// them (Box2D's state after a wake depends on the order): a disk the front reaches never sleeps
+// again, and one reached or attracted by an awake disk is woken, or brought back into Box2D with
+// its cluster. Appends them to the awake list and clears their flags.
+static void rb_box2d_wake( rbEngine* engine, double front, rbInRange* in_range )
+{
+	const double* x = engine->state.x;
+	const double* y = engine->state.y;
+	qsort( in_range->list, (size_t)in_range->count, sizeof( int ), rb_box2d_compare_index );
+	for ( int k = 0; k < in_range->count; ++k )
+	{
+		int i = in_range->list[k];
+		bool newly_swept = engine->swept[i] == 0 && x[i] * x[i] + y[i] * y[i] < front * front;
+		if ( newly_swept )
+		{
+			engine->swept[i] = 1;
+			b2Body_EnableSleep( engine->bodies[i], false );
+		}
+		if ( engine->disabled[i] )
+		{
+			rb_box2d_enable_cluster( engine, i );
+		}
+		else if ( engine->awake[i] == 0 )
+		{
+			b2Body_SetAwake( engine->bodies[i], true );
+			engine->awake[i] = 1;
+			engine->active[engine->active_count++] = i;
+		}
+	}
+	for ( int k = 0; k < in_range->count; ++k )
+	{
+		engine->in_range[in_range->list[k]] = 0;
+	}
+}
+
+// The awake list from Box2D's move events after a step, ascending again: the listed disks still
+// awake in their order, the ones woken in the step (by the wake rule, or by Box2D itself through a
+// contact with an awake island) sorted and merged in. awake[i] is 1 for a listed disk before,
+// and, while the events are read, 3 for one listed and still awake, 2 for one awake and not listed.
+static void rb_box2d_list_awake( rbEngine* engine, int woken_start, int fresh_count )
+{
+	int* fresh = engine->cluster;
+	int kept = 0;
+	for ( int k = 0; k < engine->active_count; ++k )
+	{
+		int i = engine->active[k];
+		bool still = engine->awake[i] == 3;
+		engine->awake[i] = still;
+		if ( still && k < woken_start )
+		{
+			engine->active[kept++] = i;
+		}
+		else if ( still )
+		{
+			fresh[fresh_count++] = i;
+		}
+	}
+	qsort( fresh, (size_t)fresh_count, sizeof( int ), rb_box2d_compare_index );
+	// Merged from the end: the kept disks move up only into slots already read.
+	int a = kept - 1, b = fresh_count - 1;
+	for ( int slot = kept + fresh_count - 1; b >= 0; --slot )
+	{
+		if ( a >= 0 && engine->active[a] > fresh[b] )
+		{
+			engine->active[slot] = engine->active[a--];
+		}
+		else
+		{
+			engine->awake[fresh[b]] = 1;
+			engine->active[slot] = fresh[b--];
+		}
+	}
+	engine->active_count = kept + fresh_count;
+}
+
+// Reads Box2D's move events after a step: the positions, the rest times (box2d.disable_resting),
+// the farthest an unswept disk moved, and the awake list.
+static rbStatus rb_box2d_read_moves( rbEngine* engine, double t, double dt, int woken_start, rbError* error )
+{
+	int count = engine->state.count;
+	int* fresh = engine->cluster; // free once the step's clusters are back in Box2D
+	int fresh_count = 0;
+	double travel = 0.0;
+	b2BodyEvents events = b2World_GetBodyEvents( engine->world );
+	for ( int e = 0; e < events.moveCount; ++e )
+	{
+		const b2BodyMoveEvent* event = events.moveEvents + e;
+		int i = (int)(intptr_t)event->userData;
+		if ( i == RB_BOX2D_WALL_BODY )
+		{
+			continue; // a segment of the moving wall
+		}
+		assert( 0 <= i && i < count );
+		double dx = event->transform.p.x - engine->state.x[i], dy = event->transform.p.y - engine->state.y[i];
+		if ( engine->params.disable_resting )
+		{
+			bool slow = dx * dx + dy * dy < engine->params.sleep_velocity * engine->params.sleep_velocity * dt * dt;
+			float rested = slow ? engine->rest_time[i] + (float)dt : 0.0f;
+			engine->came_to_rest += engine->rest_time[i] < RB_BOX2D_TIME_TO_REST && rested >= RB_BOX2D_TIME_TO_REST;
+			engine->rest_time[i] = rested;
+		}
+		if ( engine->swept[i] == 0 )
+		{
+			travel = fmax( travel, dx * dx + dy * dy );
+		}
+		engine->state.x[i] = event->transform.p.x;
+		engine->state.y[i] = event->transform.p.y;
+		if ( event->fellAsleep == false )
+		{
+			assert( engine->awake[i] <= 1 ); // one event per body
+			if ( engine->awake[i] == 0 )
+			{
+				fresh[fresh_count++] = i;
+			}
+			engine->awake[i] = engine->awake[i] == 1 ? 3 : 2;
+		}
+		if ( isfinite( event->transform.p.x ) == false || isfinite( event->transform.p.y ) == false )
+		{
+			return rb_error_set( error, RB_ERR_RUNTIME, "engine box2d: error: particle %d: position not finite at t = %g",
+								 i, t + dt );
+		}
+	}
+	engine->unswept_travel = sqrt( travel );
+	rb_box2d_list_awake( engine, woken_start, fresh_count );
+	return RB_OK;
 }
 
 static rbStatus rb_box2d_step( rbEngine* engine, const rbFlowState* flow, double t, double dt, rbError* error )
@@ -618,51 +892,32 @@ static rbStatus rb_box2d_step( rbEngine* engine, const rbFlowState* flow, double
 		if ( engine->step_count % RB_BOX2D_DISABLE_INTERVAL == 0 ||
 			 engine->came_to_rest > RB_BOX2D_DISABLE_RESTED_FRACTION * count )
 		{
-			rb_box2d_disable_resting( engine );
 			engine->came_to_rest = 0;
-			rb_box2d_sort( engine, &engine->resting, 1 );
-			rb_box2d_sort_moving( engine );
+			if ( rb_box2d_disable_resting( engine ) > 0 )
+			{
+				// The resting cells gain the disks just taken out (and drop those back in Box2D).
+				rb_box2d_drop_disabled( engine );
+				rb_box2d_sort( engine, &engine->resting, 1 );
+				rb_box2d_sort_moving( engine );
+			}
 		}
 	}
 	engine->step_count += 1;
 
-	int active_count = 0;
-	for ( int i = 0; i < count; ++i )
-	{
-		if ( engine->awake[i] )
-		{
-			engine->active[active_count++] = i;
-		}
-	}
-	memset( engine->in_range, 0, (size_t)(unsigned)count );
+	// The awake disks' attraction; the disks it finds in range that are not awake, and those the
+	// front reaches, are woken, and their attraction follows.
+	int woken_start = engine->active_count;
+	rbInRange in_range = { .skip = engine->awake, .flag = engine->in_range, .list = engine->woken };
 	rb_forces_attraction( &engine->forces, &engine->cells, resting, engine->outside, &engine->state, engine->active,
-						  active_count, engine->fx, engine->fy, engine->in_range, engine->tasks );
-
-	int woken_start = active_count;
-	for ( int i = 0; i < count; ++i )
-	{
-		bool newly_swept = engine->swept[i] == 0 && x[i] * x[i] + y[i] * y[i] < front * front;
-		if ( newly_swept )
-		{
-			engine->swept[i] = 1;
-			b2Body_EnableSleep( engine->bodies[i], false );
-		}
-		if ( engine->disabled[i] && ( engine->in_range[i] || newly_swept ) )
-		{
-			rb_box2d_enable_cluster( engine, i, &active_count );
-		}
-		else if ( engine->awake[i] == 0 && ( engine->in_range[i] || newly_swept ) )
-		{
-			b2Body_SetAwake( engine->bodies[i], true );
-			engine->active[active_count++] = i;
-		}
-	}
+						  engine->active_count, engine->fx, engine->fy, &in_range, engine->tasks );
+	rb_box2d_find_swept( engine, front, &in_range );
+	rb_box2d_wake( engine, front, &in_range );
 	rb_forces_attraction( &engine->forces, &engine->cells, resting, engine->outside, &engine->state,
-						  engine->active + woken_start, active_count - woken_start, engine->fx, engine->fy, NULL,
-						  engine->tasks );
+						  engine->active + woken_start, engine->active_count - woken_start, engine->fx, engine->fy,
+						  NULL, engine->tasks );
 
 	rbBox2dForceTask task = { .engine = engine, .flow = *flow, .h = h };
-	rb_tasks_parallel_for( engine->tasks, active_count, RB_BOX2D_MIN_RANGE, rb_box2d_apply_forces, &task );
+	rb_tasks_parallel_for( engine->tasks, engine->active_count, RB_BOX2D_MIN_RANGE, rb_box2d_apply_forces, &task );
 
 	double wall_speed = 0.0;
 	if ( engine->wall_count > 0 )
@@ -686,36 +941,7 @@ static rbStatus rb_box2d_step( rbEngine* engine, const rbFlowState* flow, double
 	engine->last_dt = dt;
 	engine->last_substep = h;
 	engine->last_flow = *flow;
-
-	b2BodyEvents events = b2World_GetBodyEvents( engine->world );
-	memset( engine->awake, 0, (size_t)(unsigned)count );
-	for ( int e = 0; e < events.moveCount; ++e )
-	{
-		const b2BodyMoveEvent* event = events.moveEvents + e;
-		int i = (int)(intptr_t)event->userData;
-		if ( i == RB_BOX2D_WALL_BODY )
-		{
-			continue; // a segment of the moving wall
-		}
-		assert( 0 <= i && i < count );
-		if ( engine->params.disable_resting )
-		{
-			double dx = event->transform.p.x - engine->state.x[i], dy = event->transform.p.y - engine->state.y[i];
-			bool slow = dx * dx + dy * dy < engine->params.sleep_velocity * engine->params.sleep_velocity * dt * dt;
-			float rested = slow ? engine->rest_time[i] + (float)dt : 0.0f;
-			engine->came_to_rest += engine->rest_time[i] < RB_BOX2D_TIME_TO_REST && rested >= RB_BOX2D_TIME_TO_REST;
-			engine->rest_time[i] = rested;
-		}
-		engine->state.x[i] = event->transform.p.x;
-		engine->state.y[i] = event->transform.p.y;
-		engine->awake[i] = event->fellAsleep == false;
-		if ( isfinite( event->transform.p.x ) == false || isfinite( event->transform.p.y ) == false )
-		{
-			return rb_error_set( error, RB_ERR_RUNTIME, "engine box2d: error: particle %d: position not finite at t = %g",
-								 i, t + dt );
-		}
-	}
-	return RB_OK;
+	return rb_box2d_read_moves( engine, t, dt, woken_start, error );
 }
 
 static void rb_box2d_read_state( rbEngine* engine, rbParticles* state )

@@ -40,14 +40,28 @@ typedef struct rbAttractionTask
 	const int* list;
 	double* fx;
 	double* fy;
-	uint8_t* in_range;
+	rbInRange* in_range;
 } rbAttractionTask;
 
+// Records neighbour j in in_range once, whichever block finds it first.
+static inline void rb_forces_record( rbInRange* in_range, int j )
+{
+	if ( ( in_range->skip != NULL && in_range->skip[j] ) || __atomic_load_n( in_range->flag + j, __ATOMIC_RELAXED ) )
+	{
+		return;
+	}
+	if ( __atomic_exchange_n( in_range->flag + j, (uint8_t)1, __ATOMIC_RELAXED ) == 0 )
+	{
+		int slot = __atomic_fetch_add( &in_range->count, 1, __ATOMIC_RELAXED );
+		in_range->list[slot] = j;
+	}
+}
+
 // Adds to (sum_x, sum_y) the attraction on particle i from the entries of one cell list near it
-// with member[j] set (member NULL: every entry), marking them in in_range.
+// with member[j] set (member NULL: every entry), recording them in in_range.
 static inline void rb_forces_attraction_sum( const rbForceDef* def, const rbCells* cells, const uint8_t* member,
 											 const rbParticles* particles, int i, double* sum_x, double* sum_y,
-											 uint8_t* in_range )
+											 rbInRange* in_range )
 {
 	const double* restrict x = particles->x;
 	const double* restrict y = particles->y;
@@ -89,8 +103,7 @@ static inline void rb_forces_attraction_sum( const rbForceDef* def, const rbCell
 			*sum_y += magnitude * dy / distance;
 			if ( in_range != NULL )
 			{
-				// Several blocks may mark the same neighbour: the same byte, written atomically.
-				__atomic_store_n( in_range + j, (uint8_t)1, __ATOMIC_RELAXED );
+				rb_forces_record( in_range, j );
 			}
 		}
 	}
@@ -117,7 +130,7 @@ static void rb_forces_attraction_block( int start_item, int end_item, uint32_t b
 
 void rb_forces_attraction( const rbForceDef* def, const rbCells* cells, const rbCells* fixed_cells,
 						   const uint8_t* fixed_member, const rbParticles* particles, const int* list, int list_count,
-						   double* fx, double* fy, uint8_t* in_range, rbTaskPool* pool )
+						   double* fx, double* fy, rbInRange* in_range, rbTaskPool* pool )
 {
 	assert( cells->cell_size >= rb_forces_cutoff( def, 0.0 ) );
 	assert( fixed_cells == NULL || ( fixed_cells->cell_size == cells->cell_size && fixed_member != NULL ) );

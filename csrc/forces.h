@@ -52,16 +52,29 @@ static inline double rb_forces_attraction_at( const rbForceDef* def, double gap 
 	return gap <= 0.0 ? 2.0 * def->attraction : 2.0 * def->attraction * ( 1.0 - gap / def->range );
 }
 
+// The neighbours an attraction pass finds attracting a listed particle, each recorded once:
+// flag[j] set and j appended to list, unless skip[j] is set (the box2d engine skips its awake
+// disks: only a sleeper or a disk out of Box2D is woken by being in range, so only those need
+// finding, and a list of them spares a pass over every disk). list holds them in no fixed order
+// (threads append as they find); the caller clears the flags it listed.
+typedef struct rbInRange
+{
+	const uint8_t* skip; // neighbours not to record (NULL: none)
+	uint8_t* flag;		 // zero but for the disks recorded (by this pass or an earlier one)
+	int* list;			 // room for every particle
+	int count;
+} rbInRange;
+
 // Sums, for each particle i in list, the attraction from every neighbour in range into
 // (fx[i], fy[i]) (overwritten): the neighbours in cells, then, when fixed_cells is not NULL,
 // those in fixed_cells with fixed_member[j] set (the box2d engine keeps its disks out of Box2D
 // there, sorted only when that set changes; an entry that has left it is not a member). When
-// in_range is not NULL, in_range[j] is set to 1 for every neighbour j that attracts a listed
-// particle. Deterministic for any thread count: each particle sums its own pairs in cell order.
+// in_range is not NULL, every neighbour j that attracts a listed particle is recorded there
+// (above). Deterministic for any thread count: each particle sums its own pairs in cell order.
 // pool NULL: on the calling thread.
 void rb_forces_attraction( const rbForceDef* def, const rbCells* cells, const rbCells* fixed_cells,
 						   const uint8_t* fixed_member, const rbParticles* particles, const int* list, int list_count,
-						   double* fx, double* fy, uint8_t* in_range, rbTaskPool* pool );
+						   double* fx, double* fy, rbInRange* in_range, rbTaskPool* pool );
 
 // Backward-Euler step of m dv/dt = f - c (v - u) over h: the drag is implicit, so the update
 // is stable for any c h / m and relaxes v exactly onto the terminal velocity u + f / c.

@@ -1,5 +1,6 @@
 // Unit tests of the box2d engine's resting disks out of Box2D (box2d.disable_resting): which
-// disks start out, and how far taking them out moves a run from the exact one.
+// disks start out, and how far taking them out moves a run from the exact one; and of its
+// front, which must sweep exactly the disks inside it, searched in its ring only.
 #include "engine.h"
 #include "flow.h"
 #include "params.h"
@@ -139,11 +140,78 @@ static void a_lone_disk_comes_back_when_a_neighbour_arrives( void** state )
 	rb_tasks_destroy( pool );
 }
 
+// The front sweeps, at each step, exactly the disks inside its circle at the step's start, as a
+// test of every disk would: the engine searches only the ring the unswept disks can have reached
+// since the last step, so a seventh of the disks here rush inward at 20 d/tau (2 d a step, more
+// than a cell; almost no drag) while the front grows by 0.3 d a step. With and without the disks
+// at rest taken out of Box2D (on this lattice nothing attracts them: they start out).
+static void the_front_sweeps_exactly_the_disks_inside_it( void** state )
+{
+	(void)state;
+	rbTaskPool* pool = NULL;
+	assert_int_equal( rb_tasks_create( &pool, 1, NULL ), RB_OK );
+	static double centre[1024][2];
+	int count = 0;
+	for ( double x = -18.0; x <= 18.0; x += 1.5 )
+	{
+		for ( double y = -18.0; y <= 18.0; y += 1.5 )
+		{
+			if ( x * x + y * y < 18.5 * 18.5 )
+			{
+				centre[count][0] = x + 0.01 * ( count % 5 );
+				centre[count][1] = y;
+				count += 1;
+			}
+		}
+	}
+	for ( int option = 0; option < 2; ++option )
+	{
+		rbParams params = test_params( option == 1 );
+		rbParticles particles;
+		make_disks( &particles, count, centre );
+		for ( int i = 0; i < count; i += 7 )
+		{
+			double r = hypot( particles.x[i], particles.y[i] );
+			particles.vx[i] = r > 0.0 ? -20.0 * particles.x[i] / r : 0.0;
+			particles.vy[i] = r > 0.0 ? -20.0 * particles.y[i] / r : 0.0;
+		}
+		rbEngine* engine = create( &params, &particles, pool );
+		static uint8_t was_swept[1024];
+		memset( was_swept, 0, sizeof( was_swept ) );
+		int swept = 0;
+		rbError error;
+		for ( int k = 0; k < 50; ++k )
+		{
+			box2d()->read_state( engine, &particles );
+			rbFlowState flow = { .front_radius = 1.0 + 0.3 * k, .drag_coefficient = 0.001, .drag_radius = INFINITY };
+			static double x0[1024], y0[1024];
+			memcpy( x0, particles.x, (size_t)count * sizeof( double ) );
+			memcpy( y0, particles.y, (size_t)count * sizeof( double ) );
+			assert_int_equal( box2d()->step( engine, &flow, 1.0 + 0.1 * k, 0.1, &error ), RB_OK );
+			box2d()->read_state( engine, &particles );
+			double front = flow.front_radius;
+			swept = 0;
+			for ( int i = 0; i < count; ++i )
+			{
+				bool now = ( particles.flags[i] & RB_PARTICLE_SWEPT ) != 0;
+				assert_int_equal( now, was_swept[i] || x0[i] * x0[i] + y0[i] * y0[i] < front * front );
+				was_swept[i] = now;
+				swept += now;
+			}
+		}
+		assert_true( 0 < swept && swept < count );
+		box2d()->destroy( engine );
+		rb_particles_destroy( &particles );
+	}
+	rb_tasks_destroy( pool );
+}
+
 int main( void )
 {
 	const struct CMUnitTest tests[] = {
 		cmocka_unit_test( only_disks_nothing_acts_on_start_out ),
 		cmocka_unit_test( a_lone_disk_comes_back_when_a_neighbour_arrives ),
+		cmocka_unit_test( the_front_sweeps_exactly_the_disks_inside_it ),
 	};
 	return cmocka_run_group_tests( tests, NULL, NULL );
 }

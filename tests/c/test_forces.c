@@ -8,6 +8,7 @@
 #include <stdarg.h>
 #include <stddef.h>
 #include <stdint.h>
+#include <string.h>
 
 #include <cmocka.h>
 
@@ -117,7 +118,7 @@ static void both_laws_do_the_same_work_of_separation( void** state )
 	assert_float_equal( work_harmonic, attraction * range, 1e-9 );
 }
 
-static void attraction_sums_over_neighbours_and_marks_them( void** state )
+static void attraction_sums_over_neighbours_and_records_them( void** state )
 {
 	(void)state;
 	// A disk at the origin with neighbours at gap 0.05 on +x and +y, and one at gap 0.5 on -x.
@@ -134,15 +135,31 @@ static void attraction_sums_over_neighbours_and_marks_them( void** state )
 	rbCells cells;
 	assert_int_equal( rb_cells_create( &cells, 5.0, rb_forces_cutoff( &def, 1.0 ), 4, NULL ), RB_OK );
 	rb_cells_build( &cells, particles.x, particles.y, 4 );
-	int list[1] = { 0 };
+	int list[2] = { 0, 1 };
 	double fx[4] = { 0 }, fy[4] = { 0 };
-	uint8_t in_range[4] = { 0 };
-	rb_forces_attraction( &def, &cells, NULL, NULL, &particles, list, 1, fx, fy, in_range, NULL );
+	uint8_t flag[4] = { 0 };
+	int recorded[4] = { -1, -1, -1, -1 };
+	rbInRange in_range = { .flag = flag, .list = recorded };
+	rb_forces_attraction( &def, &cells, NULL, NULL, &particles, list, 1, fx, fy, &in_range, NULL );
 	assert_float_equal( fx[0], 1.0, 1e-12 );
 	assert_float_equal( fy[0], 1.0, 1e-12 );
-	assert_int_equal( in_range[1], 1 );
-	assert_int_equal( in_range[2], 1 );
-	assert_int_equal( in_range[3], 0 );
+	assert_int_equal( in_range.count, 2 );
+	assert_int_equal( recorded[0], 1 );
+	assert_int_equal( recorded[1], 2 );
+	assert_int_equal( flag[1], 1 );
+	assert_int_equal( flag[2], 1 );
+	assert_int_equal( flag[3], 0 );
+
+	// Each disk is recorded once, whichever pair finds it first, and skipped ones never: disk 1
+	// (skipped) attracts disk 0, already recorded by neither, and disk 0 attracts 1 and 2.
+	memset( flag, 0, sizeof( flag ) );
+	uint8_t skip[4] = { 0, 1, 0, 0 };
+	in_range = ( rbInRange ){ .skip = skip, .flag = flag, .list = recorded };
+	rb_forces_attraction( &def, &cells, NULL, NULL, &particles, list, 2, fx, fy, &in_range, NULL );
+	assert_int_equal( in_range.count, 2 );
+	assert_int_equal( recorded[0], 2 );
+	assert_int_equal( recorded[1], 0 );
+	assert_int_equal( flag[1], 0 );
 	rb_cells_destroy( &cells );
 	rb_particles_destroy( &particles );
 }
@@ -201,7 +218,7 @@ int main( void )
 		cmocka_unit_test( attraction_includes_contact ),
 		cmocka_unit_test( harmonic_attraction_is_linear_in_the_gap ),
 		cmocka_unit_test( both_laws_do_the_same_work_of_separation ),
-		cmocka_unit_test( attraction_sums_over_neighbours_and_marks_them ),
+		cmocka_unit_test( attraction_sums_over_neighbours_and_records_them ),
 		cmocka_unit_test( drag_update_is_backward_euler ),
 		cmocka_unit_test( drag_relaxes_to_terminal_velocity ),
 		cmocka_unit_test( max_overlap_finds_the_deepest_pair ),
