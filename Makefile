@@ -1,5 +1,6 @@
 # raftbox and raftan. `make` builds ./raftbox (creating .venv with Box2D when needed),
-# `make demo` runs params/quick.ini, `make test` runs every test, `make bench` the benchmarks,
+# `make demo` runs params/quick.ini, `make test` runs every test, `make bench` the benchmarks
+# (`make bench-share` raftbox's own share of the step alone),
 # `make bench-lammps` raftbox against the same model in LAMMPS, `make paper` the paper's study at
 # R_sys = 200 d and its report (PAPER_DIR).
 
@@ -44,7 +45,7 @@ TEST_LDFLAGS_test_output := -Wl,--wrap=calloc -Wl,--wrap=getrandom
 
 .PHONY: always all deps deps-run deps-test venv wheel demo paper test test-c test-python check-sanitize check-fuzz check-fuzz-reader fuzz \
 	fuzz-merge check-valgrind \
-	bench bench-default bench-lammps estimator-figures results-table fidelity-figures clean
+	bench bench-default bench-share bench-lammps estimator-figures results-table fidelity-figures clean
 
 all: raftbox
 
@@ -256,6 +257,12 @@ bench: raftbox build/bench/box2d_replay
 
 bench-default: raftbox
 	$(VENV_PY) tests/bench/bench.py --default
+
+# raftbox's own share of the step (outside b2World_Step) at the LAMMPS race's size, and the
+# engine's passes that make it: about 4 minutes (BENCH_SHARE="--share-radii 100 200" adds 200 d).
+BENCH_SHARE ?=
+bench-share: raftbox
+	$(VENV_PY) tests/bench/bench.py --share-only $(BENCH_SHARE)
 
 # raftbox against the same model written in LAMMPS, side by side, and their agreement
 # (tests/bench/lammps, docs/performance.md#against-lammps); installs Debian's lammps when missing

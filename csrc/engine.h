@@ -49,6 +49,9 @@ typedef struct rbEngineClass
 	// Wall time spent so far in the contact library itself (Box2D's world step) [s], so a run can
 	// report what the model's own forces cost beside it; NULL when contacts are not a separate call.
 	double ( *contact_seconds )( const rbEngine* engine );
+	// Where the rest of the steps' time went, the engine's own passes timed apart, as a phrase
+	// ("attraction 1.2 s, ..."), so a run says which of them cost what; NULL when not timed.
+	void ( *describe_own_seconds )( const rbEngine* engine, char* buffer, int capacity );
 
 	// The virial W_i of each disk's contact forces, pairs and wall (stress.h), in the caller's
 	// order into virial (overwritten), and the total normal force on the wall [k] into

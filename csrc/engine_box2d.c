@@ -67,6 +67,23 @@
 // dish most of the far field does so within a step or two, at t = 1 tau.
 #define RB_BOX2D_DISABLE_RESTED_FRACTION 0.01
 
+// The engine's own passes of a step, timed apart: their sum is the step's time outside
+// b2World_Step, the run's time split's "model forces, cells and wake rules".
+typedef enum rbBox2dPhase
+{
+	RB_BOX2D_PHASE_ATTRACTION, // the pair attraction of the awake disks, then of the woken
+	RB_BOX2D_PHASE_DRIVE,	   // the drag and the forces set on Box2D's bodies, the moving wall
+	RB_BOX2D_PHASE_CELLS,	   // the cell sort
+	RB_BOX2D_PHASE_WAKE,	   // the wake rule: the disks found in range and those the front reaches
+	RB_BOX2D_PHASE_MOVES,	   // Box2D's move events read: positions, rest times, the awake list
+	RB_BOX2D_PHASE_REST,	   // box2d.disable_resting: the search for resting clusters, their cells
+	RB_BOX2D_PHASE_COUNT
+} rbBox2dPhase;
+
+static const char* const rb_box2d_phase_names[RB_BOX2D_PHASE_COUNT] = {
+	"attraction", "drag and forces set on Box2D", "cells", "wake rule", "move events", "resting clusters",
+};
+
 struct rbEngine
 {
 	rbParams params;
@@ -108,6 +125,7 @@ struct rbEngine
 	uint8_t* outside; // not in cells: out of Box2D when cells was last sorted
 	double cutoff;			// attraction cutoff between centres [d]
 	double contact_seconds; // wall time inside b2World_Step [s]
+	double own_seconds[RB_BOX2D_PHASE_COUNT]; // and in each of the engine's own passes [s]
 	double last_dt;			// the last step's length, 0 before the first [tau]
 	double last_substep;	// and its sub-step [tau]
 	rbFlowState last_flow;	// and its flow (run.stress: the drag each disk felt)
@@ -634,6 +652,14 @@ static void rb_box2d_enable_cluster( rbEngine* engine, int i )
 	}
 }
 
+// Adds the time since *mark to a phase of the step and moves the mark on.
+static void rb_box2d_clock_phase( rbEngine* engine, rbBox2dPhase phase, double* mark )
+{
+	double now = rb_engine_clock();
+	engine->own_seconds[phase] += now - *mark;
+	*mark = now;
+}
+
 // The awake list without the disks the disable pass has just taken out, still ascending.
 static void rb_box2d_drop_disabled( rbEngine* engine )
 {
@@ -880,6 +906,7 @@ static rbStatus rb_box2d_step( rbEngine* engine, const rbFlowState* flow, double
 	const double* x = engine->state.x;
 	const double* y = engine->state.y;
 
+	double mark = rb_engine_clock();
 	bool disable_resting = engine->params.disable_resting;
 	const rbCells* resting = disable_resting ? &engine->resting : NULL;
 	if ( disable_resting == false )
@@ -892,6 +919,7 @@ static rbStatus rb_box2d_step( rbEngine* engine, const rbFlowState* flow, double
 		if ( engine->step_count % RB_BOX2D_DISABLE_INTERVAL == 0 ||
 			 engine->came_to_rest > RB_BOX2D_DISABLE_RESTED_FRACTION * count )
 		{
+			rb_box2d_clock_phase( engine, RB_BOX2D_PHASE_CELLS, &mark );
 			engine->came_to_rest = 0;
 			if ( rb_box2d_disable_resting( engine ) > 0 )
 			{
@@ -900,9 +928,11 @@ static rbStatus rb_box2d_step( rbEngine* engine, const rbFlowState* flow, double
 				rb_box2d_sort( engine, &engine->resting, 1 );
 				rb_box2d_sort_moving( engine );
 			}
+			rb_box2d_clock_phase( engine, RB_BOX2D_PHASE_REST, &mark );
 		}
 	}
 	engine->step_count += 1;
+	rb_box2d_clock_phase( engine, RB_BOX2D_PHASE_CELLS, &mark );
 
 	// The awake disks' attraction; the disks it finds in range that are not awake, and those the
 	// front reaches, are woken, and their attraction follows.
@@ -910,11 +940,14 @@ static rbStatus rb_box2d_step( rbEngine* engine, const rbFlowState* flow, double
 	rbInRange in_range = { .skip = engine->awake, .flag = engine->in_range, .list = engine->woken };
 	rb_forces_attraction( &engine->forces, &engine->cells, resting, engine->outside, &engine->state, engine->active,
 						  engine->active_count, engine->fx, engine->fy, &in_range, engine->tasks );
+	rb_box2d_clock_phase( engine, RB_BOX2D_PHASE_ATTRACTION, &mark );
 	rb_box2d_find_swept( engine, front, &in_range );
 	rb_box2d_wake( engine, front, &in_range );
+	rb_box2d_clock_phase( engine, RB_BOX2D_PHASE_WAKE, &mark );
 	rb_forces_attraction( &engine->forces, &engine->cells, resting, engine->outside, &engine->state,
 						  engine->active + woken_start, engine->active_count - woken_start, engine->fx, engine->fy,
 						  NULL, engine->tasks );
+	rb_box2d_clock_phase( engine, RB_BOX2D_PHASE_ATTRACTION, &mark );
 
 	rbBox2dForceTask task = { .engine = engine, .flow = *flow, .h = h };
 	rb_tasks_parallel_for( engine->tasks, engine->active_count, RB_BOX2D_MIN_RANGE, rb_box2d_apply_forces, &task );
@@ -935,13 +968,17 @@ static rbStatus rb_box2d_step( rbEngine* engine, const rbFlowState* flow, double
 		}
 		engine->wall_radius = start - dt * wall_speed;
 	}
-	double started = rb_engine_clock();
+	rb_box2d_clock_phase( engine, RB_BOX2D_PHASE_DRIVE, &mark );
 	b2World_Step( engine->world, (float)dt, substeps );
-	engine->contact_seconds += rb_engine_clock() - started;
+	double stepped = rb_engine_clock();
+	engine->contact_seconds += stepped - mark;
+	mark = stepped;
 	engine->last_dt = dt;
 	engine->last_substep = h;
 	engine->last_flow = *flow;
-	return rb_box2d_read_moves( engine, t, dt, woken_start, error );
+	rbStatus status = rb_box2d_read_moves( engine, t, dt, woken_start, error );
+	rb_box2d_clock_phase( engine, RB_BOX2D_PHASE_MOVES, &mark );
+	return status;
 }
 
 static void rb_box2d_read_state( rbEngine* engine, rbParticles* state )
@@ -974,6 +1011,16 @@ static void rb_box2d_read_state( rbEngine* engine, rbParticles* state )
 static double rb_box2d_contact_seconds( const rbEngine* engine )
 {
 	return engine->contact_seconds;
+}
+
+static void rb_box2d_describe_own_seconds( const rbEngine* engine, char* buffer, int capacity )
+{
+	int length = 0;
+	for ( int p = 0; p < RB_BOX2D_PHASE_COUNT && length < capacity; ++p )
+	{
+		length += snprintf( buffer + length, (size_t)( capacity - length ), "%s%s %.3g s", p > 0 ? ", " : "",
+							rb_box2d_phase_names[p], engine->own_seconds[p] );
+	}
 }
 
 // The contact virial from Box2D's contact data (stress.h). Per manifold point Box2D 3.1 keeps
@@ -1085,5 +1132,6 @@ const rbEngineClass rb_engine_box2d = {
 	.read_state = rb_box2d_read_state,
 	.destroy = rb_box2d_destroy,
 	.contact_seconds = rb_box2d_contact_seconds,
+	.describe_own_seconds = rb_box2d_describe_own_seconds,
 	.contact_virial = rb_box2d_contact_virial,
 };

@@ -736,6 +736,12 @@ static void rb_run_time_split( const rbRun* run )
 				 "rules %.3g s (%.0f%% of the solver); frames %.3g s (%.0f%%)\n",
 				 run->step_seconds, contacts, model, 100.0 * model / fmax( contacts, 1e-9 ), run->frame_seconds,
 				 100.0 * run->frame_seconds / fmax( contacts, 1e-9 ) );
+		if ( run->engine_class->describe_own_seconds != NULL )
+		{
+			char own[256];
+			run->engine_class->describe_own_seconds( run->engine, own, sizeof( own ) );
+			fprintf( stderr, "raftbox: model, cells and wake rules: %s\n", own );
+		}
 	}
 }
 

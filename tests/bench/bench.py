@@ -7,7 +7,12 @@
    limit this engine can approach), and the model's own work (forces, cell list, wake rules)
    and the frames (overlap check, HDF5) as fractions of it, from raftbox's "time split" line.
 2. Scaling with N: box2d at R_sys = 100, 200, 400 and 800 d (phi_init 0.3) to R_s = 0.1 R_sys;
-   the wall time per particle-step should not grow with N.
+   the wall time per particle-step should not grow with N, nor raftbox's own share of it.
+   Then raftbox's own share of the step at the LAMMPS race's size (default.ini at R_sys = 100 d
+   to R_s = 0.8 R_sys, as make bench-lammps runs it) on 1 and 2 threads: the time outside
+   b2World_Step and the engine's passes that make it (raftbox's "model, cells and wake rules"
+   line), medians of REPEATS alternating runs; --share-only runs only this, --share-radii
+   adds sizes (200: 7 minutes a run on one thread).
 3. Threads at R_sys = 200 d: a default.ini run at R_sys = 200 d interrupted at R_s = 0.5 R_sys, then
    from its checkpoint, alternately REPEATS times, the same world stepped through b2World_Step
    alone (tests/bench/box2d_replay.c) on Box2D's own single-thread path and on raftbox's task
@@ -66,6 +71,15 @@ DEEPEST_OVERLAP = re.compile(r"wrote .*deepest overlap ([0-9.e+-]+) d")
 CHEAPEST_SCHEDULE = ("--set", "run.dt=0.15", "--set", "run.substep=0.019")
 TIME_SPLIT = re.compile(r"time split: steps ([0-9.e+]+) s = contact solver ([0-9.e+]+) s \+ model forces, cells "
                         r"and wake rules ([0-9.e+]+) s .*; frames ([0-9.e+]+) s")
+# The box2d engine's own passes, timed apart: "attraction 3.18 s, drag and forces set on Box2D 0.932 s, ...".
+OWN_SPLIT = re.compile(r"raftbox: model, cells and wake rules: (.*)$", re.MULTILINE)
+OWN_PHASE = re.compile(r"([^,]+?) ([0-9.e+-]+) s(?:, |$)")
+
+
+def own_phases(log: str) -> dict[str, float]:
+    """The engine's own passes and their seconds from a raftbox log; empty when it prints none."""
+    line = OWN_SPLIT.search(log)
+    return {name.strip(): float(value) for name, value in OWN_PHASE.findall(line.group(1))} if line else {}
 
 
 def engine_run(ini: Path, engine: str, out: Path, threads: int, extra: tuple[str, ...] = ()) -> dict:
@@ -83,6 +97,7 @@ def engine_run(ini: Path, engine: str, out: Path, threads: int, extra: tuple[str
     split = TIME_SPLIT.search(log)
     if split:
         result.update(zip(("step_s", "solver_s", "model_s", "frames_s"), map(float, split.groups())))
+    result["phases"] = own_phases(log)
     return result
 
 
@@ -118,18 +133,52 @@ def bench_engines(ini: Path, repeats: int, threads: int, workdir: Path, extra: t
     print(f"Box2D alone (inside b2World_Step, same bodies): {solver:.2f} s, {n * steps / solver:.3e} particle-steps/s; "
           f"box2d engine / Box2D alone: {medians['box2d'][0] / solver:.2f}; model forces, cells and wake rules "
           f"{100 * model:.0f}% and frames {100 * frames:.0f}% of Box2D's time (medians)")
+    phases = {name: statistics.median(r["phases"].get(name, 0.0) for r in rows) for name in rows[0]["phases"]}
+    if phases:
+        print("  of which (medians, s): " + ", ".join(f"{name} {value:.3g}" for name, value in phases.items()))
 
 
 def bench_scaling(threads: int, workdir: Path) -> None:
     print(f"\nScaling with N (box2d, {threads} threads, phi_init 0.3, to R_s = 0.1 R_sys):")
     print(f"{'R_sys [d]':>9s} {'particles':>9s} {'steps':>6s} {'wall [s]':>9s} {'us per particle-step':>21s} "
-          f"{'Box2D share':>11s} {'peak RSS [MiB]':>15s} {'KiB/particle':>12s}")
+          f"{'Box2D share':>11s} {'own / Box2D':>11s} {'peak RSS [MiB]':>15s} {'KiB/particle':>12s}")
     for radius in (100, 200, 400, 800):
         r = engine_run(ROOT / "params" / "quick.ini", "box2d", workdir / "scale.h5", threads,
                        ("--set", f"system.radius={radius}", "--set", "run.stop_front_fraction=0.1",
                         "--set", "run.frames=10"))
         print(f"{radius:9d} {r['n']:9d} {r['steps']:6d} {r['wall']:9.2f} {1e6 * r['wall'] / (r['n'] * r['steps']):21.3f} "
-              f"{r['solver_s'] / r['wall']:11.2f} {r['rss']:15.0f} {1024 * r['rss'] / r['n']:12.2f}", flush=True)
+              f"{r['solver_s'] / r['wall']:11.2f} {r['model_s'] / r['solver_s']:11.3f} {r['rss']:15.0f} "
+              f"{1024 * r['rss'] / r['n']:12.2f}", flush=True)
+
+
+# make bench-lammps's raftbox run (tests/bench/lammps/bench_lammps.py), but for the threads.
+RACE_ARGS = ("--set", "run.stop_front_fraction=0.8")
+
+
+def bench_share(repeats: int, radii: tuple[int, ...], workdir: Path) -> None:
+    """raftbox's own share of the step (the time outside b2World_Step) and its passes, at the
+    race's size and any other radii, on 1 and 2 threads, alternating."""
+    results: dict[tuple[int, int], list[dict]] = {}
+    for k in range(repeats):
+        for radius in radii:
+            for threads in (1, 2):
+                r = engine_run(ROOT / "params" / "default.ini", "box2d", workdir / "share.h5", threads,
+                               ("--set", f"system.radius={radius}", *RACE_ARGS))
+                results.setdefault((radius, threads), []).append(r)
+                print(f"  run {k + 1}/{repeats} R_sys {radius} d, {threads} thread{'s' if threads > 1 else ''}: "
+                      f"{r['wall']:.2f} s, own {r['model_s']:.3g} s of {r['step_s']:.3g} s of steps", file=sys.stderr)
+    print(f"\nraftbox's own share of the step (default.ini to R_s = 0.8 R_sys, the LAMMPS race's run at 100 d; "
+          f"medians of {repeats} alternating runs; load {os.getloadavg()[0]:.2f}):")
+    print(f"{'R_sys [d]':>9s} {'threads':>7s} {'steps [s]':>9s} {'Box2D [s]':>9s} {'own [s]':>8s} {'own / steps':>11s} "
+          f"{'own / Box2D':>11s}  the engine's own passes [s]")
+    for (radius, threads), rows in results.items():
+        def median(key: str) -> float:
+            return statistics.median(r[key] for r in rows)
+        phases = {name: statistics.median(r["phases"].get(name, 0.0) for r in rows) for name in rows[0]["phases"]}
+        passes = ", ".join(f"{name} {value:.3g}" for name, value in phases.items())
+        print(f"{radius:9d} {threads:7d} {median('step_s'):9.2f} {median('solver_s'):9.2f} {median('model_s'):8.3f} "
+              f"{statistics.median(r['model_s'] / r['step_s'] for r in rows):11.3f} "
+              f"{statistics.median(r['model_s'] / r['solver_s'] for r in rows):11.3f}  {passes}", flush=True)
 
 
 PROGRESS = re.compile(r"raftbox: t = ([0-9.e+]+) tau  R_s = ([0-9.e+]+) d  step (\d+)/\d+ .* ETA")
@@ -338,6 +387,10 @@ def main() -> None:
     parser.add_argument("--default-only", action="store_true",
                         help="run only the two full default.ini runs (about 25 minutes on 2 cores)")
     parser.add_argument("--threads-only", action="store_true", help="run only the thread scaling at R_sys = 200 d")
+    parser.add_argument("--share-only", action="store_true",
+                        help="run only raftbox's own share of the step at the race's size (about 4 minutes)")
+    parser.add_argument("--share-radii", type=int, nargs="+", default=[100],
+                        help="R_sys [d] for the own share (default 100, the race's)")
     parser.add_argument("--checkpoint", type=Path, default=None,
                         help="for the thread scaling, an interrupted R_sys = 200 d run to start from (copied, "
                              "never changed) instead of making one")
@@ -350,8 +403,12 @@ def main() -> None:
         if args.threads_only:
             bench_threads(args.repeats, workdir, args.checkpoint)
             return
+        if args.share_only:
+            bench_share(args.repeats, tuple(args.share_radii), workdir)
+            return
         bench_engines(args.ini.resolve(), args.repeats, args.threads, workdir)
         bench_scaling(args.threads, workdir)
+        bench_share(args.repeats, tuple(args.share_radii), workdir)
         bench_threads(args.repeats, workdir, args.checkpoint)
         if args.default:
             bench_default(args.threads, workdir)
