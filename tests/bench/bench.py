@@ -17,7 +17,8 @@
    from its checkpoint, alternately REPEATS times, the same world stepped through b2World_Step
    alone (tests/bench/box2d_replay.c) on Box2D's own single-thread path and on raftbox's task
    pool with 1 and 2 threads, and raftbox --resume with --threads 1 and 2, each for the steps
-   left to the run's end (its last frame); medians and the 2-thread / 1-thread ratios.
+   left to the run's end (its last frame); medians and the 2-thread / 1-thread ratios (of the
+   medians, and the median of the alternating pairs' ratios).
 4. raftan analyze on a paper-size trajectory (python -m raftan.bench).
 With --default, also both engines on params/default.ini (the paper's 190 000 disks) to
 R_s = 0.1 R_sys, and two full default.ini box2d runs (5 min target): on today's schedule and on
@@ -358,7 +359,10 @@ def bench_threads(repeats: int, workdir: Path, checkpoint: Path | None) -> None:
                             ("raftbox", "raftbox --resume, --threads 1", "raftbox --resume, --threads 2"),
                             ("raftbox, inside b2World_Step", "raftbox --resume, --threads 1: inside b2World_Step",
                              "raftbox --resume, --threads 2: inside b2World_Step")):
-        print(f"  2 threads / 1 thread, {label}: {medians[one] / medians[two]:.2f} times")
+        pairs = [a / b for a, b in zip(results[one], results[two])]
+        print(f"  2 threads / 1 thread, {label}: {medians[one] / medians[two]:.2f} times by the medians; "
+              f"median of the {len(pairs)} pairs' ratios {statistics.median(pairs):.2f} ("
+              + ", ".join(f"{r:.2f}" for r in pairs) + ")")
     own = medians[replay_name(("box2d",))]
     print(f"  Box2D alone, its own single thread / raftbox's pool on 2 threads: "
           f"{own / medians[replay_name(('2', '8'))]:.2f} times")

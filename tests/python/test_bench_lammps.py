@@ -22,7 +22,8 @@ ROOT = Path(__file__).resolve().parents[2]
 BENCH = ROOT / "tests" / "bench" / "lammps"
 sys.path.insert(0, str(BENCH))
 
-from bench_lammps import WHEEL_LMP, WHEEL_MPIRUN, Setup, lammps_command  # noqa: E402
+from bench_lammps import (FASTEST, MEASURED, RECORDED, SETUPS as BENCH_SETUPS, WHEEL_LMP, WHEEL_MPIRUN,  # noqa: E402
+                          Setup, lammps_command)
 from dump2h5md import COLUMNS, convert, read_dump  # noqa: E402
 from inputs import write_attraction  # noqa: E402
 
@@ -155,3 +156,15 @@ def test_in_raft_forces_after_one_step(tmp_path, name):
     speed = 0.75 / (t_hat + DT) * front_prefactor * (t_hat + DT) ** 0.75
     first_kicks = 0.5 if setup.flow == "python" else 1.0
     np.testing.assert_allclose(velocity[4], [0.0, first_kicks * DT * c * speed], rtol=0.01, atol=1e-12)
+
+
+def test_recorded_rows_name_runnable_set_ups_and_the_fastest_is_the_fastest_recorded():
+    # The rows printed instead of a rerun must be runnable by --setup NAME, say where they
+    # were measured, and the default race must be the fastest of those measured quiet (the
+    # loaded rows' walls are not comparable with them).
+    assert set(RECORDED) <= set(BENCH_SETUPS)
+    assert {row[3] for row in RECORDED.values()} <= set(MEASURED)
+    quiet = {name: row for name, row in RECORDED.items() if row[3] == "quiet"}
+    assert FASTEST in quiet
+    faithful = {name: row for name, row in quiet.items() if "not faithful" not in row[2]}
+    assert min(faithful, key=lambda name: faithful[name][0]) == FASTEST

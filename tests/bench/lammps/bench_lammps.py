@@ -122,6 +122,8 @@ SETUPS: dict[str, Setup] = {
                             lammps="wheel", flow="external", attraction="lepton", classes=1),
     "fast": replace(BASE, label="Debian 2021, 2 ranks, 10 classes, skin 0.2 d, rim wall, fix python/invoke",
                     classes=10, wall="rim"),
+    "fast-skin0.15": replace(BASE, label="fast with skin 0.15 d", classes=10, wall="rim", skin=0.15),
+    "fast-skin0.1": replace(BASE, label="fast with skin 0.1 d", classes=10, wall="rim", skin=0.1),
     "wheel-fast": replace(BASE, label="the 2025 wheel, 2 ranks, 10 classes, skin 0.2 d, rim wall, fix external",
                           lammps="wheel", flow="external", classes=10, wall="rim"),
     "fast-1rank": replace(BASE, label="Debian 2021, 1 rank, 10 classes, skin 0.2 d, rim wall, fix python/invoke",
@@ -130,30 +132,39 @@ SETUPS: dict[str, Setup] = {
                               "rim wall, fix external", lammps="wheel", flow="external", classes=10, wall="rim",
                               ranks=1, threads=2),
 }
-# The fastest faithful set-up found on this project's shared 2-core machine (docs/performance.md,
-# "LAMMPS at its best"): one rank, as two ranks (or two OpenMP threads) wait for each other at
-# every step whenever another job takes a core; on a quiet machine `fast` (2 ranks) or
-# `wheel-fast-omp` may beat it (one quiet pair: 59.3 s against 92.1 s for `fast`).
-FASTEST = "fast-1rank"
-# The last side-by-side measurement of each set-up, printed as labelled rows when a run does
-# not rerun them: median LAMMPS wall (s), median of the pairs' ratios to raftbox, physics check.
-RECORDED: dict[str, tuple[float, float, str]] = {
-    "base": (251.2, 6.46, "t_sat out of tolerance against raftbox (as since issue 19), the rest within"),
-    "classes10": (104.4, 5.33, "as base; within against base; deepest overlap 0.0074 d"),
-    "skin0.3": (51.4, 3.74, "as base; within against base (a quiet moment; 1.03 of base's work)"),
-    "nowall": (90.8, 8.78, "not faithful: a disk pushed 0.023 d through where the wall is"),
-    "rimwall": (224.5, 5.36, "the same trajectory as base's, bit for bit"),
-    "external": (214.4, 11.16, "as base; within against base"),
-    "ranks1": (157.8, 5.54, "as base; within against base"),
-    "wheel": (172.5, 4.49, "as base; within against base"),
-    "wheel-omp": (154.6, 8.13, "as base; within against base"),
-    "fast": (153.1, 4.43, "as base; within against base; deepest overlap 0.0074 d"),
-    "fast-1rank": (113.5, 4.35, "as base; within against base; deepest overlap 0.0074 d"),
-    "wheel-fast": (388.5, 9.59, "as base; t_sat 17% from base's (39.4 against 46.6 tau), the rest within"),
-    "wheel-fast-omp": (141.5, 5.46, "as base; t_sat 17% from base's, the rest within; deepest overlap 0.0074 d"),
+# The fastest faithful set-up found (docs/performance.md, "LAMMPS at its best"), on the quiet
+# machine: two ranks, skin 0.15 d (faster than 0.2 d in all ten alternating pairs, by 2 to 4%;
+# even with 0.1 d). Under load one rank was fastest (`fast-1rank`): two ranks wait for each
+# other at every step whenever another job takes a core.
+FASTEST = "fast-skin0.15"
+# Where and how each recorded row was measured, by the key its RECORDED row names.
+MEASURED = {
+    "loaded": "22 December 2026 10:30-12:52 UTC, AMD EPYC, 2 cores shared with other work (load 3 to 8.5), "
+              "raftbox 122df1e: one alternating pair each",
+    "quiet": "22 December 2026 13:40-14:46 UTC, AMD EPYC, 2 cores, quiet (load 0.5 to 1.9), raftbox 813c8b9: "
+             "five alternating pairs each (base three); fast, fast-skin0.15 and fast-skin0.1 in one batch",
 }
-RECORDED_AT = ("22 December 2026, AMD EPYC, 2 cores shared with other work (load 3 to 8.5): one alternating "
-               "pair each, base two; fast, fast-1rank and wheel-fast-omp six pairs each")
+# The last side-by-side measurement of each set-up, printed as labelled rows when a run does
+# not rerun them: median LAMMPS wall (s), median of the pairs' ratios to raftbox, physics
+# check (against raftbox, one seed), and the MEASURED key.
+RECORDED: dict[str, tuple[float, float, str, str]] = {
+    "base": (51.8, 4.98, "t_sat out of tolerance against raftbox (as since issue 19), the rest within", "quiet"),
+    "classes10": (104.4, 5.33, "as base; within against base; deepest overlap 0.0074 d", "loaded"),
+    "skin0.3": (51.4, 3.74, "as base; within against base (a quiet moment; 1.03 of base's work)", "loaded"),
+    "nowall": (90.8, 8.78, "not faithful: a disk pushed 0.023 d through where the wall is", "loaded"),
+    "rimwall": (224.5, 5.36, "the same trajectory as base's, bit for bit", "loaded"),
+    "external": (214.4, 11.16, "as base; within against base", "loaded"),
+    "ranks1": (157.8, 5.54, "as base; within against base", "loaded"),
+    "wheel": (172.5, 4.49, "as base; within against base", "loaded"),
+    "wheel-omp": (154.6, 8.13, "as base; within against base", "loaded"),
+    "fast": (41.1, 4.56, "as base; no disk through the wall; deepest overlap 0.0074 d", "quiet"),
+    "fast-skin0.15": (40.2, 4.10, "within every tolerance on this seed; no disk through the wall; overlap 0.0074 d",
+                      "quiet"),
+    "fast-skin0.1": (40.3, 4.29, "as base; no disk through the wall; deepest overlap 0.0074 d", "quiet"),
+    "fast-1rank": (73.7, 8.13, "as base; no disk through the wall; deepest overlap 0.0074 d", "quiet"),
+    "wheel-fast": (40.6, 4.18, "as base; no disk through the wall; deepest overlap 0.0074 d", "quiet"),
+    "wheel-fast-omp": (54.7, 5.88, "as base; no disk through the wall; deepest overlap 0.0074 d", "quiet"),
+}
 
 
 def install_debian() -> None:
@@ -449,11 +460,12 @@ def race(args, setups: dict[str, Setup], work: Path) -> None:
         print(f"  {name}: {setup.label}; LAMMPS {lammps[name]['version']}; CPU {statistics.median(cpus[name]):.1f} s "
               f"(median); last run's loop {lammps[name]['loop']:.1f} s = "
               + ", ".join(f"{r} {t[r]:.1f}" for r in TIMING_ROWS) + f" s; {lammps[name]['builds']} neighbour builds")
-    others = [n for n in RECORDED if n not in setups]
-    if others:
-        print(f"\nThe other set-ups, not rerun: their last measurement ({RECORDED_AT}):")
+    for key, where in MEASURED.items():
+        others = [n for n, row in RECORDED.items() if n not in setups and row[3] == key]
+        if others:
+            print(f"\nOther set-ups, not rerun: their last measurement ({where}):")
         for name in others:
-            wall, ratio, verdict = RECORDED[name]
+            wall, ratio, verdict, _ = RECORDED[name]
             print(f"  {name:14s} {wall:7.1f} s {ratio:6.2f} times raftbox  {verdict}  ({SETUPS[name].label})")
     fastest = min(setups, key=lambda n: statistics.median(walls[n]))
     print(f"\nraftbox is {statistics.median(walls[fastest]) / rb:.2f} times faster than LAMMPS set up as "
