@@ -266,8 +266,9 @@ bench-share: raftbox
 
 # raftbox against the same model written in LAMMPS, side by side, and their agreement
 # (tests/bench/lammps, docs/performance.md#against-lammps), by default against LAMMPS's fastest
-# set-up found (the others printed from their last measurement). BENCH_LAMMPS="--repeats 3" for
-# medians, "--setup all" (or NAME,NAME) to rerun the other set-ups, "--list" to list them.
+# set-up found (the others printed from their last measurement), medians of 5 alternating pairs
+# (about 6 minutes): BENCH_LAMMPS="--repeats 1" for one pair, "--setup all" (or NAME,NAME) to
+# rerun the other set-ups, "--list" to list them.
 # LAMMPS is a benchmark's dependency, not CI's: Debian's lammps the script installs itself when
 # missing; the PyPI wheel and its MPICH (tests/bench/lammps/requirements.txt) go into .venv here,
 # not with the venv, so make test does not need them.

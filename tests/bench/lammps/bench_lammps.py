@@ -133,8 +133,8 @@ SETUPS: dict[str, Setup] = {
                               ranks=1, threads=2),
 }
 # The fastest faithful set-up found (docs/performance.md, "LAMMPS at its best"), on the quiet
-# machine: two ranks, skin 0.15 d (faster than 0.2 d in all ten alternating pairs, by 2 to 4%;
-# even with 0.1 d). Under load one rank was fastest (`fast-1rank`): two ranks wait for each
+# machine: two ranks, skin 0.15 d (faster than 0.2 d in all ten alternating pairs, median 2.4%;
+# a tie with 0.1 d, with two thirds of its neighbour builds). Under load one rank was fastest (`fast-1rank`): two ranks wait for each
 # other at every step whenever another job takes a core.
 FASTEST = "fast-skin0.15"
 # Where and how each recorded row was measured, by the key its RECORDED row names.
@@ -308,7 +308,9 @@ def parse_setups(text: str | None) -> list[str]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--repeats", type=int, default=1, help="alternating pairs of runs of each set-up (medians)")
+    parser.add_argument("--repeats", type=int, default=5,
+                        help="alternating pairs of runs of each set-up, for medians (default 5, as the headline's: "
+                             "one pair swings with the host by a third)")
     parser.add_argument("--setup", help=f"LAMMPS set-ups, comma-separated, or all (default {FASTEST}); "
                         + "; ".join(f"{k}: {v.label}" for k, v in SETUPS.items()))
     parser.add_argument("--list", action="store_true", help="list the set-ups and their settings, and exit")
