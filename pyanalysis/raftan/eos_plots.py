@@ -8,8 +8,6 @@ import numpy as np
 def plot_curves(curves, docs, path: str) -> None:
     """P_wall(phi) (solid) and P_in(phi) (dotted) of every run on log P axes, phi_J marked,
     the dynamic floor of each run dashed; written to ``path`` (PNG, 200 dpi)."""
-    import matplotlib
-    matplotlib.use("Agg")
     from matplotlib.figure import Figure
     fig = Figure(figsize=(6.8, 3.4), layout="constrained")
     ax = fig.add_subplot()

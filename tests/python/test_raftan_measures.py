@@ -208,3 +208,24 @@ def test_matplotlib_only_in_the_figure_modules_plots_names():
     first = plots.__doc__.split("\n\n", 1)[0]
     named = set(re.findall(r":mod:`(raftan\.[\w.]+)`", first)) | {"raftan.plots"}
     assert users == named
+
+
+def test_no_raftan_module_sets_the_backend_or_uses_pyplot():
+    """raftan draws on matplotlib Figure objects only: a module that calls matplotlib.use or
+    imports pyplot would switch the backend of a user's notebook or GUI when imported or
+    called."""
+    import ast
+    from pathlib import Path
+
+    import raftan
+    offenders = []
+    for path in Path(raftan.__file__).parent.rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = ([a.name for a in node.names] if isinstance(node, ast.Import) else
+                     [f"{node.module}.{a.name}" for a in node.names] if isinstance(node, ast.ImportFrom) else [])
+            if any(n.startswith("matplotlib.pyplot") or n == "matplotlib.use" for n in names):
+                offenders.append(f"{path.name}:{node.lineno}")
+            if (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) and node.func.attr == "use"
+                    and isinstance(node.func.value, ast.Name) and node.func.value.id == "matplotlib"):
+                offenders.append(f"{path.name}:{node.lineno}")
+    assert offenders == []

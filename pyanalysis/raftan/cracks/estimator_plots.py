@@ -15,16 +15,13 @@ import os
 import sys
 from dataclasses import asdict, replace
 
-import matplotlib
+import matplotlib.ticker
+import numpy as np
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import matplotlib.ticker  # noqa: E402
-import numpy as np  # noqa: E402
-
-from .detector import CrackDetector  # noqa: E402
-from .estimators import BandDesign, Study, draw_bands, growth_series, run_study  # noqa: E402
-from ..jsonfile import write_json  # noqa: E402
+from .detector import CrackDetector
+from .estimators import BandDesign, Study, draw_bands, growth_series, run_study
+from ..jsonfile import write_json
 
 ESTIMATORS = {"faces down to R_T + 1 d": CrackDetector(face_jump=float("inf")),
               "faces down to the wall's turn (default)": CrackDetector()}
@@ -74,7 +71,8 @@ def _angle_floor(st: dict[str, Study]) -> float:
 
 
 def draw_alpha_error(st: dict[str, Study], path: str) -> None:
-    fig, axs = plt.subplots(1, 3, figsize=(13, 4.2))
+    fig = Figure(figsize=(13, 4.2))
+    axs = fig.subplots(1, 3)
     lo = _angle_floor(st)
     for ax, (name, s) in zip(axs[:2], st.items()):
         ax.scatter(s.face_true, s.face_est, s=9, c=s.face_depth, cmap="viridis", vmin=0,
@@ -101,11 +99,11 @@ def draw_alpha_error(st: dict[str, Study], path: str) -> None:
     axs[2].set_title("error against depth (faces of found cracks)", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def draw_alpha_hist(st: dict[str, Study], path: str) -> None:
-    fig, ax = plt.subplots(figsize=(6.5, 4.2))
+    fig = Figure(figsize=(6.5, 4.2))
+    ax = fig.subplots()
     bins = np.arange(_angle_floor(st), 75, 5.0)
     first = next(iter(st.values()))
     t = first.face_true
@@ -121,11 +119,11 @@ def draw_alpha_hist(st: dict[str, Study], path: str) -> None:
     ax.set_title("wedges drawn like the paper's (34.0 +- 6.97 deg), 4-12 d deep", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def draw_detection(st: dict[str, Study], path: str) -> None:
-    fig, ax = plt.subplots(figsize=(6.5, 4.2))
+    fig = Figure(figsize=(6.5, 4.2))
+    ax = fig.subplots()
     centres = 0.5 * (DEPTH_EDGES[1:] + DEPTH_EDGES[:-1])
     s = next(iter(st.values()))
     for lab, study in (("primary cracks (depth > max(1.5 d, 0.2 W))", s),):
@@ -140,11 +138,11 @@ def draw_detection(st: dict[str, Study], path: str) -> None:
                  f"{UNIFORM.W:g} d", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def draw_growth(series: dict[str, object], path: str) -> None:
-    fig, axs = plt.subplots(1, len(series), figsize=(6 * len(series), 4.2), squeeze=False)
+    fig = Figure(figsize=(6 * len(series), 4.2))
+    axs = fig.subplots(1, len(series), squeeze=False)
     for ax, (title, g) in zip(axs[0], series.items()):
         x = np.arange(g.true_n.size)
         ax.plot(x, g.true_n, "k-", lw=3, alpha=0.3, label="truth (wedges present)")
@@ -157,11 +155,11 @@ def draw_growth(series: dict[str, object], path: str) -> None:
         ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def draw_n_of_t(docs: list[dict], path: str) -> None:
-    fig, axs = plt.subplots(1, len(docs), figsize=(6 * len(docs), 4.2), squeeze=False)
+    fig = Figure(figsize=(6 * len(docs), 4.2))
+    axs = fig.subplots(1, len(docs), squeeze=False)
     for ax, d in zip(axs[0], docs):
         c, j = d["cracks"], d["jamming"]
         t = np.array(c["times"]) / j["t_star"]
@@ -179,7 +177,6 @@ def draw_n_of_t(docs: list[dict], path: str) -> None:
         ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def main(argv: list[str]) -> int:
